@@ -1,0 +1,30 @@
+# Two commands for a fresh machine:
+#   make run    set up .venv from PyPI and run the main job
+#   make test   set up .venv from PyPI and run the whole test suite
+PYTHON ?= python3
+VENV ?= .venv
+PY := $(VENV)/bin/python
+STAMP := $(VENV)/.installed
+
+.PHONY: setup run test bench clean
+
+setup: $(STAMP)
+
+$(STAMP): requirements.txt setup.py
+	$(PYTHON) -m venv $(VENV)
+	$(PY) -m pip install --quiet --upgrade pip
+	$(PY) -m pip install --quiet -r requirements.txt
+	$(PY) -m pip install --quiet --no-deps -e .
+	touch $(STAMP)
+
+run: setup
+	$(PY) bench/bench_dynamics.py
+
+test: setup
+	$(PY) -m pytest -q test
+
+bench: setup
+	$(PY) bench/bench_dynamics.py
+
+clean:
+	rm -rf $(VENV) build install log *.egg-info

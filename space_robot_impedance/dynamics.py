@@ -1,0 +1,250 @@
+"""Operational-space dynamics of a free-floating robot, both ways of the paper's §IV.
+
+* :func:`inverted_chain` — §IV-A, eqs (1)–(4): the equations of motion of the model
+  rooted at the end-effector, generalized coordinates (x_e_dot, phi_dot).
+* :func:`forward_chain` — §IV-B, eqs (5)–(11): the textbook model rooted at the base,
+  generalized coordinates (x_b_dot, phi_dot), with the inversions the paper counts.
+
+§IV-C states they are equal: H_e = Lambda_b (12), Hm_hat = Hm_star (13),
+-H_e^-1 H_em = Jm_star (14), and -H_e^-1 c_e equals the drift of (9) (15).
+``test/test_dynamics.py`` checks these at random states.
+
+All quantities use the conventions of :mod:`space_robot_impedance.model`: world-frame
+twists (origin velocity, angular velocity) and wrenches (force, torque about the frame
+origin). F_e is the wrench exerted *on* the end-effector.
+
+References:
+    S. Abiko, R. Lampariello, G. Hirzinger, "Impedance Control for a Free-Floating Robot
+    in the Grasping of a Tumbling Target with Parameter Uncertainty", IROS 2006.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .model import (FreeFloatingRobot, RobotState, root_bias_acceleration,
+                    root_coordinates_transform, twist_transform)
+
+
+def world_mass_matrix_and_bias(model: pin.Model, data: pin.Data, q: np.ndarray,
+                               v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint-space mass matrix and bias in world-frame root coordinates.
+
+    Pinocchio's free-flyer velocity is local: ``v = T v_ours``. The kinetic energy gives
+    ``M_ours = T^T M T``; the bias is the generalized force at zero world-frame
+    acceleration, ``c_ours = T^T rnea(q, v, T_dot v_ours)`` (zero gravity).
+    """
+    R = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
+    T = root_coordinates_transform(R, model.nv)
+    M = pin.crba(model, data, q)
+    M = np.triu(M) + np.triu(M, 1).T
+    c = pin.rnea(model, data, q, v, root_bias_acceleration(v))
+    return T.T @ M @ T, T.T @ c
+
+
+@dataclass(frozen=True)
+class InvertedChain:
+    """Eqs (1)–(4): the dynamics of the model rooted at the end-effector.
+
+    (1)  [H_e  H_em; H_em^T  H_m] [x_e_ddot; phi_ddot] + [c_e; c_m] = [F_e; tau]   (F_b = 0)
+    (2)  Hm_hat phi_ddot + cm_hat = tau - H_em^T H_e^-1 F_e
+    (3)  H_e x_e_ddot + c_e = -H_em phi_ddot + F_e
+    (4)  x_e_ddot = -H_e^-1 H_em Hm_hat^-1 tau + H_e^-1 (I + H_em Hm_hat^-1 H_em^T H_e^-1) F_e + d
+
+    Attributes (n joints):
+        H_e: (6, 6) inertia of the whole robot seen at the end-effector.
+        H_em: (6, n) coupling inertia; H_m: (n, n) arm inertia.
+        c_e: (6,), c_m: (n,) velocity-dependent terms.
+        Hm_hat, cm_hat: (n, n), (n,) reduced joint-space inertia and bias of (2).
+        Jm_hat: (6, n) J_m - J_e H_e^-1 H_em, the generalized Jacobian of the *base* in
+            this chain; it maps a base wrench F_b into (2) (the paper prints ``Jm_hat F_b``
+            for ``Jm_hat^T F_b``). The generalized Jacobian of the end-effector is
+            ``-H_e^-1 H_em`` (eq 14).
+        d: (6,) -H_e^-1 c_e + H_e^-1 H_em Hm_hat^-1 cm_hat, Coriolis/centrifugal term of (4).
+        x_e_dot: (6,) end-effector twist; phi_dot: (n,) joint rates.
+    """
+
+    H_e: np.ndarray
+    H_em: np.ndarray
+    H_m: np.ndarray
+    c_e: np.ndarray
+    c_m: np.ndarray
+    Hm_hat: np.ndarray
+    cm_hat: np.ndarray
+    Jm_hat: np.ndarray
+    d: np.ndarray
+    x_e_dot: np.ndarray
+    phi_dot: np.ndarray
+
+    @property
+    def momentum(self) -> np.ndarray:
+        """Eq (7): total linear momentum and angular momentum about the end-effector origin."""
+        return self.H_e @ self.x_e_dot + self.H_em @ self.phi_dot
+
+    @property
+    def generalized_jacobian(self) -> np.ndarray:
+        """-H_e^-1 H_em, equal to Jm_star (eq 14)."""
+        return -np.linalg.solve(self.H_e, self.H_em)
+
+    @property
+    def G(self) -> np.ndarray:
+        """H_e^-1 (I + H_em Hm_hat^-1 H_em^T H_e^-1): the map F_e -> x_e_ddot of (4).
+
+        It equals Lambda^-1 + Lambda_b^-1 of (11) (the inverse of the extended generalized
+        inertia tensor).
+        """
+        He_inv_Hem = np.linalg.solve(self.H_e, self.H_em)
+        return np.linalg.inv(self.H_e) + He_inv_Hem @ np.linalg.solve(self.Hm_hat, He_inv_Hem.T)
+
+    def ee_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
+        """Eq (4): x_e_ddot from joint torques and the wrench on the end-effector."""
+        phi_ddot = self.joint_acceleration(tau, F_e)
+        return np.linalg.solve(self.H_e, F_e - self.c_e - self.H_em @ phi_ddot)
+
+    def joint_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
+        """Eq (2) solved for phi_ddot."""
+        rhs = tau - self.cm_hat - self.H_em.T @ np.linalg.solve(self.H_e, F_e)
+        return np.linalg.solve(self.Hm_hat, rhs)
+
+
+def inverted_chain(robot: FreeFloatingRobot, state: RobotState) -> InvertedChain:
+    """Eqs (1)–(4) at ``state``, from the Pinocchio model rooted at the end-effector."""
+    model, data = robot.inverted_model, robot.inverted_data
+    n = robot.n_joints
+    q, v = robot.inverted_configuration(state)
+    M, c = world_mass_matrix_and_bias(model, data, q, v)
+    # the inverted model orders its joints tip to base; the paper's phi is base to tip
+    order = np.r_[0:6, 6 + np.arange(n)[::-1]]
+    M = M[np.ix_(order, order)]
+    c = c[order]
+    H_e, H_em, H_m = M[:6, :6], M[:6, 6:], M[6:, 6:]
+    c_e, c_m = c[:6], c[6:]
+    He_inv_Hem = np.linalg.solve(H_e, H_em)
+    He_inv_ce = np.linalg.solve(H_e, c_e)
+    Hm_hat = H_m - H_em.T @ He_inv_Hem
+    cm_hat = c_m - H_em.T @ He_inv_ce
+    d = -He_inv_ce + He_inv_Hem @ np.linalg.solve(Hm_hat, cm_hat)
+    # base twist x_b_dot = J_e x_e_dot + J_m phi_dot in this chain
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    J_base = pin.getFrameJacobian(model, data, robot.base_frame_id, pin.LOCAL_WORLD_ALIGNED)
+    J_m = J_base[:, 6:][:, ::-1]
+    J_e = twist_transform(data.oMf[robot.base_frame_id].translation - q[:3])
+    Jm_hat = J_m - J_e @ He_inv_Hem
+    return InvertedChain(H_e=H_e, H_em=H_em, H_m=H_m, c_e=c_e, c_m=c_m, Hm_hat=Hm_hat,
+                         cm_hat=cm_hat, Jm_hat=Jm_hat, d=d,
+                         x_e_dot=_world_twist(q, v),
+                         phi_dot=np.array(state.joint_velocities))
+
+
+def _world_twist(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    R = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
+    return np.concatenate([R @ v[:3], R @ v[3:6]])
+
+
+@dataclass(frozen=True)
+class ForwardChain:
+    """Eqs (5)–(11): the textbook dynamics of the model rooted at the base.
+
+    (5)  Hm_star phi_ddot + cm_star = tau + Jm_star^T F_e
+    (6)  [P_0; L_0] = H_b x_b_dot + H_bm phi_dot
+    (8)  [P_0; L_0] = J_b^T [P; L]
+    (9)  x_e_dot = Jm_star phi_dot + Lambda_b^-1 [P; L]
+    (11) x_e_ddot = Jm_star Hm_star^-1 tau + (Lambda^-1 + Lambda_b^-1) F_e + mu
+
+    Misprints of the paper fixed here: in (5) Hm_star is n x n and Jm_star 6 x n; in (15)
+    the first term is Jm_star_dot phi_dot. In (10), differentiating (9) also gives
+    ``Lambda_b^-1 [0; -v_e x P]``, because the angular momentum L is taken about the
+    *moving* end-effector origin; it vanishes for P = 0 (the paper's scenario) and is
+    part of ``mu`` here, so (11) is exact for any momentum.
+
+    Attributes (n joints):
+        H_b: (6, 6), H_bm: (6, n), H_m: (n, n) blocks of the joint-space inertia.
+        c_b: (6,), c_m: (n,) velocity-dependent terms of the base and the joints.
+        Hm_star, cm_star: (n, n), (n,) generalized inertia and bias of (5).
+        J_m: (6, n) end-effector Jacobian of the joints with the base held still.
+        Jm_star: (6, n) generalized Jacobian J_m - J_b H_b^-1 H_bm.
+        J_b: (6, 6) eq (8), [[E, -r_be x], [0, E]].
+        Lambda_b: (6, 6) (J_b H_b^-1 J_b^T)^-1, the base inertia projected on the end-effector.
+        Lambda: (6, 6) (Jm_star Hm_star^-1 Jm_star^T)^-1; it exists for n >= 6 only, so
+            (11) needs an arm that spans the 6-D task, while (4) does not.
+        mu: (6,) Coriolis/centrifugal term of (11).
+        x_b_dot: (6,) base twist; phi_dot: (n,) joint rates.
+    """
+
+    H_b: np.ndarray
+    H_bm: np.ndarray
+    H_m: np.ndarray
+    c_b: np.ndarray
+    c_m: np.ndarray
+    Hm_star: np.ndarray
+    cm_star: np.ndarray
+    J_m: np.ndarray
+    Jm_star: np.ndarray
+    J_b: np.ndarray
+    Lambda_b: np.ndarray
+    Lambda: np.ndarray
+    mu: np.ndarray
+    x_b_dot: np.ndarray
+    phi_dot: np.ndarray
+
+    @property
+    def momentum_about_base(self) -> np.ndarray:
+        """Eq (6): [P_0; L_0], angular momentum about the base origin."""
+        return self.H_b @ self.x_b_dot + self.H_bm @ self.phi_dot
+
+    @property
+    def momentum_about_ee(self) -> np.ndarray:
+        """[P; L] of eq (7), from (8): J_b^T [P; L] = [P_0; L_0]."""
+        return np.linalg.solve(self.J_b.T, self.momentum_about_base)
+
+    @property
+    def x_e_dot(self) -> np.ndarray:
+        """Eq (9)."""
+        return self.Jm_star @ self.phi_dot + np.linalg.solve(self.Lambda_b, self.momentum_about_ee)
+
+    def ee_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
+        """Eq (11): x_e_ddot from joint torques and the wrench on the end-effector."""
+        return (self.Jm_star @ np.linalg.solve(self.Hm_star, tau)
+                + (np.linalg.inv(self.Lambda) + np.linalg.inv(self.Lambda_b)) @ F_e + self.mu)
+
+    def joint_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
+        """Eq (5) solved for phi_ddot."""
+        return np.linalg.solve(self.Hm_star, tau + self.Jm_star.T @ F_e - self.cm_star)
+
+
+def forward_chain(robot: FreeFloatingRobot, state: RobotState) -> ForwardChain:
+    """Eqs (5)–(11) at ``state``, from the Pinocchio model rooted at the base."""
+    model, data = robot.model, robot.data
+    q, v = robot.q_forward(state), robot.v_forward(state)
+    M, c = world_mass_matrix_and_bias(model, data, q, v)
+    H_b, H_bm, H_m = M[:6, :6], M[:6, 6:], M[6:, 6:]
+    c_b, c_m = c[:6], c[6:]
+    H_b_inv = np.linalg.inv(H_b)
+    Hm_star = H_m - H_bm.T @ H_b_inv @ H_bm
+    cm_star = c_m - H_bm.T @ H_b_inv @ c_b
+    # end-effector twist Jacobian and the classical acceleration at zero world-frame q_ddot
+    a_bias = root_bias_acceleration(v)
+    pin.computeJointJacobians(model, data, q)
+    pin.forwardKinematics(model, data, q, v, a_bias)
+    pin.updateFramePlacements(model, data)
+    J_m = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 6:]
+    ee_drift = pin.getFrameClassicalAcceleration(model, data, robot.ee_frame_id,
+                                                 pin.LOCAL_WORLD_ALIGNED).vector
+    J_b = twist_transform(data.oMf[robot.ee_frame_id].translation - q[:3])
+    Jm_star = J_m - J_b @ H_b_inv @ H_bm
+    Lambda_b = np.linalg.inv(J_b @ H_b_inv @ J_b.T)
+    Hm_star_inv = np.linalg.inv(Hm_star)
+    Lambda = np.linalg.inv(Jm_star @ Hm_star_inv @ Jm_star.T)
+    # Jm_star_dot phi_dot + d/dt(Lambda_b^-1) [P; L] + Lambda_b^-1 [0; -v_e x P] is the
+    # rate of (9) at phi_ddot = 0, F_e = 0: the end-effector drift with the base moving
+    # under its own bias, x_b_ddot = -H_b^-1 c_b.
+    drift = ee_drift - J_b @ H_b_inv @ c_b
+    mu = -Jm_star @ Hm_star_inv @ cm_star + drift
+    return ForwardChain(H_b=H_b, H_bm=H_bm, H_m=H_m, c_b=c_b, c_m=c_m, Hm_star=Hm_star,
+                        cm_star=cm_star, J_m=J_m, Jm_star=Jm_star, J_b=J_b, Lambda_b=Lambda_b,
+                        Lambda=Lambda, mu=mu, x_b_dot=np.array(state.base_twist),
+                        phi_dot=np.array(state.joint_velocities))

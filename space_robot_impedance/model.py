@@ -1,0 +1,433 @@
+"""Robot model of a free-floating space robot: URDF loading, the serial chain, state.
+
+Conventions used everywhere in the public API (DESIGN.md §3):
+
+* twists are ``(linear, angular)`` in ``world`` coordinates, the linear part being the
+  velocity of the frame's *origin*;
+* wrenches are ``(force, torque)`` in ``world`` coordinates, the torque taken about the
+  origin of the frame they act on;
+* quaternions are ``(x, y, z, w)``.
+
+Pinocchio's free-flyer velocity is expressed in the *local* frame of the root body.
+The conversion between the two happens only in :func:`root_velocity_to_pinocchio`,
+:func:`root_velocity_from_pinocchio` and :func:`root_coordinates_transform`.
+
+The robot is held twice as a Pinocchio model, built from one :class:`SerialChain`:
+
+* the *forward chain*, rooted at the base (free-flyer at ``base_link``), the textbook
+  model of eqs (5)–(11) of Abiko et al.;
+* the *inverted chain*, rooted at the end-effector (free-flyer at ``ee``, joints back to
+  the base), the model of eqs (1)–(4). It is a different kinematic tree with the same
+  joint angles, not a change of coordinates of the forward model.
+"""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+
+class RobotModelError(ValueError):
+    """The URDF does not describe one floating root with a serial chain to the end-effector."""
+
+
+@dataclass(frozen=True)
+class ChainJoint:
+    """One revolute joint of a serial chain and the body it carries.
+
+    Attributes:
+        name: joint name (as in the URDF).
+        placement: fixed pose of the joint frame in the parent joint's frame.
+        axis: unit rotation axis in the joint frame; the child frame is
+            ``placement * exp(angle * axis)``.
+        body_inertia: spatial inertia of the body moved by this joint, in the joint frame.
+    """
+
+    name: str
+    placement: pin.SE3
+    axis: np.ndarray
+    body_inertia: pin.Inertia
+
+
+@dataclass(frozen=True)
+class SerialChain:
+    """A floating root body followed by revolute joints, ending at a tip frame.
+
+    Attributes:
+        root_name: name of the floating root frame (the free-flyer's frame).
+        root_inertia: spatial inertia of the root body in the root frame.
+        joints: the joints from the root to the tip.
+        tip_name: name of the tip frame.
+        tip_placement: pose of the tip frame in the last joint's frame.
+    """
+
+    root_name: str
+    root_inertia: pin.Inertia
+    joints: tuple[ChainJoint, ...]
+    tip_name: str
+    tip_placement: pin.SE3
+
+    def reversed(self) -> "SerialChain":
+        """The same bodies rooted at the tip: the inverted chain of the paper's §IV-A.
+
+        Joint ``k`` with placement ``M_k`` and axis ``a_k`` gives the child pose
+        ``M_k exp(phi_k a_k)``; walking it backwards the parent is at
+        ``exp(-phi_k a_k) M_k^-1`` = ``exp(phi_k (-a_k)) M_k^-1``, so the reversed joint
+        has axis ``-a_k``, the *same* angle ``phi_k``, and carries body ``k - 1`` at
+        ``M_k^-1``. Reversing twice gives the original chain back.
+        """
+        joints = self.joints
+        n = len(joints)
+        reversed_joints = []
+        for k in range(n - 1, -1, -1):
+            placement = (self.tip_placement if k == n - 1 else joints[k + 1].placement).inverse()
+            carried = joints[k - 1].body_inertia if k > 0 else self.root_inertia
+            reversed_joints.append(ChainJoint(
+                name=joints[k].name,
+                placement=placement,
+                axis=-joints[k].axis,
+                body_inertia=joints[k].placement.inverse().act(carried),
+            ))
+        return SerialChain(
+            root_name=self.tip_name,
+            root_inertia=self.tip_placement.inverse().act(joints[-1].body_inertia),
+            joints=tuple(reversed_joints),
+            tip_name=self.root_name,
+            tip_placement=joints[0].placement.inverse(),
+        )
+
+    def build_model(self) -> pin.Model:
+        """A zero-gravity Pinocchio model: free-flyer root, one revolute joint per chain joint.
+
+        Frames ``root_name`` and ``tip_name`` are added as operational frames.
+        """
+        model = pin.Model()
+        model.gravity = pin.Motion.Zero()
+        parent = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root_joint")
+        model.appendBodyToJoint(parent, self.root_inertia, pin.SE3.Identity())
+        model.addFrame(pin.Frame(self.root_name, parent, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+        for joint in self.joints:
+            parent = model.addJoint(parent, pin.JointModelRevoluteUnaligned(joint.axis),
+                                    joint.placement, joint.name)
+            model.appendBodyToJoint(parent, joint.body_inertia, pin.SE3.Identity())
+        model.addFrame(pin.Frame(self.tip_name, parent, self.tip_placement, pin.FrameType.OP_FRAME))
+        return model
+
+
+@dataclass
+class RobotState:
+    """State of the free-floating robot.
+
+    Attributes:
+        base_position: (3,) base origin in ``world`` [m].
+        base_orientation: (4,) quaternion (x, y, z, w) of ``base_link`` in ``world``.
+        base_twist: (6,) linear velocity of the base origin and angular velocity, both in
+            ``world`` [m/s, rad/s].
+        joint_positions: (n,) joint angles phi [rad].
+        joint_velocities: (n,) joint rates [rad/s].
+    """
+
+    base_position: np.ndarray
+    base_orientation: np.ndarray
+    base_twist: np.ndarray
+    joint_positions: np.ndarray
+    joint_velocities: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("base_position", "base_orientation", "base_twist",
+                     "joint_positions", "joint_velocities"):
+            setattr(self, name, np.asarray(getattr(self, name), dtype=float).copy())
+        for name, size in (("base_position", 3), ("base_orientation", 4), ("base_twist", 6)):
+            if getattr(self, name).shape != (size,):
+                raise ValueError(f"RobotState.{name} must have {size} elements, got shape "
+                                 f"{getattr(self, name).shape}")
+        if self.joint_positions.shape != self.joint_velocities.shape or self.joint_positions.ndim != 1:
+            raise ValueError("RobotState.joint_positions and joint_velocities must be 1-D of equal "
+                             f"length, got {self.joint_positions.shape} and "
+                             f"{self.joint_velocities.shape}")
+        norm = np.linalg.norm(self.base_orientation)
+        if not np.isfinite(norm) or norm < 1e-9:
+            raise ValueError(f"RobotState.base_orientation is not a rotation: {self.base_orientation}")
+        self.base_orientation /= norm
+
+    def is_finite(self) -> bool:
+        return all(np.all(np.isfinite(a)) for a in (
+            self.base_position, self.base_orientation, self.base_twist,
+            self.joint_positions, self.joint_velocities))
+
+    @property
+    def R_world_base(self) -> np.ndarray:
+        return pin.Quaternion(self.base_orientation).toRotationMatrix()
+
+
+@dataclass(frozen=True)
+class TargetParams:
+    """Rigid body held rigidly at the end-effector (the grasped target).
+
+    Attributes:
+        mass: [kg], > 0.
+        inertia: (3,) principal moments of inertia about the centre of mass [kg m^2].
+        grasp_offset: (3,) the target's centre of mass in the ``ee`` frame [m].
+        grasp_orientation: (4,) quaternion (x, y, z, w) of the principal axes in ``ee``.
+    """
+
+    mass: float
+    inertia: tuple[float, float, float]
+    grasp_offset: tuple[float, float, float]
+    grasp_orientation: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.mass) and self.mass > 0):
+            raise ValueError(f"TargetParams.mass must be finite and > 0, got {self.mass!r}")
+        inertia = np.asarray(self.inertia, dtype=float)
+        if inertia.shape != (3,) or not np.all(np.isfinite(inertia)) or np.any(inertia <= 0):
+            raise ValueError(f"TargetParams.inertia must be 3 positive moments, got {self.inertia!r}")
+        a, b, c = np.sort(inertia)
+        if a + b < c * (1 - 1e-12):
+            raise ValueError(f"TargetParams.inertia violates the triangle inequality: {self.inertia!r}")
+        offset = np.asarray(self.grasp_offset, dtype=float)
+        if offset.shape != (3,) or not np.all(np.isfinite(offset)):
+            raise ValueError(f"TargetParams.grasp_offset must be 3 finite values, got {self.grasp_offset!r}")
+        quat = np.asarray(self.grasp_orientation, dtype=float)
+        if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-9:
+            raise ValueError("TargetParams.grasp_orientation must be a quaternion (x, y, z, w), "
+                             f"got {self.grasp_orientation!r}")
+
+    def inertia_in_ee(self) -> pin.Inertia:
+        """Spatial inertia of the target in the ``ee`` frame."""
+        quat = pin.Quaternion(np.asarray(self.grasp_orientation, dtype=float))
+        quat.normalize()
+        ee_target = pin.SE3(quat.toRotationMatrix(), np.asarray(self.grasp_offset, dtype=float))
+        principal = pin.Inertia(self.mass, np.zeros(3), np.diag(np.asarray(self.inertia, dtype=float)))
+        return ee_target.act(principal)
+
+
+# --- the single boundary between our world-frame twists and Pinocchio's local ones -----
+
+def root_coordinates_transform(R_world_root: np.ndarray, nv: int) -> np.ndarray:
+    """T with ``v_pinocchio = T @ v_ours``: local free-flyer velocity from world twist.
+
+    ``v_ours`` = (root origin velocity in world, angular velocity in world, joint rates);
+    Pinocchio's free-flyer uses the same two vectors rotated into the root frame.
+    """
+    T = np.eye(nv)
+    T[:3, :3] = R_world_root.T
+    T[3:6, 3:6] = R_world_root.T
+    return T
+
+
+def root_velocity_to_pinocchio(R_world_root: np.ndarray, twist_world: np.ndarray,
+                               joint_velocities: np.ndarray) -> np.ndarray:
+    return np.concatenate([R_world_root.T @ twist_world[:3], R_world_root.T @ twist_world[3:],
+                           joint_velocities])
+
+
+def root_velocity_from_pinocchio(R_world_root: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(root twist in world, joint rates) from a Pinocchio velocity vector."""
+    return np.concatenate([R_world_root @ v[:3], R_world_root @ v[3:6]]), np.array(v[6:])
+
+
+def root_acceleration_from_pinocchio(R_world_root: np.ndarray, v: np.ndarray,
+                                     a: np.ndarray) -> np.ndarray:
+    """World-frame time derivative of the root twist from Pinocchio's (v, a).
+
+    Pinocchio's free-flyer acceleration is the derivative of the *local* velocity; the
+    origin's classical acceleration adds ``omega x v`` in the local frame.
+    """
+    linear = R_world_root @ (a[:3] + np.cross(v[3:6], v[:3]))
+    return np.concatenate([linear, R_world_root @ a[3:6]])
+
+
+def root_bias_acceleration(v: np.ndarray) -> np.ndarray:
+    """Pinocchio acceleration that corresponds to a zero world-frame twist rate.
+
+    With ``v_local = R^T v_world``, d/dt ``v_local = -omega_local x v_local`` when the
+    world-frame twist is constant (the angular part and the joints stay 0).
+    """
+    a = np.zeros_like(v)
+    a[:3] = -np.cross(v[3:6], v[:3])
+    return a
+
+
+def skew(vector: np.ndarray) -> np.ndarray:
+    return pin.skew(np.asarray(vector, dtype=float))
+
+
+def twist_transform(r_from_to: np.ndarray) -> np.ndarray:
+    """J with ``twist_to = J twist_from`` for two frames of one rigid body.
+
+    ``[[E, -r x], [0, E]]`` with ``r`` from the 'from' origin to the 'to' origin (world);
+    this is the paper's J_b of eq (8) for r = r_be.
+    """
+    J = np.eye(6)
+    J[:3, 3:] = -skew(r_from_to)
+    return J
+
+
+# --- URDF --------------------------------------------------------------------------
+
+def _revolute_axis(joint_model: pin.JointModel, name: str) -> np.ndarray:
+    if joint_model.nv != 1:
+        raise RobotModelError(f"joint '{name}' ({joint_model.shortname()}) is not revolute: "
+                              f"it has {joint_model.nv} degrees of freedom")
+    joint_data = joint_model.createData()
+    joint_model.calc(joint_data, pin.neutral(_single_joint_model(joint_model)))
+    subspace = np.asarray(joint_data.S).reshape(6)
+    if np.linalg.norm(subspace[:3]) > 1e-12 or abs(np.linalg.norm(subspace[3:]) - 1.0) > 1e-9:
+        raise RobotModelError(f"joint '{name}' ({joint_model.shortname()}) is not revolute "
+                              f"(motion subspace {subspace})")
+    return subspace[3:].copy()
+
+
+def _single_joint_model(joint_model: pin.JointModel) -> pin.Model:
+    model = pin.Model()
+    model.addJoint(0, joint_model, pin.SE3.Identity(), "j")
+    return model
+
+
+@dataclass
+class FreeFloatingRobot:
+    """A free-floating robot: a floating base and a serial arm to the end-effector frame.
+
+    Build with :meth:`from_urdf`. Holds the forward-chain model (``model``) and the
+    inverted-chain model (``inverted_model``) with their Pinocchio data.
+
+    Attributes:
+        chain: the serial chain, base to end-effector.
+        joint_names: URDF joint names in chain order.
+        position_lower, position_upper, velocity_limit, effort_limit: (n,) URDF limits.
+    """
+
+    chain: SerialChain
+    position_lower: np.ndarray
+    position_upper: np.ndarray
+    velocity_limit: np.ndarray
+    effort_limit: np.ndarray
+    model: pin.Model = field(init=False)
+    data: pin.Data = field(init=False)
+    inverted_model: pin.Model = field(init=False)
+    inverted_data: pin.Data = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.model = self.chain.build_model()
+        self.data = self.model.createData()
+        self.inverted_model = self.chain.reversed().build_model()
+        self.inverted_data = self.inverted_model.createData()
+        self.ee_frame_id = self.model.getFrameId(self.chain.tip_name)
+        self.base_frame_id = self.inverted_model.getFrameId(self.chain.root_name)
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.chain.joints)
+
+    @property
+    def joint_names(self) -> list[str]:
+        return [joint.name for joint in self.chain.joints]
+
+    @property
+    def base_link(self) -> str:
+        return self.chain.root_name
+
+    @property
+    def ee_frame(self) -> str:
+        return self.chain.tip_name
+
+    @property
+    def mass(self) -> float:
+        return float(sum(inertia.mass for inertia in self.model.inertias))
+
+    @classmethod
+    def from_urdf(cls, path: str | os.PathLike, ee_frame: str = "ee") -> "FreeFloatingRobot":
+        """Load a URDF with one floating root and a serial revolute chain to ``ee_frame``.
+
+        Links fixed to a moving body (such as a massless ``ee`` link) are merged into that
+        body, as Pinocchio does. Raises FileNotFoundError for a missing file and
+        RobotModelError for a branching chain, a missing end-effector frame, a joint that
+        is not revolute, or a body without mass.
+        """
+        path = os.fspath(path)
+        if not os.path.isfile(path):
+            raise FileNotFoundError(f"URDF not found: {path}")
+        try:
+            urdf_model = pin.buildModelFromUrdf(path, pin.JointModelFreeFlyer())
+        except (RuntimeError, ValueError) as error:
+            raise RobotModelError(f"cannot parse URDF {path}: {error}") from error
+        if not urdf_model.existFrame(ee_frame):
+            raise RobotModelError(f"URDF {path} has no frame '{ee_frame}' (ee_frame); frames: "
+                                  f"{[f.name for f in urdf_model.frames][1:]}")
+        ee = urdf_model.frames[urdf_model.getFrameId(ee_frame)]
+        n_bodies = urdf_model.njoints - 1
+        for joint_id in range(2, urdf_model.njoints):
+            if urdf_model.parents[joint_id] != joint_id - 1:
+                raise RobotModelError(
+                    f"URDF {path} is not a serial chain: joint '{urdf_model.names[joint_id]}' "
+                    f"branches from '{urdf_model.names[urdf_model.parents[joint_id]]}'")
+        if ee.parentJoint != urdf_model.njoints - 1:
+            raise RobotModelError(
+                f"frame '{ee_frame}' is on joint '{urdf_model.names[ee.parentJoint]}', not at "
+                f"the tip of the chain ('{urdf_model.names[urdf_model.njoints - 1]}')")
+        if n_bodies < 2:
+            raise RobotModelError(f"URDF {path} has no joints between the root and '{ee_frame}'")
+        for joint_id in range(1, urdf_model.njoints):
+            if not urdf_model.inertias[joint_id].mass > 0:
+                raise RobotModelError(f"body moved by '{urdf_model.names[joint_id]}' has zero mass "
+                                      f"in {path}")
+        root_name = next(f.name for f in urdf_model.frames
+                         if f.type == pin.FrameType.BODY and f.parentJoint == 1)
+        joints = []
+        for joint_id in range(2, urdf_model.njoints):
+            name = urdf_model.names[joint_id]
+            joints.append(ChainJoint(
+                name=name,
+                placement=urdf_model.jointPlacements[joint_id].copy(),
+                axis=_revolute_axis(urdf_model.joints[joint_id], name),
+                body_inertia=urdf_model.inertias[joint_id].copy(),
+            ))
+        chain = SerialChain(root_name=root_name, root_inertia=urdf_model.inertias[1].copy(),
+                            joints=tuple(joints), tip_name=ee_frame,
+                            tip_placement=ee.placement.copy())
+        idx_q = [urdf_model.joints[j].idx_q for j in range(2, urdf_model.njoints)]
+        idx_v = [urdf_model.joints[j].idx_v for j in range(2, urdf_model.njoints)]
+        continuous = [urdf_model.joints[j].nq == 2 for j in range(2, urdf_model.njoints)]
+        lower = np.where(continuous, -np.inf, urdf_model.lowerPositionLimit[idx_q])
+        upper = np.where(continuous, np.inf, urdf_model.upperPositionLimit[idx_q])
+        return cls(chain=chain, position_lower=lower, position_upper=upper,
+                   velocity_limit=np.array(urdf_model.velocityLimit[idx_v]),
+                   effort_limit=np.array(urdf_model.effortLimit[idx_v]))
+
+    # --- configuration and velocity of both models ---------------------------------
+
+    def q_forward(self, state: RobotState) -> np.ndarray:
+        return np.concatenate([state.base_position, state.base_orientation, state.joint_positions])
+
+    def v_forward(self, state: RobotState) -> np.ndarray:
+        return root_velocity_to_pinocchio(state.R_world_base, state.base_twist, state.joint_velocities)
+
+    def state_from_forward(self, q: np.ndarray, v: np.ndarray) -> RobotState:
+        R = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
+        twist, rates = root_velocity_from_pinocchio(R, v)
+        return RobotState(q[:3], q[3:7], twist, q[7:], rates)
+
+    def ee_placement(self, state: RobotState) -> pin.SE3:
+        """Pose of the end-effector frame in ``world``."""
+        pin.framesForwardKinematics(self.model, self.data, self.q_forward(state))
+        return self.data.oMf[self.ee_frame_id].copy()
+
+    def ee_twist(self, state: RobotState) -> np.ndarray:
+        """End-effector twist x_e_dot (origin velocity, angular velocity) in ``world``."""
+        pin.forwardKinematics(self.model, self.data, self.q_forward(state), self.v_forward(state))
+        pin.updateFramePlacements(self.model, self.data)
+        return pin.getFrameVelocity(self.model, self.data, self.ee_frame_id,
+                                    pin.LOCAL_WORLD_ALIGNED).vector.copy()
+
+    def inverted_configuration(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """(q, v) of the inverted-chain model: free-flyer at ``ee``, joints tip to base."""
+        oMe = self.ee_placement(state)
+        twist = self.ee_twist(state)
+        quat = pin.Quaternion(oMe.rotation).coeffs()
+        q = np.concatenate([oMe.translation, quat, state.joint_positions[::-1]])
+        v = root_velocity_to_pinocchio(oMe.rotation, twist, state.joint_velocities[::-1])
+        return q, v
