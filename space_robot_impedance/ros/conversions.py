@@ -1,0 +1,149 @@
+"""Messages <-> numpy, the one place where ROS conventions meet the core's.
+
+* ``nav_msgs/Odometry``: pose of ``child_frame_id`` in ``header.frame_id``; twist in the
+  *child* frame (REP 105), linear part = velocity of the child's origin.
+* ``geometry_msgs/WrenchStamped`` on ``/ft_sensor/wrench``: in frame ``ee``, about its origin.
+* ``std_msgs/Float64MultiArray`` on ``/effort_controller/commands``: joint torques in
+  ``/joint_states`` order (ros2_control's effort-group convention). Our controller also
+  tags each command with the stamp of the state it answers, in the label of its single
+  layout dimension (``answers_ns=<nanoseconds>``); ros2_control ignores the layout, and
+  the lock-step simulator uses the tag so that a late command never answers a later step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Pose, Twist, Wrench
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from ..model import RobotState
+
+COMMAND_TAG = "answers_ns="
+
+
+class MessageError(ValueError):
+    """A message is incomplete or inconsistent; the text names the field."""
+
+
+def stamp(ns: int) -> Time:
+    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+
+
+def nanoseconds(time: Time) -> int:
+    return int(time.sec) * 1_000_000_000 + int(time.nanosec)
+
+
+# --- commands ----------------------------------------------------------------------
+
+def command_message(tau: np.ndarray, answers_ns: int | None = None) -> Float64MultiArray:
+    msg = Float64MultiArray()
+    msg.data = [float(x) for x in tau]
+    if answers_ns is not None:
+        msg.layout.dim = [MultiArrayDimension(label=f"{COMMAND_TAG}{int(answers_ns)}",
+                                              size=len(tau), stride=len(tau))]
+    return msg
+
+
+def parse_command(msg: Float64MultiArray) -> tuple[np.ndarray, int | None]:
+    """(torques, stamp in ns of the state answered or None if untagged)."""
+    tag = None
+    for dim in msg.layout.dim:
+        if dim.label.startswith(COMMAND_TAG):
+            try:
+                tag = int(dim.label[len(COMMAND_TAG):])
+            except ValueError:
+                tag = None
+    return np.asarray(msg.data, dtype=float), tag
+
+
+# --- poses, twists, wrenches -------------------------------------------------------
+
+def pose_message(placement: pin.SE3) -> Pose:
+    pose = Pose()
+    pose.position.x, pose.position.y, pose.position.z = (float(x) for x in placement.translation)
+    x, y, z, w = pin.Quaternion(placement.rotation).coeffs()
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (
+        float(x), float(y), float(z), float(w))
+    return pose
+
+
+def pose_from_message(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """(position, quaternion x, y, z, w)."""
+    p, o = pose.position, pose.orientation
+    return np.array([p.x, p.y, p.z]), np.array([o.x, o.y, o.z, o.w])
+
+
+def twist_message(twist: np.ndarray) -> Twist:
+    msg = Twist()
+    msg.linear.x, msg.linear.y, msg.linear.z = (float(x) for x in twist[:3])
+    msg.angular.x, msg.angular.y, msg.angular.z = (float(x) for x in twist[3:])
+    return msg
+
+
+def twist_from_message(msg: Twist) -> np.ndarray:
+    return np.array([msg.linear.x, msg.linear.y, msg.linear.z,
+                     msg.angular.x, msg.angular.y, msg.angular.z])
+
+
+def wrench_message(wrench: np.ndarray) -> Wrench:
+    msg = Wrench()
+    msg.force.x, msg.force.y, msg.force.z = (float(x) for x in wrench[:3])
+    msg.torque.x, msg.torque.y, msg.torque.z = (float(x) for x in wrench[3:])
+    return msg
+
+
+def wrench_from_message(msg: Wrench) -> np.ndarray:
+    return np.array([msg.force.x, msg.force.y, msg.force.z,
+                     msg.torque.x, msg.torque.y, msg.torque.z])
+
+
+def odometry_message(ns: int, frame: str, child: str, placement: pin.SE3,
+                     twist_world: np.ndarray) -> Odometry:
+    """Odometry of ``child`` with its world twist rotated into the child frame (REP 105)."""
+    msg = Odometry()
+    msg.header.stamp = stamp(ns)
+    msg.header.frame_id, msg.child_frame_id = frame, child
+    msg.pose.pose = pose_message(placement)
+    R = placement.rotation
+    msg.twist.twist = twist_message(np.concatenate([R.T @ twist_world[:3], R.T @ twist_world[3:]]))
+    return msg
+
+
+# --- the robot state ---------------------------------------------------------------
+
+def joint_state_message(ns: int, names: list[str], positions: np.ndarray,
+                        velocities: np.ndarray, efforts: np.ndarray) -> JointState:
+    msg = JointState()
+    msg.header.stamp = stamp(ns)
+    msg.name = list(names)
+    msg.position = [float(x) for x in positions]
+    msg.velocity = [float(x) for x in velocities]
+    msg.effort = [float(x) for x in efforts]
+    return msg
+
+
+def joints_from_message(msg: JointState, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    """(positions, velocities) in the order of ``names``; MessageError if a field is missing."""
+    if sorted(msg.name) != sorted(names):
+        raise MessageError(f"JointState.name is {list(msg.name)}, expected the joints {names}")
+    for field in ("position", "velocity"):
+        if len(getattr(msg, field)) != len(msg.name):
+            raise MessageError(f"JointState.{field} has {len(getattr(msg, field))} values for "
+                               f"{len(msg.name)} joints")
+    order = [list(msg.name).index(name) for name in names]
+    return np.asarray(msg.position, dtype=float)[order], np.asarray(msg.velocity, dtype=float)[order]
+
+
+def robot_state_from_messages(joints: JointState, base: Odometry, names: list[str]) -> RobotState:
+    positions, velocities = joints_from_message(joints, names)
+    base_position, base_orientation = pose_from_message(base.pose.pose)
+    if not np.linalg.norm(base_orientation) > 0:
+        raise MessageError("Odometry.pose.pose.orientation is not a quaternion (all zeros)")
+    R = pin.Quaternion(base_orientation / np.linalg.norm(base_orientation)).toRotationMatrix()
+    local = twist_from_message(base.twist.twist)
+    return RobotState(base_position, base_orientation,
+                      np.concatenate([R @ local[:3], R @ local[3:]]), positions, velocities)
