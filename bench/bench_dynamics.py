@@ -64,8 +64,8 @@ def main() -> None:
     p90 = {name: 1e6 * float(np.percentile(values, 90)) for name, values in samples.items()}
     print(f"operational-space dynamics of the {robot.n_joints}-joint chaser, "
           f"{args.repeats} random states, interleaved")
-    print(f"| route | median µs/call | p90 µs/call |")
-    print(f"|---|---:|---:|")
+    print("| route | median µs/call | p90 µs/call |")
+    print("|---|---:|---:|")
     for name in routes:
         print(f"| {name} | {medians[name]:.1f} | {p90[name]:.1f} |")
     inverted, forward = list(medians.values())[:2]

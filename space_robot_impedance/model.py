@@ -431,3 +431,61 @@ class FreeFloatingRobot:
         q = np.concatenate([oMe.translation, quat, state.joint_positions[::-1]])
         v = root_velocity_to_pinocchio(oMe.rotation, twist, state.joint_velocities[::-1])
         return q, v
+
+
+class Compound:
+    """The robot's forward-chain model with a rigid ``target`` welded to the end-effector.
+
+    Used by the plant (true target) and by the planner (estimated target). Attributes:
+    ``model``/``data`` (Pinocchio), ``ee_joint`` (joint carrying the end-effector),
+    ``joint_ee`` (pose of ``ee`` in that joint's frame), ``target_inertia`` (in that joint's
+    frame), ``ee_frame_id``, ``target_frame_id`` (the target's principal frame).
+    """
+
+    def __init__(self, robot: FreeFloatingRobot, target: TargetParams) -> None:
+        self.robot, self.target = robot, target
+        self.model = robot.chain.build_model()
+        ee = self.model.frames[self.model.getFrameId(robot.ee_frame)]
+        self.ee_joint, self.joint_ee = ee.parentJoint, ee.placement.copy()
+        self.target_inertia = self.joint_ee.act(target.inertia_in_ee())
+        self.model.appendBodyToJoint(self.ee_joint, self.target_inertia, pin.SE3.Identity())
+        quat = pin.Quaternion(np.asarray(target.grasp_orientation, dtype=float)).normalized()
+        self.target_frame_id = self.model.addFrame(pin.Frame(
+            "target", self.ee_joint,
+            self.joint_ee * pin.SE3(quat.toRotationMatrix(), np.asarray(target.grasp_offset, float)),
+            pin.FrameType.OP_FRAME))
+        self.ee_frame_id = self.model.getFrameId(robot.ee_frame)
+        self.data = self.model.createData()
+
+    def target_wrench_on_ee(self, q: np.ndarray, v: np.ndarray, a: np.ndarray,
+                            frame: str = "world") -> np.ndarray:
+        """Wrench the target exerts on the end-effector at (q, v, a) (Pinocchio coordinates):
+        (force, torque about the ``ee`` origin) in ``world`` axes, or ``ee`` axes.
+
+        It is minus the target's Newton–Euler wrench ``Y a + v x* (Y v)``, i.e. minus the
+        rate of the target's momentum.
+        """
+        pin.forwardKinematics(self.model, self.data, q, v, a)
+        v_joint, a_joint = self.data.v[self.ee_joint], self.data.a[self.ee_joint]
+        on_target = self.target_inertia * a_joint + v_joint.cross(self.target_inertia * v_joint)
+        on_ee = self.joint_ee.actInv(-on_target)  # ee axes, about the ee origin
+        if frame == "ee":
+            return on_ee.vector.copy()
+        if frame != "world":
+            raise ValueError(f"frame must be 'world' or 'ee', got {frame!r}")
+        R = (self.data.oMi[self.ee_joint] * self.joint_ee).rotation
+        return np.concatenate([R @ on_ee.linear, R @ on_ee.angular])
+
+    def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Total (linear momentum, angular momentum about the ``world`` origin) in ``world``."""
+        h_com = pin.computeCentroidalMomentum(self.model, self.data, q, v)
+        com = self.data.com[0]
+        return np.concatenate([h_com.linear, h_com.angular + np.cross(com, h_com.linear)])
+
+    def target_pose_twist(self, q: np.ndarray, v: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
+        """Pose of the target's principal frame in ``world`` and its twist (centre-of-mass
+        velocity, angular velocity) in ``world``."""
+        pin.forwardKinematics(self.model, self.data, q, v)
+        pin.updateFramePlacement(self.model, self.data, self.target_frame_id)
+        twist = pin.getFrameVelocity(self.model, self.data, self.target_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        return self.data.oMf[self.target_frame_id].copy(), twist.vector.copy()
