@@ -115,6 +115,13 @@ class FreeFloatingPlant:
         R = pin.Quaternion(self.q[3:7]).normalized().toRotationMatrix()
         return root_acceleration_from_pinocchio(R, self.v, a), a[6:].copy()
 
+    def ee_acceleration(self, tau: np.ndarray) -> np.ndarray:
+        """Rate of the end-effector twist (origin acceleration, angular acceleration) in
+        ``world`` under ``tau``."""
+        pin.forwardKinematics(self.model, self.data, self.q, self.v, self._aba(tau))
+        return pin.getFrameClassicalAcceleration(self.model, self.data, self.compound.ee_frame_id,
+                                                 pin.LOCAL_WORLD_ALIGNED).vector.copy()
+
     def internal_wrench(self, tau: np.ndarray, frame: str = "world") -> np.ndarray:
         """Wrench the target exerts on the end-effector under ``tau``: (force, torque about
         the ``ee`` origin), in ``world`` axes, or in ``ee`` axes with ``frame="ee"``
@@ -141,5 +148,5 @@ class FreeFloatingPlant:
         tau_full = np.concatenate([np.zeros(6), np.asarray(tau, dtype=float)])
         self.q, self.v = rkmk4_step(
             self.model, self.q, self.v,
-            lambda q, v: pin.aba(self.model, self.data, q, v, tau_full), self.dt)
+            lambda q, v, _: pin.aba(self.model, self.data, q, v, tau_full), self.dt)
         self.time += self.dt

@@ -49,56 +49,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from space_robot_impedance.resources import config_path, default_urdf
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.node_main import run_node
-from space_robot_impedance.ros.params import (Counter, ParameterError, ParamSpec, declare_and_read,
-                                              each, finite, length, non_negative, nonzero_vector,
-                                              one_of, positive)
+from space_robot_impedance.ros.params import declare_and_read
 
-from .plant import (FreeFloatingPlant, FreeFloatingRobot, GraspConditions, SensorModel,
-                    TargetParams, contact_state)
+from .config import SIM_PARAMETERS, SimConfig
 
 STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-
-PARAMETERS = (
-    ParamSpec("urdf_path", "", "URDF of the chaser; '' = the package's config/chaser.urdf; "
-              "a relative name is looked up in the package's config/"),
-    ParamSpec("ee_frame", "ee", "end-effector frame of the URDF (the wrist sensor frame)"),
-    ParamSpec("world_frame", "world", "inertial frame id of the odometry"),
-    ParamSpec("mode", "lockstep", "'lockstep' (wait for each command) or 'free_running' "
-              "(real-time pace, zero-order hold)", (one_of("lockstep", "free_running"),)),
-    ParamSpec("physics_dt", 0.001, "RK4 integration step [s]", (finite, positive)),
-    ParamSpec("control_period", 0.001, "period of published states and commands [s]; a "
-              "multiple of physics_dt", (finite, positive)),
-    ParamSpec("command_timeout", 0.5, "lock-step: wall-clock wait for a command before a "
-              "zero-torque period [s]", (finite, positive)),
-    ParamSpec("max_sim_time", 0.0, "stop stepping at this simulation time [s]; 0 = never",
-              (finite, non_negative)),
-    ParamSpec("target.mass", 140.0, "true mass of the grasped target [kg] (Table I)", (finite, positive)),
-    ParamSpec("target.inertia", [18.0, 20.0, 22.0], "true principal inertia [kg m^2] (Table I)",
-              (length(3), finite, each(lambda x: x > 0, "must be > 0"))),
-    ParamSpec("target.grasp_offset", [0.0, 0.0, 0.5], "target centre of mass in the ee frame [m]",
-              (length(3), finite)),
-    ParamSpec("target.grasp_orientation", [0.0, 0.0, 0.0, 1.0], "principal axes in the ee "
-              "frame, quaternion (x, y, z, w)", (length(4), finite, nonzero_vector)),
-    ParamSpec("initial.base_position", [0.0, 0.0, 0.0], "base origin at contact [m]", (length(3), finite)),
-    ParamSpec("initial.base_orientation", [0.0, 0.0, 0.0, 1.0], "base quaternion (x, y, z, w) at contact",
-              (length(4), finite, nonzero_vector)),
-    ParamSpec("initial.joint_positions", [0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 0.1],
-              "joint angles at contact [rad]", (finite,)),
-    ParamSpec("initial.tumble_rate", 0.05, "target angular speed the planner expects [rad/s]", (finite,)),
-    ParamSpec("initial.tumble_axis", [0.0, 0.0, 1.0], "tumble axis in world",
-              (length(3), finite, nonzero_vector)),
-    ParamSpec("initial.tumble_rate_error", 0.0, "actual minus expected tumble rate [rad/s] "
-              "(0.05 for the impact case, Fig. 7)", (finite,)),
-    ParamSpec("sensor.force_noise_std", 0.0, "wrist force noise [N]", (finite, non_negative)),
-    ParamSpec("sensor.torque_noise_std", 0.0, "wrist torque noise [N m]", (finite, non_negative)),
-    ParamSpec("sensor.wrench_bias", [0.0] * 6, "wrist wrench bias, ee frame [N, N m]", (length(6), finite)),
-    ParamSpec("sensor.joint_position_noise_std", 0.0, "joint angle noise [rad]", (finite, non_negative)),
-    ParamSpec("sensor.joint_velocity_noise_std", 0.0, "joint rate noise [rad/s]", (finite, non_negative)),
-    ParamSpec("sensor.seed", 0, "seed of the sensor noise", (non_negative,)),
-)
+COUNTERS = ("timeouts", "rejected_commands", "saturated_commands", "stale_commands")
 
 
 class FreeFloatingSimNode(Node):
@@ -106,9 +64,9 @@ class FreeFloatingSimNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("free_floating_sim", **kwargs)
-        p = declare_and_read(self, PARAMETERS)
-        self._configure(p)
-        self.counters = Counter()
+        self.config = SimConfig.from_params(declare_and_read(self, SIM_PARAMETERS))
+        self._configure(self.config)
+        self.counters = dict.fromkeys(COUNTERS, 0)
         self._state_pub = self.create_publisher(JointState, "/joint_states", STATE_QOS)
         self._wrench_pub = self.create_publisher(WrenchStamped, "/ft_sensor/wrench", STATE_QOS)
         self._base_pub = self.create_publisher(Odometry, "/base/odom", STATE_QOS)
@@ -134,35 +92,16 @@ class FreeFloatingSimNode(Node):
 
     # --- configuration ------------------------------------------------------------
 
-    def _configure(self, p: dict) -> None:
-        self.urdf = config_path(p["urdf_path"]) if p["urdf_path"] else default_urdf()
-        try:
-            self.robot = FreeFloatingRobot.from_urdf(self.urdf, ee_frame=p["ee_frame"])
-        except (FileNotFoundError, ValueError) as error:
-            raise ParameterError(f"parameter 'urdf_path' = {p['urdf_path']!r}: {error}") from None
-        n = self.robot.n_joints
-        if len(p["initial.joint_positions"]) != n:
-            raise ParameterError(f"parameter 'initial.joint_positions' = {p['initial.joint_positions']!r}: "
-                                 f"must have {n} elements (the URDF's joints)")
-        substeps = p["control_period"] / p["physics_dt"]
-        if abs(substeps - round(substeps)) > 1e-9 * substeps or round(substeps) < 1:
-            raise ParameterError(f"parameter 'control_period' = {p['control_period']!r}: must be a "
-                                 f"whole multiple of physics_dt = {p['physics_dt']!r}")
-        self.substeps = int(round(substeps))
-        self.control_period_ns = int(round(p["control_period"] * 1e9))
+    def _configure(self, config: SimConfig) -> None:
+        p = config.values
+        self.robot, self.target, self.sensor = config.robot, config.target, config.sensor
+        self.substeps, self.control_period_ns = config.substeps, config.control_period_ns
         self.mode, self.command_timeout = p["mode"], p["command_timeout"]
         self.max_sim_ns = int(round(p["max_sim_time"] * 1e9))
         self.world_frame, self.ee_frame = p["world_frame"], p["ee_frame"]
-        self.target = TargetParams(p["target.mass"], tuple(p["target.inertia"]),
-                                   tuple(p["target.grasp_offset"]), tuple(p["target.grasp_orientation"]))
-        self.grasp = GraspConditions(tuple(p["initial.base_position"]), tuple(p["initial.base_orientation"]),
-                                     tuple(p["initial.joint_positions"]), p["initial.tumble_rate"],
-                                     tuple(p["initial.tumble_axis"]), p["initial.tumble_rate_error"])
-        self.sensor = SensorModel(p["sensor.force_noise_std"], p["sensor.torque_noise_std"],
-                                  tuple(p["sensor.wrench_bias"]), p["sensor.joint_position_noise_std"],
-                                  p["sensor.joint_velocity_noise_std"], p["sensor.seed"])
-        self.plant = FreeFloatingPlant(self.robot, self.target, dt=p["physics_dt"])
-        self.initial_state = contact_state(self.robot, self.target, self.grasp)
+        self.urdf = p["urdf_path"] or "config/chaser.urdf"
+        self.plant = config.make_plant()
+        self.initial_state = config.initial_state()
 
     # --- stepping -----------------------------------------------------------------
 
@@ -203,18 +142,22 @@ class FreeFloatingSimNode(Node):
             self.get_logger().info(f"reached max_sim_time at step {self.step_index}")
             self._publish_status()
 
+    def _count(self, name: str) -> int:
+        self.counters[name] += 1
+        return self.counters[name]
+
     def _validated(self, tau: np.ndarray) -> np.ndarray:
         """The torque to apply for a received command (DESIGN §7)."""
         n = self.robot.n_joints
         if tau.shape != (n,) or not np.all(np.isfinite(tau)):
-            count = self.counters.add("rejected_commands")
+            count = self._count("rejected_commands")
             why = f"{tau.size} values for {n} joints" if tau.shape != (n,) else "NaN or inf"
             self.get_logger().warning(f"command rejected ({why}; {count} so far): holding the last "
                                       "valid torque", throttle_duration_sec=1.0)
             return self.latest_tau
         limit = self.robot.effort_limit
         if np.any(np.abs(tau) > limit):
-            count = self.counters.add("saturated_commands")
+            count = self._count("saturated_commands")
             self.get_logger().warning(f"command beyond the URDF effort limits saturated ({count} so far)",
                                       throttle_duration_sec=1.0)
             tau = np.clip(tau, -limit, limit)
@@ -224,7 +167,7 @@ class FreeFloatingSimNode(Node):
     def _on_command(self, msg: Float64MultiArray) -> None:
         tau, answers_ns = conv.parse_command(msg)
         if answers_ns is not None and answers_ns != self.sim_ns:
-            self.counters.add("stale_commands")
+            self._count("stale_commands")
             return
         tau = self._validated(tau)
         self.first_command_seen = True
@@ -239,7 +182,7 @@ class FreeFloatingSimNode(Node):
             self._publish_state()  # a controller may join late: offer state 0 again
             self._deadline = time.monotonic() + self.command_timeout
             return
-        count = self.counters.add("timeouts")
+        count = self._count("timeouts")
         self.get_logger().warning(f"no command for t = {self.sim_ns * 1e-9:.3f} s within "
                                   f"{self.command_timeout:g} s ({count} so far): zero torque",
                                   throttle_duration_sec=1.0)
@@ -275,9 +218,7 @@ class FreeFloatingSimNode(Node):
     def status(self) -> dict:
         return {"step": self.step_index, "sim_time": self.sim_ns * 1e-9, "mode": self.mode,
                 "paused": self.paused, "diverged": self.diverged, "finished": self.finished,
-                "waiting_for_first_command": not self.first_command_seen,
-                **{name: self.counters.counts.get(name, 0) for name in
-                   ("timeouts", "rejected_commands", "saturated_commands", "stale_commands")}}
+                "waiting_for_first_command": not self.first_command_seen, **self.counters}
 
     def _publish_status(self) -> None:
         self._status_pub.publish(String(data=json.dumps(self.status())))

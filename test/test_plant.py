@@ -65,7 +65,7 @@ def test_torque_free_symmetric_body_follows_eulers_closed_form():
     v = np.r_[v_com, w0]
     h, steps = 1e-3, 10_000
     for _ in range(steps):
-        q, v = rkmk4_step(model, q, v, lambda q, v: pin.aba(model, data, q, v, np.zeros(6)), h)
+        q, v = rkmk4_step(model, q, v, lambda q, v, _: pin.aba(model, data, q, v, np.zeros(6)), h)
     t = h * steps
     lam = (I3 - I) / I * w0[2]
     c, s = np.cos(lam * t), np.sin(lam * t)
@@ -84,7 +84,7 @@ def test_torque_free_asymmetric_body_conserves_energy_and_momentum():
     q, v = pin.neutral(model), np.r_[0.0, 0.0, 0.0, 0.1, 1.5, 0.05]  # near the unstable axis
     energy0, L0 = 0.5 * v[3:] @ (inertia * v[3:]), inertia * v[3:]
     for _ in range(20_000):
-        q, v = rkmk4_step(model, q, v, lambda q, v: pin.aba(model, data, q, v, np.zeros(6)), 1e-3)
+        q, v = rkmk4_step(model, q, v, lambda q, v, _: pin.aba(model, data, q, v, np.zeros(6)), 1e-3)
     R = pin.Quaternion(q[3:7]).toRotationMatrix()
     assert abs(0.5 * v[3:] @ (inertia * v[3:]) - energy0) <= 1e-9 * energy0
     assert_rel_close(R @ (inertia * v[3:]), L0, 1e-9, "world angular momentum")

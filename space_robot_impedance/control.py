@@ -1,0 +1,322 @@
+"""Operational-space impedance control of the free-floating robot (the paper's §V).
+
+Without force measurement, eqs (16)–(18):
+    F_i = -H_em phi_ddot = H_e y + c_e                                  (16)
+    y   = x_d_ddot - Lambda_d^-1 (D_d x_tilde_dot + K_d x_tilde)        (17)
+    tau = -Hm_hat H_em^+ F_i + cm_hat                                   (18)
+With force measurement, eqs (21)–(23):
+    F_i = H_e y + c_e - F_e                                             (21)
+    y   as (17) (the paper's (22) prints x_e_dot for x_tilde_dot)       (22)
+    tau = -Hm_hat H_em^+ F_i + cm_hat + H_em^T H_e^-1 F_e               (23)
+
+Both are affine in the wrench the law uses, ``tau = tau0 + B F_used`` (F_used = 0 without
+force feedback); :func:`impedance_law` returns tau0 and B, so that the causal-sensor remedy
+and the ideal sensor can solve for a wrench that depends on tau.
+
+Task frames (DESIGN §4):
+
+* ``inertial``: x_e is the end-effector pose in ``world``, the paper literally.
+* ``base``: x_e is the end-effector pose relative to the base, in base axes. The same
+  impedance gives a desired relative acceleration y; the arm Jacobian turns it into joint
+  accelerations, ``phi_ddot = J^+ (y - J_dot phi_dot)``, and the reduced dynamics (2) into
+  torques, ``tau = Hm_hat phi_ddot + cm_hat + H_em^T H_e^-1 F_used`` as in (18)/(23).
+
+Errors: x_tilde = (p - p_d, log3(R R_d^T)) (world-frame rotation vector of the orientation
+error, axes of the task frame), x_tilde_dot = twist - twist_d, x_tilde_ddot = twist rate -
+desired twist rate.
+
+Exact closed loop (what (19)–(20) should read for a torque-level law): with the plant's
+true wrench F_e, the impedance residual is
+
+    Lambda_d x_tilde_ddot + D_d x_tilde_dot + K_d x_tilde = Lambda_d G (F_e - F_used)
+
+with ``G = H_e^-1 (I + H_em Hm_hat^-1 H_em^T H_e^-1)`` (= Lambda^-1 + Lambda_b^-1, the
+coefficient of F_e in (4)) in the inertial frame, and ``G = J Hm_hat^-1 Jm_star^T`` in the
+base frame. The printed (19) keeps only H_e^-1; (20) prints Lambda_b for Lambda_d.
+Null-space joint damping ``-k (I - A^+ A) phi_dot`` (A = H_em or J) leaves it unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from .dynamics import InvertedChain, inverted_chain
+from .estimation import GraspedInertiaEstimator
+from .kinematics import relative_kinematics
+from .model import FreeFloatingRobot, RobotState
+
+TASK_FRAMES = ("inertial", "base")
+
+
+def _six_vector(name: str, values) -> np.ndarray:
+    try:
+        array = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} = {values!r}: must be 6 numbers") from None
+    if array.shape != (6,):
+        raise ValueError(f"{name} = {values!r}: must have 6 elements (x, y, z, roll, pitch, yaw)")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} = {values!r}: must be finite")
+    return array
+
+
+@dataclass(frozen=True)
+class ImpedanceGains:
+    """Diagonal desired inertia, damping and stiffness (x, y, z, roll, pitch, yaw).
+
+    Units: Lambda_d [kg, kg m^2], D_d [N s/m, N m s/rad], K_d [N/m, N m/rad]. Only the
+    ratios Lambda_d^-1 D_d and Lambda_d^-1 K_d shape the motion (17); Lambda_d itself
+    scales the response to the uncancelled wrench (20).
+    """
+
+    Lambda_d: np.ndarray
+    D_d: np.ndarray
+    K_d: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("Lambda_d", "D_d", "K_d"):
+            object.__setattr__(self, name, _six_vector(name, getattr(self, name)))
+        if np.any(self.Lambda_d <= 0):
+            raise ValueError(f"Lambda_d = {self.Lambda_d.tolist()}: must be > 0")
+        if np.any(self.K_d <= 0):
+            raise ValueError(f"K_d = {self.K_d.tolist()}: must be > 0")
+        if np.any(self.D_d < 0):
+            raise ValueError(f"D_d = {self.D_d.tolist()}: must be >= 0")
+
+    def impedance_residual(self, e: np.ndarray, e_dot: np.ndarray, e_ddot: np.ndarray) -> np.ndarray:
+        return self.Lambda_d * e_ddot + self.D_d * e_dot + self.K_d * e
+
+
+@dataclass(frozen=True)
+class TaskReference:
+    """Desired pose, twist and twist rate of the end-effector in the task frame."""
+
+    pose: pin.SE3
+    twist: np.ndarray
+    acceleration: np.ndarray
+
+
+def pose_error(pose: pin.SE3, desired: pin.SE3) -> np.ndarray:
+    """x_tilde = (p - p_d, log3(R R_d^T))."""
+    return np.concatenate([pose.translation - desired.translation,
+                           pin.log3(pose.rotation @ desired.rotation.T)])
+
+
+def damped_pinv(A: np.ndarray, threshold: float) -> tuple[np.ndarray, bool]:
+    """Pseudo-inverse of a wide matrix, damped near singularities.
+
+    Exact (Moore–Penrose) while sigma_min >= threshold * sigma_max; below, damped least
+    squares ``A^T (A A^T + lambda^2 I)^-1`` with ``lambda^2 = (threshold sigma_max)^2 -
+    sigma_min^2``, continuous at the switch. Returns (pseudo-inverse, damped?).
+    """
+    U, sigma, Vt = np.linalg.svd(A, full_matrices=False)
+    floor = threshold * sigma[0]
+    if sigma[-1] >= floor:
+        return (Vt.T / sigma) @ U.T, False
+    damping = floor ** 2 - sigma[-1] ** 2
+    return (Vt.T * (sigma / (sigma ** 2 + damping))) @ U.T, True
+
+
+@dataclass(frozen=True)
+class ImpedanceLaw:
+    """One evaluation of the law: ``tau = tau0 + B F_used``.
+
+    Attributes:
+        tau0: (n,) torque with no wrench used ((18), or its base-frame version).
+        B: (n, 6) d tau / d F_used ((23) minus (18)).
+        G: (6, 6) task acceleration per uncancelled wrench (exact closed loop).
+        pose, twist: actual end-effector pose and twist in the task frame.
+        x_tilde, x_tilde_dot: task errors; y: commanded task acceleration (17).
+        damped: a pseudo-inverse was damped (near a singularity).
+        inverted: the inverted-chain dynamics at this state.
+    """
+
+    tau0: np.ndarray
+    B: np.ndarray
+    G: np.ndarray
+    pose: pin.SE3
+    twist: np.ndarray
+    x_tilde: np.ndarray
+    x_tilde_dot: np.ndarray
+    y: np.ndarray
+    damped: bool
+    inverted: InvertedChain
+
+
+def impedance_law(robot: FreeFloatingRobot, state: RobotState, reference: TaskReference,
+                  gains: ImpedanceGains, task_frame: str = "base", nullspace_damping: float = 0.0,
+                  singularity_threshold: float = 1e-3) -> ImpedanceLaw:
+    """Eqs (16)–(18) and (21)–(23) at ``state`` in affine form (see the module docstring)."""
+    if task_frame not in TASK_FRAMES:
+        raise ValueError(f"task_frame = {task_frame!r}: must be one of {list(TASK_FRAMES)}")
+    inv = inverted_chain(robot, state)
+    He_inv_Hem_T = np.linalg.solve(inv.H_e, inv.H_em).T  # H_em^T H_e^-1 (H_e symmetric)
+    n = robot.n_joints
+    if task_frame == "inertial":
+        pose, twist = robot.ee_placement(state), inv.x_e_dot
+        A, drift = inv.H_em, None
+    else:
+        kin = relative_kinematics(robot, state.joint_positions, state.joint_velocities)
+        pose, twist = kin.pose, kin.twist
+        A, drift = kin.J, kin.drift
+    x_tilde = pose_error(pose, reference.pose)
+    x_tilde_dot = twist - reference.twist
+    y = reference.acceleration - (gains.D_d * x_tilde_dot + gains.K_d * x_tilde) / gains.Lambda_d
+    A_pinv, damped = damped_pinv(A, singularity_threshold)
+    nullspace = -nullspace_damping * (np.eye(n) - A_pinv @ A) @ state.joint_velocities
+    if task_frame == "inertial":
+        F_i0 = inv.H_e @ y + inv.c_e                     # (16); (21) subtracts F_used
+        phi_ddot0 = -A_pinv @ F_i0 + nullspace
+        B = inv.Hm_hat @ A_pinv + He_inv_Hem_T           # (23) - (18)
+        G = inv.G
+    else:
+        phi_ddot0 = A_pinv @ (y - drift) + nullspace
+        B = He_inv_Hem_T
+        G = A @ np.linalg.solve(inv.Hm_hat, inv.generalized_jacobian.T)
+    tau0 = inv.Hm_hat @ phi_ddot0 + inv.cm_hat           # (18)
+    return ImpedanceLaw(tau0=tau0, B=B, G=G, pose=pose, twist=twist, x_tilde=x_tilde,
+                        x_tilde_dot=x_tilde_dot, y=y, damped=damped, inverted=inv)
+
+
+@dataclass(frozen=True)
+class ControllerSettings:
+    """What the controller does; validated on construction.
+
+    Attributes:
+        gains: the impedance (Tables III/IV).
+        force_feedback: False = (16)–(18), True = (21)–(23).
+        task_frame: 'inertial' (the paper) or 'base'.
+        nullspace_damping: k [1/s] of the joint self-motion damping; 0 = the paper.
+        wrench_prediction: remedy for the causal sensor (force feedback only): the wrench
+            the sensor will read under the new torque is predicted from the one it read
+            under the previous torque, with the grasped body's inertia estimated online
+            (``F_used = F_meas + W_hat (tau - tau_prev)``, solved with tau). False = the
+            paper's law fed with the sensor reading as it is.
+        force_feedback_gain: beta in (0, 1] scaling the used wrench; 1 = the paper.
+        singularity_threshold: sigma_min / sigma_max below which pseudo-inverses are damped.
+    """
+
+    gains: ImpedanceGains
+    force_feedback: bool = False
+    task_frame: str = "base"
+    nullspace_damping: float = 0.0
+    wrench_prediction: bool = False
+    force_feedback_gain: float = 1.0
+    singularity_threshold: float = 1e-3
+
+    def __post_init__(self) -> None:
+        if self.task_frame not in TASK_FRAMES:
+            raise ValueError(f"task_frame = {self.task_frame!r}: must be one of {list(TASK_FRAMES)}")
+        if not (np.isfinite(self.nullspace_damping) and self.nullspace_damping >= 0):
+            raise ValueError(f"nullspace_damping = {self.nullspace_damping!r}: must be finite and >= 0")
+        if not (np.isfinite(self.force_feedback_gain) and 0 < self.force_feedback_gain <= 1):
+            raise ValueError(f"force_feedback_gain = {self.force_feedback_gain!r}: must be in (0, 1]")
+        if not (np.isfinite(self.singularity_threshold) and 0 <= self.singularity_threshold < 1):
+            raise ValueError(f"singularity_threshold = {self.singularity_threshold!r}: must be in [0, 1)")
+
+
+@dataclass
+class ControlStep:
+    """The output of one controller step, with what a figure or a check needs."""
+
+    tau: np.ndarray
+    F_used: np.ndarray
+    law: ImpedanceLaw
+    saturated: bool
+
+
+@dataclass
+class ImpedanceController:
+    """The impedance controller with its state (previous torque, inertia estimate).
+
+    Args:
+        robot: the chaser model (the control model: no target inside).
+        settings: see :class:`ControllerSettings`.
+        estimator: online estimate of the grasped body, used by ``wrench_prediction``.
+    """
+
+    robot: FreeFloatingRobot
+    settings: ControllerSettings
+    estimator: GraspedInertiaEstimator | None = None
+    saturation_count: int = field(default=0, init=False)
+    adapt: bool = field(default=True, init=False)  # False freezes the estimate (linearization)
+
+    def __post_init__(self) -> None:
+        if self.settings.wrench_prediction and self.estimator is None:
+            raise ValueError("wrench_prediction needs an estimator (GraspedInertiaEstimator)")
+
+    def reset(self) -> None:
+        self.saturation_count = 0
+        if self.estimator is not None:
+            self.estimator.reset()
+
+    def law(self, state: RobotState, reference: TaskReference) -> ImpedanceLaw:
+        s = self.settings
+        return impedance_law(self.robot, state, reference, s.gains, s.task_frame,
+                             s.nullspace_damping, s.singularity_threshold)
+
+    def predicted_wrench_jacobian(self, law: ImpedanceLaw, R_world_ee: np.ndarray) -> np.ndarray:
+        """W_hat = dF_e/dtau at this state for the estimated grasped body.
+
+        With F_e = -(M x_e_ddot + b) and (4), x_e_ddot = A tau + G F_e + d, A = Jm_star
+        Hm_hat^-1: W = -(I + M G)^-1 M A.
+        """
+        inv = law.inverted
+        M = self.estimator.spatial_inertia_world(R_world_ee)
+        A = inv.generalized_jacobian @ np.linalg.inv(inv.Hm_hat)
+        return -np.linalg.solve(np.eye(6) + M @ inv.G, M @ A)
+
+    def solve_with_wrench_model(self, law: ImpedanceLaw, F_at_zero: np.ndarray,
+                                W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(tau, F_used) when the used wrench is affine in the torque, F = F_at_zero + W tau:
+        tau = tau0 + beta B F(tau), solved exactly."""
+        beta_B = self.settings.force_feedback_gain * law.B
+        tau = np.linalg.solve(np.eye(self.robot.n_joints) - beta_B @ W, law.tau0 + beta_B @ F_at_zero)
+        return tau, self.settings.force_feedback_gain * (F_at_zero + W @ tau)
+
+    def step(self, state: RobotState, reference: TaskReference,
+             wrench_measured: np.ndarray | None = None,
+             tau_measured_under: np.ndarray | None = None,
+             wrench_model: tuple[np.ndarray, np.ndarray] | None = None) -> ControlStep:
+        """One control period.
+
+        Args:
+            state: the robot state at t_k.
+            reference: desired task pose/twist/acceleration at t_k.
+            wrench_measured: wrench on the end-effector read at t_k (world axes, about the ee
+                origin); needed with force feedback.
+            tau_measured_under: the torque held when the wrench was read (the previous
+                command); used by the wrench prediction.
+            wrench_model: (F_at_zero, W) with the true wrench F = F_at_zero + W tau: the
+                paper's ideal measurement, for analysis; replaces the two above.
+        """
+        s = self.settings
+        law = self.law(state, reference)
+        if not s.force_feedback:
+            tau, F_used = law.tau0, np.zeros(6)
+        elif wrench_model is not None:
+            tau, F_used = self.solve_with_wrench_model(law, *wrench_model)
+        elif wrench_measured is None:
+            raise ValueError("force_feedback needs wrench_measured")
+        elif s.wrench_prediction:
+            F_meas = np.asarray(wrench_measured, dtype=float)
+            tau_prev = (np.zeros(self.robot.n_joints) if tau_measured_under is None
+                        else np.asarray(tau_measured_under, dtype=float))
+            R = self.robot.ee_placement(state).rotation
+            inv = law.inverted
+            if self.adapt:
+                self.estimator.update(R, inv.x_e_dot, inv.ee_acceleration(tau_prev, F_meas), F_meas)
+            W = self.predicted_wrench_jacobian(law, R)
+            tau, F_used = self.solve_with_wrench_model(law, F_meas - W @ tau_prev, W)
+        else:
+            F_used = s.force_feedback_gain * np.asarray(wrench_measured, dtype=float)
+            tau = law.tau0 + law.B @ F_used
+        limit = self.robot.effort_limit
+        saturated = bool(np.any(np.abs(tau) > limit))
+        if saturated:
+            self.saturation_count += 1
+            tau = np.clip(tau, -limit, limit)
+        return ControlStep(tau=tau, F_used=F_used, law=law, saturated=saturated)

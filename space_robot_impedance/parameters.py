@@ -1,0 +1,156 @@
+"""One table of parameters per node, without ROS: specs, rules, parameter files.
+
+Each node lists :class:`ParamSpec` rows. The same rows give the ROS
+``ParameterDescriptor`` (:mod:`space_robot_impedance.ros.params`), the start-up
+validation (an error that names the parameter and its value), the check of a live
+``set``, and the reading of the same YAML parameter files without ROS
+(:func:`load_parameter_files`), which the in-process runner and the tests use.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Iterable, Sequence
+
+import yaml
+
+Rule = Callable[[Any], "str | None"]
+
+
+class ParameterError(ValueError):
+    """A parameter has a wrong name, type or value; the message names it and the value."""
+
+
+@dataclass(frozen=True)
+class ParamSpec:
+    """One parameter.
+
+    Attributes:
+        name: ROS name; dots nest it in the YAML file (``target.mass``).
+        default: the default, which also fixes the type (write floats as ``1.0``).
+        description: what it is, with units.
+        rules: checks returning an error text, or None when the value is fine.
+        live: may be changed while the node runs (validated again on every set).
+        low, high: bounds of a scalar double, also published in the descriptor.
+    """
+
+    name: str
+    default: Any
+    description: str
+    rules: tuple[Rule, ...] = ()
+    live: bool = False
+    low: float | None = None
+    high: float | None = None
+
+    def errors(self, value: Any) -> list[str]:
+        found = []
+        if self.low is not None and not value >= self.low:
+            found.append(f"must be >= {self.low}")
+        if self.high is not None and not value <= self.high:
+            found.append(f"must be <= {self.high}")
+        found.extend(error for error in (rule(value) for rule in self.rules) if error)
+        return found
+
+
+
+# --- rules -------------------------------------------------------------------------
+
+def finite(value: Any) -> str | None:
+    values = value if isinstance(value, (list, tuple)) else [value]
+    return None if all(math.isfinite(x) for x in values) else "must be finite"
+
+
+def length(n: int) -> Rule:
+    return lambda value: None if len(value) == n else f"must have {n} elements, has {len(value)}"
+
+
+def each(predicate: Callable[[float], bool], text: str) -> Rule:
+    return lambda value: None if all(predicate(x) for x in value) else text
+
+
+def positive(value: Any) -> str | None:
+    return None if value > 0 else "must be > 0"
+
+
+def non_negative(value: Any) -> str | None:
+    return None if value >= 0 else "must be >= 0"
+
+
+def one_of(*choices: str) -> Rule:
+    return lambda value: None if value in choices else f"must be one of {list(choices)}"
+
+
+def nonzero_vector(value: Any) -> str | None:
+    return None if any(x != 0 for x in value) else "must not be all zeros"
+
+
+def fail(name: str, value: Any, problems: Iterable[str]) -> ParameterError:
+    return ParameterError(f"parameter '{name}' = {value!r}: {'; '.join(problems)}")
+
+
+def _same_type(spec: ParamSpec, value: Any) -> bool:
+    default = spec.default
+    if isinstance(default, bool) or isinstance(value, bool):
+        return isinstance(value, bool) and isinstance(default, bool)
+    if isinstance(default, list):
+        if not isinstance(value, list):
+            return False
+        kinds = {type(x) for x in default} or {float}
+        return all(type(x) in kinds for x in value)
+    return type(value) is type(default)
+
+
+def validate(specs: Iterable[ParamSpec], values: dict[str, Any], node: str = "") -> dict[str, Any]:
+    """Defaults filled in, types and values checked, unknown names refused.
+
+    Same rules as rclpy's typed parameters: a YAML ``1`` for a ``1.0`` default is an error.
+    """
+    specs = list(specs)
+    known = {spec.name for spec in specs}
+    unknown = sorted(set(values) - known - {"use_sim_time"})
+    if unknown:
+        raise ParameterError(f"unknown parameter '{unknown[0]}'{f' for node {node!r}' if node else ''} "
+                             f"(known: {', '.join(sorted(known))})")
+    result = {}
+    for spec in specs:
+        value = values.get(spec.name, spec.default)
+        if not _same_type(spec, value):
+            raise ParameterError(f"parameter '{spec.name}' has the wrong type: expected "
+                                 f"{type(spec.default).__name__} like {spec.default!r} (write floats "
+                                 f"as 1.0), got {value!r}")
+        problems = spec.errors(value)
+        if problems:
+            raise fail(spec.name, value, problems)
+        result[spec.name] = value
+    return result
+
+
+def _flatten(tree: dict, prefix: str = "") -> dict[str, Any]:
+    flat = {}
+    for key, value in tree.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            flat.update(_flatten(value, name + "."))
+        else:
+            flat[name] = value
+    return flat
+
+
+def load_parameter_files(paths: Sequence[str], node: str) -> dict[str, Any]:
+    """The parameters ``node`` gets from ROS parameter files, in order (later files win),
+    from the ``/**`` section and the node's own section, as ``--params-file`` gives them."""
+    values: dict[str, Any] = {}
+    for path in paths:
+        with open(path) as handle:
+            document = yaml.safe_load(handle) or {}
+        if not isinstance(document, dict):
+            raise ParameterError(f"parameter file {path}: not a mapping of node names")
+        for section in ("/**", node, f"/{node}"):
+            body = document.get(section)
+            if body is None:
+                continue
+            if not isinstance(body, dict) or "ros__parameters" not in body:
+                raise ParameterError(f"parameter file {path}: section '{section}' has no ros__parameters")
+            values.update(_flatten(body["ros__parameters"] or {}))
+    return values

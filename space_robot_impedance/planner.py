@@ -1,0 +1,157 @@
+"""Stabilization trajectory after the grasp (DESIGN §4), and its nominal prediction.
+
+The planner starts from the grasp conditions it *expects* (the expected tumble rate, not
+the measured one: that is what makes the impact case an error) and brings the
+end-effector twist in the task frame smoothly to zero with a quintic time scaling:
+
+    twist_d(t) = twist_0 (1 - s(t / T)),  s(u) = 10 u^3 - 15 u^4 + 6 u^5,  s = 1 for t >= T,
+
+so the desired acceleration is continuous and zero at both ends. The desired pose moves
+along the same screw: ``p_d = p_0 + v_0 sigma(t)``, ``R_d = exp(omega_0 sigma(t)) R_0`` with
+``sigma(t) = integral of (1 - s)``; its rotation vector rate is exactly omega_d because the
+axis is fixed.
+
+From the estimated target (Table II) it also predicts the nominal motion of the compound
+when the plan is followed exactly: the base pose and the internal wrench the planner
+expects (the "desired" lines of Figs. 5 and 6).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .control import TaskReference, damped_pinv, pose_error
+from .grasp import GraspConditions, contact_state
+from .integration import rkmk4_step
+from .kinematics import relative_kinematics
+from .model import Compound, FreeFloatingRobot, RobotState, TargetParams
+
+
+@dataclass(frozen=True)
+class StabilizationPlan:
+    """Quintic decay of the end-effector twist in the task frame from ``start_twist``.
+
+    Attributes:
+        task_frame: 'inertial' (ee in world) or 'base' (ee relative to the base, base axes).
+        duration: T [s], > 0.
+        start_pose, start_twist: expected pose and twist at contact, in the task frame.
+    """
+
+    task_frame: str
+    duration: float
+    start_pose: pin.SE3
+    start_twist: np.ndarray
+
+    def __post_init__(self) -> None:
+        if not (np.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"duration = {self.duration!r}: must be finite and > 0")
+
+    def _scaling(self, t: float) -> tuple[float, float, float]:
+        """(1 - s, d/dt (1 - s), sigma = integral of 1 - s) at t."""
+        T = self.duration
+        u = min(max(t / T, 0.0), 1.0)
+        remaining = 1.0 - (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5)
+        rate = -(30 * u ** 2 - 60 * u ** 3 + 30 * u ** 4) / T if t < T else 0.0
+        sigma = T * (u - (2.5 * u ** 4 - 3 * u ** 5 + u ** 6))  # integral up to min(t, T)
+        return remaining, rate, sigma
+
+    def reference(self, t: float) -> TaskReference:
+        remaining, rate, sigma = self._scaling(t)
+        v0, w0 = self.start_twist[:3], self.start_twist[3:]
+        pose = pin.SE3(pin.exp3(w0 * sigma) @ self.start_pose.rotation,
+                       self.start_pose.translation + v0 * sigma)
+        return TaskReference(pose=pose, twist=self.start_twist * remaining,
+                             acceleration=self.start_twist * rate)
+
+
+def expected_contact_state(robot: FreeFloatingRobot, target: TargetParams,
+                           grasp: GraspConditions) -> RobotState:
+    """The contact state the planner expects: the expected tumble rate, no impact error."""
+    return contact_state(robot, target, grasp, rate_error=0.0)
+
+
+def task_pose_twist(robot: FreeFloatingRobot, state: RobotState, task_frame: str) -> tuple[pin.SE3, np.ndarray]:
+    """End-effector pose and twist in the task frame."""
+    if task_frame == "inertial":
+        return robot.ee_placement(state), robot.ee_twist(state)
+    kin = relative_kinematics(robot, state.joint_positions, state.joint_velocities)
+    return kin.pose, kin.twist
+
+
+def plan_stabilization(robot: FreeFloatingRobot, estimated_target: TargetParams,
+                       grasp: GraspConditions, duration: float, task_frame: str = "base") -> StabilizationPlan:
+    state = expected_contact_state(robot, estimated_target, grasp)
+    pose, twist = task_pose_twist(robot, state, task_frame)
+    return StabilizationPlan(task_frame=task_frame, duration=duration, start_pose=pose, start_twist=twist)
+
+
+@dataclass(frozen=True)
+class NominalPrediction:
+    """What the planner expects along the plan, sampled every ``dt``.
+
+    Attributes:
+        time: (N,) [s]; base_position (N, 3); base_orientation (N, 4) quaternion x, y, z, w;
+        base_twist (N, 6) world; wrench (N, 6): wrench of the estimated target on the ee
+        (world axes, about the ee origin).
+    """
+
+    time: np.ndarray
+    base_position: np.ndarray
+    base_orientation: np.ndarray
+    base_twist: np.ndarray
+    wrench: np.ndarray
+
+    def wrench_at(self, t: float) -> np.ndarray:
+        return np.array([np.interp(t, self.time, column) for column in self.wrench.T])
+
+
+def predict_nominal(robot: FreeFloatingRobot, estimated_target: TargetParams, grasp: GraspConditions,
+                    plan: StabilizationPlan, horizon: float, dt: float = 1e-2) -> NominalPrediction:
+    """Integrate the compound with the estimated target while the arm follows the plan.
+
+    The joints are prescribed, ``phi_ddot = J^+ (a_d - J_dot phi_dot)`` on the base-frame
+    plan (with a stiff correction that keeps round-off from accumulating), and the base
+    follows from the compound's momentum equations (Pinocchio's RNEA and CRBA): the
+    unactuated base rows ``H_b a_b + (H_bm phi_ddot + c_b) = 0``. Only the base task frame
+    can be followed this way for long; for the inertial frame the same prescription is
+    applied to the relative motion the inertial plan implies at t = 0.
+    """
+    if not (np.isfinite(horizon) and horizon > 0 and np.isfinite(dt) and dt > 0):
+        raise ValueError(f"horizon = {horizon!r}, dt = {dt!r}: must be finite and > 0")
+    compound = Compound(robot, estimated_target)
+    model, data = compound.model, compound.data
+    state = expected_contact_state(robot, estimated_target, grasp)
+    relative_plan = plan if plan.task_frame == "base" else plan_stabilization(
+        robot, estimated_target, grasp, plan.duration, "base")
+    q, v = robot.q_forward(state), robot.v_forward(state)
+
+    def accelerations(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        kin = relative_kinematics(robot, q[7:], v[6:])
+        ref = relative_plan.reference(t)
+        correction = -400.0 * pose_error(kin.pose, ref.pose) - 40.0 * (kin.twist - ref.twist)
+        J_pinv, _ = damped_pinv(kin.J, 1e-3)
+        phi_ddot = J_pinv @ (ref.acceleration + correction - kin.drift)
+        a = np.concatenate([np.zeros(6), phi_ddot])
+        bias = pin.rnea(model, data, q, v, a)[:6]
+        H_b = np.triu(pin.crba(model, data, q)[:6, :6])  # CRBA fills the upper triangle
+        a[:6] = -np.linalg.solve(H_b + np.triu(H_b, 1).T, bias)
+        return a
+
+    steps = int(np.ceil(horizon / dt - 1e-9)) + 1
+    time = dt * np.arange(steps)
+    rows = {name: [] for name in ("p", "quat", "twist", "wrench")}
+    for k, t in enumerate(time):
+        a = accelerations(q, v, t)
+        now = robot.state_from_forward(q, v)
+        rows["p"].append(now.base_position)
+        rows["quat"].append(now.base_orientation)
+        rows["twist"].append(now.base_twist)
+        rows["wrench"].append(compound.target_wrench_on_ee(q, v, a))
+        if k + 1 < steps:
+            q, v = rkmk4_step(model, q, v, lambda qq, vv, offset, t=t: accelerations(qq, vv, t + offset), dt)
+    return NominalPrediction(time=time, base_position=np.array(rows["p"]),
+                             base_orientation=np.array(rows["quat"]),
+                             base_twist=np.array(rows["twist"]), wrench=np.array(rows["wrench"]))
