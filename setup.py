@@ -23,6 +23,7 @@ setup(
     entry_points={
         "console_scripts": [
             "free_floating_sim = sim_node.sim_node:main",
+            "stability_report = sim_node.stability_cli:main",
         ],
     },
 )

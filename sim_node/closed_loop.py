@@ -20,8 +20,11 @@ import pinocchio as pin
 from space_robot_impedance.control import ImpedanceController, TaskReference
 from space_robot_impedance.kinematics import relative_kinematics
 from space_robot_impedance.model import RobotState
+from space_robot_impedance.parameters import load_parameter_files, validate
 from space_robot_impedance.planner import StabilizationPlan
+from space_robot_impedance.scenario import CONTROLLER_PARAMETERS, ControllerConfig
 
+from .config import SIM_PARAMETERS, SimConfig
 from .plant import FreeFloatingPlant
 
 SENSORS = ("causal", "ideal")
@@ -185,6 +188,7 @@ class StabilityReport:
         for i, lam in enumerate(self.eigenvalues[order]):
             modulus = abs(lam)
             tc = ("neutral" if abs(lam - 1.0) < self.neutral_tolerance else
+                  "0" if modulus < 1e-300 else
                   f"{-self.control_period / np.log(modulus):.4g}" if modulus < 1 else
                   f"grows ({self.control_period / np.log(modulus):.4g})")
             lines.append(f"| {i} | {modulus:.9f} | {np.angle(lam):+.4f} | {tc} |")
@@ -258,3 +262,32 @@ def stability_report(plant: FreeFloatingPlant, controller: ImpedanceController,
         sensor_loop = np.linalg.eigvals(loop)
     return StabilityReport(eigenvalues=np.linalg.eigvals(jacobian), sensor_loop_eigenvalues=sensor_loop,
                            control_period=control_period)
+
+
+# --- scenarios from parameter files ----------------------------------------------
+
+@dataclass
+class Scenario:
+    """The plant and the controller of a set of parameter files, ready to run in-process."""
+
+    sim: SimConfig
+    controller_config: ControllerConfig
+    plant: FreeFloatingPlant
+    controller: ImpedanceController
+    plan: StabilizationPlan
+
+    @classmethod
+    def from_files(cls, files: list[str], controller_overrides: dict | None = None) -> "Scenario":
+        sim = SimConfig.from_params(validate(SIM_PARAMETERS, load_parameter_files(files, "free_floating_sim"),
+                                             "free_floating_sim"))
+        values = {**load_parameter_files(files, "impedance_controller"), **(controller_overrides or {})}
+        config = ControllerConfig.from_params(validate(CONTROLLER_PARAMETERS, values, "impedance_controller"))
+        return cls(sim=sim, controller_config=config, plant=sim.make_plant(),
+                   controller=config.make_controller(), plan=config.make_plan())
+
+    def run(self, duration: float, sensor: str = "causal") -> ClosedLoopResult:
+        return run_closed_loop(self.plant, self.controller, self.plan, duration,
+                               self.sim.values["control_period"], sensor)
+
+    def stability(self) -> StabilityReport:
+        return stability_report(self.plant, self.controller, self.sim.values["control_period"])

@@ -147,3 +147,25 @@ class ControllerConfig:
     def make_plan(self) -> StabilizationPlan:
         return plan_stabilization(self.robot, self.estimated_target, self.grasp,
                                   self.values["planner.duration"], self.settings.task_frame)
+
+
+# --- the paper's scenarios as layered parameter files --------------------------------
+
+FAMILIES = ("paper", "recommended")
+CASES = {"case1": ("case1.yaml",), "case2": ("case2.yaml",), "impact": ("case1.yaml", "impact.yaml")}
+
+
+def scenario_files(family: str, case: str) -> list[str]:
+    """The parameter files of ``family`` x ``case`` in the order they are layered."""
+    if family not in FAMILIES:
+        raise ValueError(f"family = {family!r}: must be one of {list(FAMILIES)}")
+    if case not in CASES:
+        raise ValueError(f"case = {case!r}: must be one of {list(CASES)}")
+    return [config_path(name) for name in ("common.yaml", f"{family}.yaml", *CASES[case])]
+
+
+def parse_scenario(name: str) -> tuple[str, str]:
+    """'recommended/case1' -> ('recommended', 'case1'), validated."""
+    family, _, case = name.partition("/")
+    scenario_files(family, case)
+    return family, case

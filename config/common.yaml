@@ -1,0 +1,39 @@
+# Shared by every scenario. A run layers: common.yaml, a family (paper.yaml or
+# recommended.yaml), a case (case1.yaml, case2.yaml; impact = case1.yaml + impact.yaml):
+#   ros2 run space_robot_impedance free_floating_sim --ros-args \
+#     --params-file common.yaml --params-file recommended.yaml --params-file case1.yaml
+# Floats are written as 1.0: rclpy types a parameter by its default.
+/**:
+  ros__parameters:
+    urdf_path: ""                 # '' = the package's config/chaser.urdf
+    ee_frame: ee
+    grasp:                        # the contact state (t = 0), DESIGN §2
+      base_position: [0.0, 0.0, 0.0]
+      base_orientation: [0.0, 0.0, 0.0, 1.0]
+      joint_positions: [0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 0.1]
+      tumble_rate: 0.05           # rad/s, what the planner expects
+      tumble_axis: [0.0, 1.0, 0.0]
+
+free_floating_sim:
+  ros__parameters:
+    mode: lockstep
+    physics_dt: 0.001
+    control_period: 0.001
+    command_timeout: 0.5
+    target:                       # true values, Table I (the controller never sees them)
+      mass: 140.0
+      inertia: [18.0, 20.0, 22.0]
+      grasp_offset: [0.0, 0.0, 0.5]
+      grasp_orientation: [0.0, 0.0, 0.0, 1.0]
+
+impedance_controller:
+  ros__parameters:
+    task_frame: base
+    force_feedback: true          # false: eqs (16)-(18); true: eqs (21)-(23)
+    estimated_target:             # Table II, used by the planner (and as the estimator's prior)
+      mass: 50.0
+      inertia: [10.0, 10.0, 10.0]
+      grasp_offset: [0.0, 0.0, 0.5]
+      grasp_orientation: [0.0, 0.0, 0.0, 1.0]
+    planner:
+      duration: 20.0

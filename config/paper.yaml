@@ -1,0 +1,6 @@
+# The law as printed: no null-space damping, the wrist reading fed back as it is.
+impedance_controller:
+  ros__parameters:
+    nullspace_damping: 0.0
+    wrench_prediction: false
+    force_feedback_gain: 1.0
