@@ -24,6 +24,7 @@ setup(
         "console_scripts": [
             "free_floating_sim = sim_node.sim_node:main",
             "stability_report = sim_node.stability_cli:main",
+            "impedance_controller = space_robot_impedance.controller_node:main",
         ],
     },
 )

@@ -95,7 +95,7 @@ class NominalPrediction:
     Attributes:
         time: (N,) [s]; base_position (N, 3); base_orientation (N, 4) quaternion x, y, z, w;
         base_twist (N, 6) world; wrench (N, 6): wrench of the estimated target on the ee
-        (world axes, about the ee origin).
+        in ``ee`` axes, about its origin (as the wrist sensor reads it).
     """
 
     time: np.ndarray
@@ -149,7 +149,7 @@ def predict_nominal(robot: FreeFloatingRobot, estimated_target: TargetParams, gr
         rows["p"].append(now.base_position)
         rows["quat"].append(now.base_orientation)
         rows["twist"].append(now.base_twist)
-        rows["wrench"].append(compound.target_wrench_on_ee(q, v, a))
+        rows["wrench"].append(compound.target_wrench_on_ee(q, v, a, frame="ee"))
         if k + 1 < steps:
             q, v = rkmk4_step(model, q, v, lambda qq, vv, offset, t=t: accelerations(qq, vv, t + offset), dt)
     return NominalPrediction(time=time, base_position=np.array(rows["p"]),
