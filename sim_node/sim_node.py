@@ -127,14 +127,19 @@ class FreeFloatingSimNode(Node):
         return not (self.paused or self.diverged or self.finished)
 
     def _advance(self, tau: np.ndarray) -> None:
-        for _ in range(self.substeps):
-            self.plant.step(tau)
+        cause = "the state became non-finite"
+        try:
+            for _ in range(self.substeps):
+                self.plant.step(tau)
+        except (np.linalg.LinAlgError, ArithmeticError, RuntimeError, ValueError) as error:
+            cause = f"the integrator failed ({type(error).__name__}: {error})"
+            self.plant.v[:] = np.nan
         self.held_tau = tau
         self.step_index += 1
         if not self.plant.is_finite():
             self.diverged = True
-            self.get_logger().error(f"state became non-finite at t = {self.sim_ns * 1e-9:.3f} s "
-                                    f"(torque {tau.tolist()}): stepping stopped; call ~/reset")
+            self.get_logger().error(f"non-finite state at t = {self.sim_ns * 1e-9:.3f} s: {cause} under "
+                                    f"torque {tau.tolist()}; stepping stopped, call ~/reset")
             self._publish_status()
             return
         self._publish_state()

@@ -26,6 +26,11 @@ def run_node(node_class, args: list[str] | None = None) -> int:
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # SIGINT/SIGTERM shut the context down in the middle of a callback, whose next
+        # publish then fails: that is the shutdown, not an error
     finally:
         if node is not None:
             node.destroy_node()

@@ -1,0 +1,179 @@
+"""impedance_controller as its own process against scripted state and wrench publishers."""
+
+from __future__ import annotations
+
+import signal
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Parameter as ParameterMsg
+from rcl_interfaces.msg import ParameterType, ParameterValue
+from rcl_interfaces.srv import SetParameters
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ros_harness import node_process, spin_until
+from sim_node.closed_loop import Scenario
+from space_robot_impedance.ros import conversions as conv
+from space_robot_impedance.scenario import scenario_files
+
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+CONTROLLER = "space_robot_impedance.controller_node"
+FILES = scenario_files("recommended", "case1")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """The scenario in-process: the same files, the same state the test publishes."""
+    return Scenario.from_files(FILES)
+
+
+def _params_files():
+    return [arg for path in FILES for arg in ("--params-file", path)]
+
+
+class Peer:
+    """Publishes states and wrenches like the sim; collects the controller's commands."""
+
+    def __init__(self):
+        self.node = rclpy.create_node("test_peer")
+        self.joints = self.node.create_publisher(JointState, "/joint_states", QOS)
+        self.base = self.node.create_publisher(Odometry, "/base/odom", QOS)
+        self.wrench = self.node.create_publisher(WrenchStamped, "/ft_sensor/wrench", QOS)
+        self.commands: list[Float64MultiArray] = []
+        self.node.create_subscription(Float64MultiArray, "/effort_controller/commands",
+                                      self.commands.append, QOS)
+
+    def wait_for_controller(self, timeout=30.0):
+        return spin_until(self.node, lambda: self.joints.get_subscription_count() > 0
+                          and self.node.count_publishers("/effort_controller/commands") > 0, timeout)
+
+    def publish(self, scenario, ns, effort, wrench_ee, parts=("joints", "base", "wrench"), frame="ee",
+                positions=None):
+        state = scenario.plant.state()
+        robot = scenario.sim.robot
+        if "joints" in parts:
+            self.joints.publish(conv.joint_state_message(
+                ns, robot.joint_names, state.joint_positions if positions is None else positions,
+                state.joint_velocities, effort))
+        if "base" in parts:
+            import pinocchio as pin
+            placement = pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation])
+            self.base.publish(conv.odometry_message(ns, "world", "base_link", placement, state.base_twist))
+        if "wrench" in parts:
+            msg = WrenchStamped()
+            msg.header.stamp, msg.header.frame_id = conv.stamp(ns), frame
+            msg.wrench = conv.wrench_message(wrench_ee)
+            self.wrench.publish(msg)
+
+    def spin(self, predicate, timeout=10.0):
+        return spin_until(self.node, predicate, timeout)
+
+    def set_parameter(self, name, values):
+        client = self.node.create_client(SetParameters, "/impedance_controller/set_parameters")
+        assert client.wait_for_service(timeout_sec=10.0)
+        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=list(values))
+        future = client.call_async(SetParameters.Request(parameters=[ParameterMsg(name=name, value=value)]))
+        assert self.spin(future.done)
+        return future.result().results[0]
+
+
+@pytest.fixture
+def peer():
+    made = Peer()
+    yield made
+    made.node.destroy_node()
+
+
+def _expected(reference, effort, wrench_ee, gains=None):
+    """The core controller's answer to the same inputs (a fresh controller, like the node's)."""
+    scenario = Scenario.from_files(FILES, gains or {})
+    state = reference.plant.state()
+    R = scenario.sim.robot.ee_placement(state).rotation
+    wrench_world = np.r_[R @ wrench_ee[:3], R @ wrench_ee[3:]]
+    return scenario.controller.step(state, scenario.plan.reference(0.0), wrench_world, effort).tau
+
+
+def test_command_equals_the_core_and_waits_for_a_complete_state(peer, reference):
+    effort = np.linspace(-0.3, 0.3, 7)
+    wrench_ee = reference.plant.internal_wrench(effort, frame="ee")
+    with node_process(CONTROLLER, *_params_files()) as ctl:
+        assert peer.wait_for_controller(), ctl.output()
+        peer.publish(reference, 0, effort, wrench_ee, parts=("joints", "base"))
+        assert not peer.spin(lambda: peer.commands, 1.0), "commanded without the wrench"
+        peer.publish(reference, 0, effort, wrench_ee, parts=("wrench",))
+        assert peer.spin(lambda: peer.commands), ctl.output()
+        tau, answers = conv.parse_command(peer.commands[0])
+        assert answers == 0
+        np.testing.assert_allclose(tau, _expected(reference, effort, wrench_ee), rtol=1e-12, atol=1e-12)
+        assert ctl.stop(signal.SIGTERM) == 0 and "Traceback" not in ctl.output()
+
+
+@pytest.mark.parametrize("bad, warning", [
+    ({"frame": "tool0"}, "wrench in frame 'tool0' rejected"),
+    ({"positions": np.full(7, np.nan)}, "non-finite state"),
+    ({"wrench_ee": np.full(6, np.inf)}, "non-finite wrench"),
+])
+def test_bad_inputs_are_dropped_and_warned(peer, reference, bad, warning):
+    effort, wrench_ee = np.zeros(7), np.zeros(6)
+    kwargs = {"wrench_ee": wrench_ee, **bad}
+    with node_process(CONTROLLER, *_params_files()) as ctl:
+        assert peer.wait_for_controller(), ctl.output()
+        peer.publish(reference, 0, effort, **kwargs)
+        assert not peer.spin(lambda: peer.commands, 1.5)
+        assert peer.spin(lambda: warning in ctl.output(), 5.0), ctl.output()
+        peer.publish(reference, 1_000_000, effort, wrench_ee)  # a good state is answered
+        assert peer.spin(lambda: peer.commands), ctl.output()
+
+
+def test_joint_state_with_missing_fields_is_dropped(peer, reference):
+    with node_process(CONTROLLER, *_params_files()) as ctl:
+        assert peer.wait_for_controller(), ctl.output()
+        msg = conv.joint_state_message(0, reference.sim.robot.joint_names, np.zeros(7), np.zeros(7), np.zeros(7))
+        msg.velocity = []
+        peer.joints.publish(msg)
+        peer.publish(reference, 0, np.zeros(7), np.zeros(6), parts=("base", "wrench"))
+        assert not peer.spin(lambda: peer.commands, 1.5)
+        assert peer.spin(lambda: "JointState.velocity has 0 values" in ctl.output(), 5.0), ctl.output()
+
+
+def test_live_gain_change_is_validated_and_applied(peer, reference):
+    effort, wrench_ee = np.zeros(7), reference.plant.internal_wrench(np.zeros(7), frame="ee")
+    with node_process(CONTROLLER, *_params_files()) as ctl:
+        assert peer.wait_for_controller(), ctl.output()
+        refused = peer.set_parameter("gains.K_d", [100.0, 100.0, -1.0, 500.0, 500.0, 500.0])
+        assert not refused.successful and "gains.K_d" in refused.reason and "> 0" in refused.reason
+        stiff = [400.0, 400.0, 400.0, 900.0, 900.0, 900.0]
+        assert peer.set_parameter("gains.K_d", stiff).successful
+        # off the plan, so that the stiffness matters
+        positions = reference.plant.state().joint_positions + 0.01
+        peer.publish(reference, 0, effort, wrench_ee, positions=positions)
+        assert peer.spin(lambda: peer.commands), ctl.output()
+    scenario = Scenario.from_files(FILES, {"gains.K_d": stiff})
+    state = reference.plant.state()
+    state.joint_positions = positions
+    R = scenario.sim.robot.ee_placement(state).rotation
+    expected = scenario.controller.step(state, scenario.plan.reference(0.0),
+                                        np.r_[R @ wrench_ee[:3], R @ wrench_ee[3:]], effort).tau
+    np.testing.assert_allclose(conv.parse_command(peer.commands[0])[0], expected, rtol=1e-12, atol=1e-12)
+
+
+def test_bad_parameter_exits_2(tmp_path):
+    # a node's own section in a file wins over -p (which acts as /**): override with a file
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("impedance_controller:\n  ros__parameters:\n    task_frame: body\n")
+    with node_process(CONTROLLER, *_params_files(), "--params-file", str(bad)) as ctl:
+        ctl.process.wait(60)
+        assert ctl.process.returncode == 2
+        assert "parameter 'task_frame' = 'body'" in ctl.output()

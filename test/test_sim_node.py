@@ -1,0 +1,272 @@
+"""free_floating_sim as its own process, over DDS: topics, lock-step pairing, bad input,
+services, signals. A test node in this process plays the controller."""
+
+from __future__ import annotations
+
+import json
+import signal
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
+
+from ros_harness import REPO, node_process, params, spin_until
+from sim_node.plant import FreeFloatingPlant
+from space_robot_impedance.model import TargetParams
+from space_robot_impedance.ros import conversions as conv
+
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+SIM = "sim_node.sim_node"
+
+
+@pytest.fixture(scope="module", autouse=True)
+def ros():
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+class Controller:
+    """Collects what the sim publishes; answers states with ``policy(k, msg)`` if set."""
+
+    def __init__(self, policy=None, tag=True):
+        self.node = rclpy.create_node("test_controller")
+        self.policy, self.tag = policy, tag
+        self.msgs: dict[str, list] = {name: [] for name in ("joints", "wrench", "base", "target", "clock")}
+        self.status: dict = {}
+        self.pub = self.node.create_publisher(Float64MultiArray, "/effort_controller/commands", QOS)
+        self.node.create_subscription(JointState, "/joint_states", self._on_joints, QOS)
+        for name, kind, topic in (("wrench", WrenchStamped, "/ft_sensor/wrench"), ("base", Odometry, "/base/odom"),
+                                  ("target", Odometry, "/target/odom"), ("clock", Clock, "/clock")):
+            self.node.create_subscription(kind, topic, lambda m, n=name: self.msgs[n].append(m), QOS)
+        self.node.create_subscription(String, "/free_floating_sim/status",
+                                      lambda m: self.status.update(json.loads(m.data)), QOS)
+
+    def _on_joints(self, msg):
+        self.msgs["joints"].append(msg)
+        if self.policy is not None:
+            tau = self.policy(len(self.msgs["joints"]) - 1, msg)
+            if tau is not None:
+                self.send(tau, conv.nanoseconds(msg.header.stamp) if self.tag else None)
+
+    def send(self, tau, answers_ns=None):
+        self.pub.publish(conv.command_message(np.asarray(tau, dtype=float), answers_ns))
+
+    def spin_until(self, predicate, timeout=20.0):
+        return spin_until(self.node, predicate, timeout)
+
+    def call(self, service: str, timeout=10.0):
+        client = self.node.create_client(Trigger, f"/free_floating_sim/{service}")
+        assert client.wait_for_service(timeout_sec=timeout)
+        future = client.call_async(Trigger.Request())
+        assert self.spin_until(future.done, timeout)
+        return future.result()
+
+    def stamps(self, name="joints"):
+        return np.array([conv.nanoseconds(m.header.stamp if name != "clock" else m.clock) for m in self.msgs[name]])
+
+    def close(self):
+        self.node.destroy_node()
+
+
+@pytest.fixture
+def controller():
+    made = []
+
+    def make(policy=None, tag=True):
+        made.append(Controller(policy, tag))
+        return made[-1]
+    yield make
+    for c in made:
+        c.close()
+
+
+def _sine(k, _msg):
+    return 2.0 * np.sin(0.01 * k + np.arange(7))
+
+
+def test_lockstep_topics_frames_stamps_and_causal_wrench(controller):
+    ctl = controller(_sine)
+    with node_process(SIM, *params(max_sim_time=0.3)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("finished"), 30.0), sim.output()
+        ctl.spin_until(lambda: len(ctl.msgs["target"]) >= 301, 5.0)
+    for name in ctl.msgs:
+        stamps = ctl.stamps(name)
+        assert len(stamps) == 301, (name, len(stamps))  # states 0..300, 1 ms apart, in sim time
+        np.testing.assert_array_equal(np.diff(stamps), 1_000_000)
+        assert stamps[0] == 0
+    joints = ctl.msgs["joints"]
+    assert list(joints[0].name) == [f"joint{i}" for i in range(1, 8)]
+    assert ctl.msgs["wrench"][0].header.frame_id == "ee"
+    base, target = ctl.msgs["base"][0], ctl.msgs["target"][0]
+    assert (base.header.frame_id, base.child_frame_id) == ("world", "base_link")
+    assert (target.header.frame_id, target.child_frame_id) == ("world", "target")
+    assert ctl.status["timeouts"] == 0 and ctl.status["step"] == 300
+    # lock-step pairing: the effort of state k is the command that answered state k-1
+    for k in (1, 57, 300):
+        np.testing.assert_allclose(joints[k].effort, _sine(k - 1, None), rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(joints[0].effort, np.zeros(7))
+    # the wrench of state k is the target's reaction at that state under the held torque
+    from space_robot_impedance.model import FreeFloatingRobot
+    robot = FreeFloatingRobot.from_urdf(f"{REPO}/config/chaser.urdf")
+    plant = FreeFloatingPlant(robot, TargetParams(140.0, (18.0, 20.0, 22.0), (0.0, 0.0, 0.5)))
+    for k in (0, 150, 300):
+        plant.set_state(conv.robot_state_from_messages(joints[k], ctl.msgs["base"][k], robot.joint_names))
+        expected = plant.internal_wrench(np.asarray(joints[k].effort), frame="ee")
+        np.testing.assert_allclose(conv.wrench_from_message(ctl.msgs["wrench"][k].wrench), expected, atol=1e-9)
+    # base odometry twist is in the child frame (REP 105)
+    state = conv.robot_state_from_messages(joints[10], ctl.msgs["base"][10], robot.joint_names)
+    R = state.R_world_base
+    local = conv.twist_from_message(ctl.msgs["base"][10].twist.twist)
+    np.testing.assert_allclose(R @ local[3:], state.base_twist[3:])
+
+
+def test_waits_for_a_late_controller_then_pairs_every_step(controller):
+    ctl = controller()
+    with node_process(SIM, *params(max_sim_time=0.05, command_timeout=0.3)) as sim:
+        assert ctl.spin_until(lambda: len(ctl.msgs["joints"]) >= 3 and ctl.status, 20.0), sim.output()
+        assert ctl.status.get("waiting_for_first_command") and ctl.status["step"] == 0
+        assert set(ctl.stamps()) == {0}  # state 0 offered again, nothing integrated
+        ctl.policy = lambda k, m: np.full(7, 0.1)
+        ctl.send(np.full(7, 0.1), 0)
+        assert ctl.spin_until(lambda: ctl.status.get("finished"), 20.0), sim.output()
+    assert ctl.status["timeouts"] == 0
+
+
+def test_late_and_stale_commands_never_shift_the_pairing(controller):
+    late = {}
+
+    def policy(k, msg):
+        t = conv.nanoseconds(msg.header.stamp)
+        if t == 5_000_000 and "held" not in late:
+            late["held"] = t  # do not answer step 5 in time
+            return None
+        return np.full(7, t * 1e-9)
+
+    ctl = controller(policy)
+    with node_process(SIM, *params(max_sim_time=0.02, command_timeout=0.2)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("step", 0) >= 6, 20.0), sim.output()
+        ctl.send(np.full(7, 9.0), late["held"])  # the late answer to step 5
+        assert ctl.spin_until(lambda: ctl.status.get("finished"), 20.0), sim.output()
+        assert ctl.spin_until(lambda: ctl.status.get("stale_commands", 0) >= 1, 5.0)
+    assert ctl.status["timeouts"] == 1
+    by_stamp = {conv.nanoseconds(m.header.stamp): np.array(m.effort) for m in ctl.msgs["joints"]}
+    np.testing.assert_array_equal(by_stamp[6_000_000], np.zeros(7))  # step 5 ran with zero torque
+    np.testing.assert_allclose(by_stamp[7_000_000], np.full(7, 0.006))  # step 6 got its own answer
+    assert not any(np.any(e == 9.0) for e in by_stamp.values())
+
+
+@pytest.mark.parametrize("bad, counter, expected_effort", [
+    (np.zeros(6), "rejected_commands", np.full(7, 0.2)),
+    (np.r_[np.nan, np.zeros(6)], "rejected_commands", np.full(7, 0.2)),
+    (np.full(7, 1e4), "saturated_commands", None),
+])
+def test_bad_commands_are_rejected_or_saturated_and_counted(controller, bad, counter, expected_effort):
+    def policy(k, msg):
+        return bad if conv.nanoseconds(msg.header.stamp) == 3_000_000 else np.full(7, 0.2)
+
+    ctl = controller(policy)
+    with node_process(SIM, *params(max_sim_time=0.01)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("finished"), 20.0), sim.output()
+        assert ctl.spin_until(lambda: ctl.status.get(counter, 0) == 1, 5.0), ctl.status
+        if counter == "rejected_commands":
+            assert "command rejected" in sim.output()
+    effort = np.array(next(m.effort for m in ctl.msgs["joints"] if conv.nanoseconds(m.header.stamp) == 4_000_000))
+    if expected_effort is None:  # saturated at the URDF effort limits
+        np.testing.assert_allclose(effort, [170.0, 170.0, 100.0, 100.0, 50.0, 50.0, 50.0])
+    else:
+        np.testing.assert_allclose(effort, expected_effort)
+
+
+def test_missing_commands_mean_zero_torque_after_the_timeout(controller):
+    ctl = controller(lambda k, m: np.full(7, 0.3) if conv.nanoseconds(m.header.stamp) < 2_000_000 else None)
+    with node_process(SIM, *params(max_sim_time=0.004, command_timeout=0.1)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("finished"), 20.0), sim.output()
+        assert "zero torque" in sim.output()
+    assert ctl.status["timeouts"] == 2
+    np.testing.assert_array_equal(ctl.msgs["joints"][-1].effort, np.zeros(7))
+
+
+def test_pause_resume_reset(controller):
+    ctl = controller(lambda k, m: np.full(7, 0.1))
+    with node_process(SIM, *params(max_sim_time=5.0)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("step", 0) > 50, 20.0), sim.output()
+        assert ctl.call("pause").success
+        ctl.spin_until(lambda: ctl.status.get("paused"), 5.0)
+        paused_at = ctl.status["step"]
+        ctl.spin_until(lambda: False, 0.5)
+        assert ctl.status["step"] == paused_at
+        assert ctl.call("resume").success
+        assert ctl.spin_until(lambda: ctl.status.get("step", 0) > paused_at + 20, 10.0)
+        first = ctl.msgs["joints"][0]
+        assert ctl.call("reset").success
+        assert ctl.spin_until(lambda: ctl.stamps()[-1] == 0 and len(ctl.msgs["joints"]) > 60, 10.0)
+        again = [m for m in ctl.msgs["joints"] if conv.nanoseconds(m.header.stamp) == 0][-1]
+        np.testing.assert_array_equal(again.position, first.position)
+        np.testing.assert_array_equal(again.velocity, first.velocity)
+
+
+def test_free_running_paces_in_real_time(controller):
+    ctl = controller()
+    with node_process(SIM, *params(mode="free_running", control_period=0.01)) as sim:
+        assert ctl.spin_until(lambda: len(ctl.msgs["joints"]) >= 5, 20.0), sim.output()
+        start = len(ctl.msgs["joints"])
+        ctl.spin_until(lambda: False, 2.0)
+        count = len(ctl.msgs["joints"]) - start
+    assert 100 <= count <= 260, count  # 200 expected at 100 Hz, loose for a loaded machine
+    np.testing.assert_array_equal(np.diff(ctl.stamps()), 10_000_000)
+
+
+def test_divergence_stops_stepping_and_keeps_services(controller):
+    """Huge steps with torques at the limits blow the integrator up on purpose."""
+    ctl = controller(lambda k, m: (-1.0) ** k * np.array([170.0, 170.0, 100.0, 100.0, 50.0, 50.0, 50.0]))
+    with node_process(SIM, *params(control_period=2.0, physics_dt=2.0)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("diverged"), 30.0), (ctl.status, sim.output())
+        assert "non-finite" in sim.output()
+        step = ctl.status["step"]
+        ctl.spin_until(lambda: False, 0.5)
+        assert ctl.status["step"] == step
+        assert ctl.call("reset").success
+        assert ctl.spin_until(lambda: not ctl.status.get("diverged"), 5.0)
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_clean_exit_on_signals(controller, sig):
+    ctl = controller(lambda k, m: np.zeros(7))
+    with node_process(SIM) as sim:
+        assert ctl.spin_until(lambda: len(ctl.msgs["joints"]) > 10, 20.0), sim.output()
+        assert sim.stop(sig) == 0
+        assert "Traceback" not in sim.output()
+
+
+@pytest.mark.parametrize("args, message", [
+    (params(target__mass=-1.0), "parameter 'target.mass' = -1.0: must be > 0"),
+    (params(target__mass=140), "parameter 'target.mass' has the wrong type"),
+    (params(mode="turbo"), "parameter 'mode' = 'turbo'"),
+    (params(control_period=0.0015), "whole multiple of physics_dt"),
+    (params(urdf_path="missing.urdf"), "URDF not found"),
+    (params(bogus=1.0), "unknown parameter 'bogus'"),
+    (params(**{"grasp__joint_positions": "[0.1, 0.2]"}), "must have 7 elements"),
+])
+def test_bad_parameters_exit_2_naming_the_parameter(args, message):
+    with node_process(SIM, *args) as sim:
+        sim.process.wait(30)
+        assert sim.process.returncode == 2
+        assert message in sim.output()
+        assert "Traceback" not in sim.output()
+
+
+def test_parameter_file_with_a_wrong_key(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("free_floating_sim:\n  ros__parameters:\n    target:\n      mas: 140.0\n")
+    with node_process(SIM, "--params-file", f"{REPO}/config/common.yaml", "--params-file", str(bad)) as sim:
+        sim.process.wait(30)
+        assert sim.process.returncode == 2
+        assert "unknown parameter 'target.mas'" in sim.output()
