@@ -25,6 +25,9 @@ setup(
             "free_floating_sim = sim_node.sim_node:main",
             "stability_report = sim_node.stability_cli:main",
             "impedance_controller = space_robot_impedance.controller_node:main",
+            "bag_recorder = space_robot_impedance.recorder_node:main",
+            "run_scenarios = space_robot_impedance.run_scenarios:main",
+            "plot_figures = space_robot_impedance.figures:main",
         ],
     },
 )

@@ -43,7 +43,6 @@ import pinocchio as pin
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -52,10 +51,10 @@ from std_srvs.srv import Trigger
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.node_main import run_node
 from space_robot_impedance.ros.params import declare_and_read
+from space_robot_impedance.ros.qos import STATE_QOS, publisher
 
 from .config import SIM_PARAMETERS, SimConfig
 
-STATE_QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 COUNTERS = ("timeouts", "rejected_commands", "saturated_commands", "stale_commands")
 
 
@@ -67,12 +66,12 @@ class FreeFloatingSimNode(Node):
         self.config = SimConfig.from_params(declare_and_read(self, SIM_PARAMETERS))
         self._configure(self.config)
         self.counters = dict.fromkeys(COUNTERS, 0)
-        self._state_pub = self.create_publisher(JointState, "/joint_states", STATE_QOS)
-        self._wrench_pub = self.create_publisher(WrenchStamped, "/ft_sensor/wrench", STATE_QOS)
-        self._base_pub = self.create_publisher(Odometry, "/base/odom", STATE_QOS)
-        self._target_pub = self.create_publisher(Odometry, "/target/odom", STATE_QOS)
-        self._clock_pub = self.create_publisher(Clock, "/clock", STATE_QOS)
-        self._status_pub = self.create_publisher(String, "~/status", STATE_QOS)
+        self._state_pub = publisher(self, JointState, "/joint_states")
+        self._wrench_pub = publisher(self, WrenchStamped, "/ft_sensor/wrench")
+        self._base_pub = publisher(self, Odometry, "/base/odom")
+        self._target_pub = publisher(self, Odometry, "/target/odom")
+        self._clock_pub = publisher(self, Clock, "/clock")
+        self._status_pub = publisher(self, String, "~/status")
         self.create_subscription(Float64MultiArray, "/effort_controller/commands",
                                  self._on_command, STATE_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)

@@ -4,7 +4,7 @@ Subscribes ``/joint_states``, ``/base/odom`` and, with force feedback, ``/ft_sen
 (frame ``ee``). When all inputs of one simulation stamp have arrived it answers that
 state with one torque command on ``/effort_controller/commands`` (tagged with the stamp
 it answers, see :mod:`space_robot_impedance.ros.conversions`) and publishes telemetry,
-stamped with the state's time:
+stamped with the state's time, every ``telemetry_period`` of simulation time:
 
 * ``/impedance/pose``, ``/impedance/pose_desired`` (PoseStamped, task frame: ``base_link``
   or ``world``)
@@ -30,7 +30,6 @@ import pinocchio as pin
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -39,9 +38,9 @@ from .planner import predict_nominal
 from .ros import conversions as conv
 from .ros.node_main import run_node
 from .ros.params import declare_and_read, live_update_validator
+from .ros.qos import STATE_QOS, publisher
 from .scenario import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
 
-QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 NOMINAL_HORIZON = 60.0  # s of planner prediction (the paper's figures); held constant after
 NOMINAL_DT = 0.02
 
@@ -61,23 +60,24 @@ class ImpedanceControllerNode(Node):
         self.ee_frame = self.values["ee_frame"]
         self.task_frame_id = self.robot.base_link if self.config.settings.task_frame == "base" else "world"
         self.stale_ns = int(self.values["state_timeout"] * 1e9)
+        self.telemetry_ns = int(round(self.values["telemetry_period"] * 1e9))
         self._joints: JointState | None = None
         self._base: Odometry | None = None
         self._wrench: WrenchStamped | None = None
         self._answered_ns: int | None = None
         self._tau_prev = np.zeros(self.robot.n_joints)
         self.commands_sent = 0
-        self._command_pub = self.create_publisher(Float64MultiArray, "/effort_controller/commands", QOS)
-        self._pose_pub = self.create_publisher(PoseStamped, "/impedance/pose", QOS)
-        self._pose_d_pub = self.create_publisher(PoseStamped, "/impedance/pose_desired", QOS)
-        self._twist_pub = self.create_publisher(TwistStamped, "/impedance/twist", QOS)
-        self._twist_d_pub = self.create_publisher(TwistStamped, "/impedance/twist_desired", QOS)
-        self._wrench_used_pub = self.create_publisher(WrenchStamped, "/impedance/wrench_used", QOS)
-        self._nominal_wrench_pub = self.create_publisher(WrenchStamped, "/impedance/nominal_wrench", QOS)
-        self._nominal_base_pub = self.create_publisher(PoseStamped, "/impedance/base_pose_nominal", QOS)
-        self.create_subscription(JointState, "/joint_states", self._on_joints, QOS)
-        self.create_subscription(Odometry, "/base/odom", self._on_base, QOS)
-        self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, QOS)
+        self._command_pub = publisher(self, Float64MultiArray, "/effort_controller/commands")
+        self._pose_pub = publisher(self, PoseStamped, "/impedance/pose")
+        self._pose_d_pub = publisher(self, PoseStamped, "/impedance/pose_desired")
+        self._twist_pub = publisher(self, TwistStamped, "/impedance/twist")
+        self._twist_d_pub = publisher(self, TwistStamped, "/impedance/twist_desired")
+        self._wrench_used_pub = publisher(self, WrenchStamped, "/impedance/wrench_used")
+        self._nominal_wrench_pub = publisher(self, WrenchStamped, "/impedance/nominal_wrench")
+        self._nominal_base_pub = publisher(self, PoseStamped, "/impedance/base_pose_nominal")
+        self.create_subscription(JointState, "/joint_states", self._on_joints, STATE_QOS)
+        self.create_subscription(Odometry, "/base/odom", self._on_base, STATE_QOS)
+        self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, STATE_QOS)
         self.add_on_set_parameters_callback(live_update_validator(
             CONTROLLER_PARAMETERS, cross_check=self._check_settings, current=lambda: self.values))
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -179,20 +179,21 @@ class ImpedanceControllerNode(Node):
             self._warn(f"torque saturated at the URDF effort limits ({self.controller.saturation_count} so far)")
         if out.law.damped:
             self._warn(f"near a singularity at t = {t:.3f} s: damped least squares")
-        self._publish_telemetry(t_ns, out, reference)
+        if self.telemetry_ns == 0 or t_ns % self.telemetry_ns == 0:
+            self._publish_telemetry(t_ns, out, reference)
 
     def _publish_telemetry(self, t_ns: int, out, reference) -> None:
         stamp = conv.stamp(t_ns)
-        for publisher, pose in ((self._pose_pub, out.law.pose), (self._pose_d_pub, reference.pose)):
+        for pub, pose in ((self._pose_pub, out.law.pose), (self._pose_d_pub, reference.pose)):
             msg = PoseStamped()
             msg.header.stamp, msg.header.frame_id = stamp, self.task_frame_id
             msg.pose = conv.pose_message(pose)
-            publisher.publish(msg)
-        for publisher, twist in ((self._twist_pub, out.law.twist), (self._twist_d_pub, reference.twist)):
+            pub.publish(msg)
+        for pub, twist in ((self._twist_pub, out.law.twist), (self._twist_d_pub, reference.twist)):
             msg = TwistStamped()
             msg.header.stamp, msg.header.frame_id = stamp, self.task_frame_id
             msg.twist = conv.twist_message(twist)
-            publisher.publish(msg)
+            pub.publish(msg)
         used = WrenchStamped()
         used.header.stamp, used.header.frame_id = stamp, "world"
         used.wrench = conv.wrench_message(out.F_used)

@@ -79,6 +79,8 @@ CONTROLLER_PARAMETERS = COMMON_PARAMETERS + target_parameters(
               "inertia estimate (units of the regressor squared)", (finite, non_negative)),
     ParamSpec("planner.duration", 20.0, "time over which the ee twist in the task frame decays to "
               "zero [s]", (finite, positive)),
+    ParamSpec("telemetry_period", 0.01, "period of the /impedance/* telemetry in sim time [s]; "
+              "0 = with every command", (finite, non_negative)),
     ParamSpec("state_timeout", 0.1, "inputs older than this in sim time, relative to the newest "
               "joint state, are stale [s]", (finite, positive)),
 )

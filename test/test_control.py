@@ -7,9 +7,9 @@ import pinocchio as pin
 import pytest
 
 from conftest import assert_rel_close
-from sim_node.closed_loop import Scenario, run_closed_loop, wrench_model
-from space_robot_impedance.control import (ControllerSettings, ImpedanceController, ImpedanceGains,
-                                           damped_pinv, impedance_law)
+from sim_node.closed_loop import Scenario, wrench_model
+from space_robot_impedance.control import (ImpedanceController, ImpedanceGains,
+                                           damped_pinv)
 from space_robot_impedance.estimation import GraspedInertiaEstimator
 from space_robot_impedance.parameters import ParameterError, validate
 from space_robot_impedance.planner import StabilizationPlan, predict_nominal

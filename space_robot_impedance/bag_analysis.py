@@ -1,0 +1,135 @@
+"""Read a recorded run (rosbag2, any storage) into numpy arrays, and summarize it.
+
+Uses ``rosbags.highlevel.AnyReader``: no ROS installation is needed to analyse a bag.
+Times are the message header stamps (simulation time) where the message has one.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+from rosbags.highlevel import AnyReader
+
+from .model import Compound, RobotState, TargetParams
+from .ros.conversions import COMMAND_TAG
+
+SERIES = {
+    "/joint_states": "joints", "/base/odom": "base", "/target/odom": "target",
+    "/ft_sensor/wrench": "wrench", "/effort_controller/commands": "command",
+    "/impedance/twist": "twist", "/impedance/twist_desired": "twist_desired",
+    "/impedance/nominal_wrench": "nominal_wrench", "/impedance/base_pose_nominal": "base_nominal",
+    "/impedance/wrench_used": "wrench_used",
+}
+
+
+def _ns(stamp) -> int:
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def _vector3(v) -> list[float]:
+    return [v.x, v.y, v.z]
+
+
+def _row(kind: str, msg) -> tuple[int | None, list[float]]:
+    if kind == "joints":
+        return _ns(msg.header.stamp), [*msg.position, *msg.velocity, *msg.effort]
+    if kind in ("base", "target"):
+        p, o = msg.pose.pose.position, msg.pose.pose.orientation
+        t = msg.twist.twist
+        return _ns(msg.header.stamp), [p.x, p.y, p.z, o.x, o.y, o.z, o.w, *_vector3(t.linear), *_vector3(t.angular)]
+    if kind in ("wrench", "nominal_wrench", "wrench_used"):
+        return _ns(msg.header.stamp), [*_vector3(msg.wrench.force), *_vector3(msg.wrench.torque)]
+    if kind in ("twist", "twist_desired"):
+        return _ns(msg.header.stamp), [*_vector3(msg.twist.linear), *_vector3(msg.twist.angular)]
+    if kind == "base_nominal":
+        p, o = msg.pose.position, msg.pose.orientation
+        return _ns(msg.header.stamp), [p.x, p.y, p.z, o.x, o.y, o.z, o.w]
+    if kind == "command":
+        tag = next((int(d.label[len(COMMAND_TAG):]) for d in msg.layout.dim if d.label.startswith(COMMAND_TAG)), None)
+        return tag, list(msg.data)
+    raise ValueError(kind)
+
+
+@dataclass
+class RunData:
+    """Time series of one run: ``time[name]`` in seconds (sim time), ``data[name]`` rows.
+
+    Rows: joints = (positions, velocities, efforts); base/target = (position, quaternion
+    x y z w, twist in the child frame); wrench/nominal_wrench/wrench_used = (force,
+    torque); twist/twist_desired = task-frame twist; base_nominal = (position, quaternion);
+    command = torques (time = the stamp of the state it answers).
+    """
+
+    path: str
+    time: dict[str, np.ndarray] = field(default_factory=dict)
+    data: dict[str, np.ndarray] = field(default_factory=dict)
+    counts: dict[str, int] = field(default_factory=dict)
+    msgtypes: dict[str, str] = field(default_factory=dict)
+
+    def has(self, name: str) -> bool:
+        return name in self.data and len(self.data[name]) > 0
+
+
+def read_run(path: str | Path) -> RunData:
+    run = RunData(path=str(path))
+    rows: dict[str, list] = {}
+    stamps: dict[str, list] = {}
+    with AnyReader([Path(path)]) as reader:
+        for connection in reader.connections:
+            run.counts[connection.topic] = connection.msgcount
+            run.msgtypes[connection.topic] = connection.msgtype
+        wanted = [c for c in reader.connections if c.topic in SERIES]
+        for connection, _, raw in reader.messages(connections=wanted):
+            kind = SERIES[connection.topic]
+            ns, row = _row(kind, reader.deserialize(raw, connection.msgtype))
+            stamps.setdefault(kind, []).append(np.nan if ns is None else ns * 1e-9)
+            rows.setdefault(kind, []).append(row)
+    for kind in rows:
+        run.time[kind] = np.array(stamps[kind])
+        run.data[kind] = np.array(rows[kind], dtype=float)
+    return run
+
+
+def momentum_series(run: RunData, robot, target: TargetParams, every: int = 100) -> np.ndarray:
+    """Total momentum of the compound (world, about the world origin) every ``every`` states,
+    from the recorded joint states and base odometry and the true target."""
+    compound = Compound(robot, target)
+    n = robot.n_joints
+    base_by_time = {round(t * 1e9): row for t, row in zip(run.time["base"], run.data["base"])}
+    out = []
+    for t, row in list(zip(run.time["joints"], run.data["joints"]))[::every]:
+        base = base_by_time.get(round(t * 1e9))
+        if base is None:
+            continue
+        R = pin.Quaternion(base[3:7]).normalized().toRotationMatrix()
+        twist = np.concatenate([R @ base[7:10], R @ base[10:13]])
+        state = RobotState(base[:3], base[3:7], twist, row[:n], row[n:2 * n])
+        out.append(compound.momentum(robot.q_forward(state), robot.v_forward(state)))
+    return np.array(out)
+
+
+def summarize(run: RunData, robot=None, target: TargetParams | None = None) -> dict:
+    """The numbers the results table reports for one run."""
+    summary: dict = {"messages": dict(run.counts)}
+    if run.has("twist") and run.has("twist_desired"):
+        n = min(len(run.data["twist"]), len(run.data["twist_desired"]))
+        error = np.abs(run.data["twist"][:n] - run.data["twist_desired"][:n])
+        t = run.time["twist"][:n]
+        tail = t >= t[-1] - 1.0
+        summary["final_velocity_error_linear"] = float(error[tail, :3].max())
+        summary["final_velocity_error_angular"] = float(error[tail, 3:].max())
+        summary["sim_time"] = float(t[-1])
+    if run.has("wrench"):
+        force = np.linalg.norm(run.data["wrench"][:, :3], axis=1)
+        torque = np.linalg.norm(run.data["wrench"][:, 3:], axis=1)
+        summary.update(peak_force=float(force.max()), final_force=float(force[-1]),
+                       peak_torque=float(torque.max()), final_torque=float(torque[-1]))
+    if run.has("command"):
+        summary["peak_joint_torque"] = float(np.abs(run.data["command"]).max())
+    if robot is not None and target is not None and run.has("joints") and run.has("base"):
+        h = momentum_series(run, robot, target)
+        summary["momentum_drift"] = float(np.max(np.linalg.norm(h - h[0], axis=1)) / np.linalg.norm(h[0]))
+    return summary

@@ -1,0 +1,145 @@
+"""``plot_figures``: the paper's Figs. 4–7 from recorded bags, as PNG files.
+
+    plot_figures --case1 BAG --case2 BAG --impact BAG --out DIR [--title TEXT]
+
+* Fig. 4: end-effector linear and angular velocity in the task frame (relative to the
+  base): desired (solid), case 1 (dashed), case 2 (dotted).
+* Fig. 5: base position and orientation (roll, pitch, yaw): the planner's nominal
+  (solid), case 1, case 2.
+* Fig. 6: internal force and torque at the wrist (ee frame): nominal, case 1, case 2.
+* Fig. 7: end-effector velocity in the impact case: desired (solid), impact (dashed).
+
+Any bag may be missing; its lines are then left out. Reading is :mod:`bag_analysis`;
+this module only draws.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import pinocchio as pin  # noqa: E402
+
+from .bag_analysis import RunData, read_run  # noqa: E402
+
+STYLES = {"desired": "-", "case1": "--", "case2": ":", "impact": "--"}
+LABELS = {"desired": "desired", "case1": "case (1)", "case2": "case (2)", "impact": "with impact"}
+AXES = ("x", "y", "z")
+
+
+def _rpy(quaternions: np.ndarray) -> np.ndarray:
+    return np.array([pin.rpy.matrixToRpy(pin.Quaternion(q).normalized().toRotationMatrix())
+                     for q in quaternions])
+
+
+def _grid(title: str, rows: tuple[str, str]):
+    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True, constrained_layout=True)
+    fig.suptitle(title)
+    for j in range(3):
+        axes[1, j].set_xlabel("time [s]")
+    axes[0, 0].set_ylabel(rows[0])
+    axes[1, 0].set_ylabel(rows[1])
+    return fig, axes
+
+
+def _plot6(axes, t, rows, style, label, names):
+    for k in range(6):
+        ax = axes[k // 3, k % 3]
+        ax.plot(t, rows[:, k], style, label=label, linewidth=1.2)
+        ax.set_title(names[k])
+        ax.grid(True, alpha=0.3)
+
+
+def _save(fig, axes, path: str) -> str:
+    axes[0, 0].legend(loc="best", fontsize=8)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def figure_velocity(runs: dict[str, RunData], cases: tuple[str, ...], path: str, title: str) -> str | None:
+    present = [c for c in cases if c in runs and runs[c].has("twist")]
+    if not present:
+        return None
+    fig, axes = _grid(title, ("linear velocity [m/s]", "angular velocity [rad/s]"))
+    names = [f"v_{a}" for a in AXES] + [f"omega_{a}" for a in AXES]
+    first = runs[present[0]]
+    _plot6(axes, first.time["twist_desired"], first.data["twist_desired"], STYLES["desired"], LABELS["desired"], names)
+    for case in present:
+        _plot6(axes, runs[case].time["twist"], runs[case].data["twist"], STYLES[case], LABELS[case], names)
+    return _save(fig, axes, path)
+
+
+def figure_base(runs: dict[str, RunData], path: str, title: str) -> str | None:
+    present = [c for c in ("case1", "case2") if c in runs and runs[c].has("base")]
+    if not present:
+        return None
+    fig, axes = _grid(title, ("position [m]", "orientation [rad]"))
+    names = [f"x_b,{a}" for a in AXES] + ["roll", "pitch", "yaw"]
+    first = runs[present[0]]
+    if first.has("base_nominal"):
+        nominal = first.data["base_nominal"]
+        _plot6(axes, first.time["base_nominal"], np.hstack([nominal[:, :3], _rpy(nominal[:, 3:7])]),
+               STYLES["desired"], "nominal (planner)", names)
+    for case in present:
+        base = runs[case].data["base"]
+        _plot6(axes, runs[case].time["base"], np.hstack([base[:, :3], _rpy(base[:, 3:7])]),
+               STYLES[case], LABELS[case], names)
+    return _save(fig, axes, path)
+
+
+def figure_wrench(runs: dict[str, RunData], path: str, title: str) -> str | None:
+    present = [c for c in ("case1", "case2") if c in runs and runs[c].has("wrench")]
+    if not present:
+        return None
+    fig, axes = _grid(title, ("force [N]", "torque [N m]"))
+    names = [f"f_{a}" for a in AXES] + [f"n_{a}" for a in AXES]
+    first = runs[present[0]]
+    if first.has("nominal_wrench"):
+        _plot6(axes, first.time["nominal_wrench"], first.data["nominal_wrench"], STYLES["desired"],
+               "nominal (planner)", names)
+    for case in present:
+        _plot6(axes, runs[case].time["wrench"], runs[case].data["wrench"], STYLES[case], LABELS[case], names)
+    return _save(fig, axes, path)
+
+
+def plot_figures(runs: dict[str, RunData], out_dir: str, title: str = "") -> list[str]:
+    """Write fig4..fig7 PNGs for the runs present (keys case1, case2, impact)."""
+    os.makedirs(out_dir, exist_ok=True)
+    prefix = f"{title}: " if title else ""
+    made = [
+        figure_velocity(runs, ("case1", "case2"), os.path.join(out_dir, "fig4_ee_velocity.png"),
+                        f"{prefix}Fig. 4 end-effector velocity relative to the base"),
+        figure_base(runs, os.path.join(out_dir, "fig5_base_motion.png"),
+                    f"{prefix}Fig. 5 position and orientation of the base"),
+        figure_wrench(runs, os.path.join(out_dir, "fig6_internal_wrench.png"),
+                      f"{prefix}Fig. 6 internal force and torque (wrist, ee frame)"),
+        figure_velocity(runs, ("impact",), os.path.join(out_dir, "fig7_impact_velocity.png"),
+                        f"{prefix}Fig. 7 end-effector velocity, initial impact case"),
+    ]
+    return [path for path in made if path]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    for case in ("case1", "case2", "impact"):
+        parser.add_argument(f"--{case}", help=f"rosbag2 directory of the {case} run")
+    parser.add_argument("--out", required=True, help="folder for the PNG files")
+    parser.add_argument("--title", default="", help="prefix of the figure titles")
+    args = parser.parse_args(argv)
+    runs = {case: read_run(getattr(args, case)) for case in ("case1", "case2", "impact") if getattr(args, case)}
+    if not runs:
+        parser.error("give at least one of --case1, --case2, --impact")
+    for path in plot_figures(runs, args.out, args.title):
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,225 @@
+"""``run_scenarios``: the paper's simulation study over ROS topics, recorded and plotted.
+
+    run_scenarios --out runs/study [--duration 60] [--scenarios paper/case1 recommended/impact ...]
+
+For each scenario it starts ``free_floating_sim``, ``impedance_controller`` and
+``bag_recorder`` as separate processes, the way ``ros2 run`` does (the installed
+executables with ``--ros-args --params-file``), runs ``--duration`` seconds of simulation
+time in lock-step, stops them cleanly (recorder first, so the bag holds every message),
+and leaves in ``<out>/<family>_<case>/``: the parameter files used, the bag, the nodes'
+logs. Then the figures of each family (``<out>/figures/<family>/``), ``summary.json`` and
+a results table.
+
+The paper's Figs. 4–7 were made without force measurement, so the ``paper`` family runs
+with ``force_feedback: false`` and the ``recommended`` family with ``true``, unless
+``--force-feedback on|off`` says otherwise. A child that dies makes the run fail with
+its output; nothing waits without a deadline.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from std_msgs.msg import String
+
+from sim_node.config import SIM_PARAMETERS, SimConfig
+
+from .bag_analysis import RunData, read_run, summarize
+from .figures import plot_figures
+from .parameters import load_parameter_files, validate
+from .scenario import CASES, FAMILIES, parse_scenario, scenario_files
+
+EXECUTABLES = {"free_floating_sim": "sim_node.sim_node",
+               "impedance_controller": "space_robot_impedance.controller_node",
+               "bag_recorder": "space_robot_impedance.recorder_node"}
+ALL_SCENARIOS = [f"{family}/{case}" for family in FAMILIES for case in CASES]
+
+
+class RunFailed(RuntimeError):
+    pass
+
+
+def executable(name: str) -> list[str]:
+    """The installed executable: ``<prefix>/lib/space_robot_impedance/<name>`` (colcon, a
+    ROS install), else on PATH (a venv), else ``python -m <module>``."""
+    ament = os.path.join(sys.prefix, "lib", "space_robot_impedance", name)
+    for candidate in (ament, shutil.which(name)):
+        if candidate and os.access(candidate, os.X_OK):
+            return [candidate]
+    return [sys.executable, "-m", EXECUTABLES[name]]
+
+
+class Child:
+    def __init__(self, name: str, args: list[str], log_path: str, env: dict) -> None:
+        self.name, self.log_path = name, log_path
+        self._log = open(log_path, "w")
+        self.process = subprocess.Popen(executable(name) + ["--ros-args", *args], stdout=self._log,
+                                        stderr=subprocess.STDOUT, env=env, start_new_session=True)
+
+    def check(self) -> None:
+        if self.process.poll() is not None:
+            raise RunFailed(f"{self.name} exited with status {self.process.returncode}:\n{self.output()}")
+
+    def output(self) -> str:
+        self._log.flush()
+        with open(self.log_path) as handle:
+            return handle.read()
+
+    def stop(self, timeout: float = 15.0) -> int | None:
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGINT)
+            try:
+                self.process.wait(timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.process.pid, signal.SIGKILL)
+                self.process.wait(5.0)
+        self._log.close()
+        return self.process.returncode
+
+
+def _write_overrides(path: str, duration: float, force_feedback: bool) -> None:
+    with open(path, "w") as handle:
+        handle.write("# written by run_scenarios, layered last\n"
+                     f"free_floating_sim:\n  ros__parameters:\n    max_sim_time: {float(duration)!r}\n"
+                     f"impedance_controller:\n  ros__parameters:\n    force_feedback: {str(force_feedback).lower()}\n"
+                     "    use_sim_time: true\n")
+
+
+def run_one(scenario: str, out: str, duration: float, force_feedback: bool, record: bool,
+            status_node, timeout_factor: float = 20.0) -> tuple[dict, "RunData | None"]:
+    family, case = parse_scenario(scenario)
+    folder = os.path.join(out, f"{family}_{case}")
+    os.makedirs(folder, exist_ok=True)
+    files = scenario_files(family, case)
+    overrides = os.path.join(folder, "overrides.yaml")
+    _write_overrides(overrides, duration, force_feedback)
+    for path in files:
+        shutil.copy(path, folder)
+    params = [arg for path in [*files, overrides] for arg in ("--params-file", path)]
+    bag = os.path.join(folder, "bag")
+    if os.path.exists(bag):
+        shutil.rmtree(bag)
+    env = dict(os.environ)
+    status: dict = {}
+    subscription = status_node.create_subscription(
+        String, "/free_floating_sim/status", lambda m: status.update(json.loads(m.data)),
+        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    children: list[Child] = []
+    start = time.monotonic()
+    try:
+        if record:
+            children.append(Child("bag_recorder", ["-p", f"output:={bag}"], os.path.join(folder, "recorder.log"), env))
+            time.sleep(1.0)  # let it load before the first state is published
+        children.append(Child("free_floating_sim", params, os.path.join(folder, "sim.log"), env))
+        children.append(Child("impedance_controller", params, os.path.join(folder, "controller.log"), env))
+        deadline = start + 60.0 + timeout_factor * duration
+        first_step = None
+        while not status.get("finished"):
+            rclpy.spin_once(status_node, timeout_sec=0.2)
+            for child in children:
+                child.check()
+            if status.get("diverged"):
+                raise RunFailed(f"{scenario}: the simulation diverged at t = {status.get('sim_time')} s")
+            if first_step is None and status.get("step", 0) > 0:
+                first_step = time.monotonic()
+            if first_step is not None and status:
+                wall = time.monotonic() - first_step
+                print(f"\r[{scenario}] t = {status['sim_time']:6.1f} / {duration:g} s   real-time factor "
+                      f"{status['sim_time'] / max(wall, 1e-9):5.2f}   timeouts {status.get('timeouts', 0)}",
+                      end="", flush=True)
+            if time.monotonic() > deadline:
+                raise RunFailed(f"{scenario}: not finished after {deadline - start:.0f} s of wall time")
+        wall = time.monotonic() - (first_step or start)
+        print()
+        time.sleep(1.0)  # the last messages reach the recorder
+    finally:
+        for child in children:  # recorder first: it closes the bag with everything in it
+            child.stop()
+        status_node.destroy_subscription(subscription)
+    result = {"scenario": scenario, "family": family, "case": case, "force_feedback": force_feedback,
+              "wall_time": wall, "real_time_factor": duration / wall, "timeouts": status.get("timeouts", 0),
+              "rejected_commands": status.get("rejected_commands", 0), "folder": folder}
+    if record:
+        sim = SimConfig.from_params(validate(SIM_PARAMETERS, load_parameter_files(
+            [*files, overrides], "free_floating_sim")))
+        run = read_run(bag)
+        result.update(summarize(run, sim.robot, sim.target))
+        result["bag"] = bag
+        return result, run
+    return result, None
+
+
+def results_table(results: list[dict]) -> str:
+    lines = ["| scenario | force feedback | final |v error| [m/s] | final |omega error| [rad/s] | peak / final "
+             "force [N] | peak / final torque [N m] | peak joint torque [N m] | momentum drift | wall [s] | RTF |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in results:
+        if "final_velocity_error_linear" not in r:
+            lines.append(f"| {r['scenario']} | {r['force_feedback']} | | | | | | | {r['wall_time']:.0f} | "
+                         f"{r['real_time_factor']:.2f} |")
+            continue
+        lines.append(
+            f"| {r['scenario']} | {'on' if r['force_feedback'] else 'off'} | {r['final_velocity_error_linear']:.2e} | "
+            f"{r['final_velocity_error_angular']:.2e} | {r['peak_force']:.3f} / {r['final_force']:.3f} | "
+            f"{r['peak_torque']:.3f} / {r['final_torque']:.3f} | {r['peak_joint_torque']:.2f} | "
+            f"{r['momentum_drift']:.1e} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="runs/study", help="output folder")
+    parser.add_argument("--duration", type=float, default=60.0, help="simulation time per scenario [s]")
+    parser.add_argument("--scenarios", nargs="+", default=ALL_SCENARIOS, metavar="FAMILY/CASE",
+                        help=f"subset of {ALL_SCENARIOS}")
+    parser.add_argument("--force-feedback", choices=("family", "on", "off"), default="family",
+                        help="family: paper off (as in the paper's figures), recommended on")
+    parser.add_argument("--no-record", action="store_true", help="no bag, no figures (benchmarks)")
+    args = parser.parse_args(argv)
+    try:
+        for name in args.scenarios:
+            parse_scenario(name)
+    except ValueError as error:
+        parser.error(str(error))
+    os.makedirs(args.out, exist_ok=True)
+    rclpy.init()
+    node = rclpy.create_node("run_scenarios")
+    results, runs = [], {}
+    try:
+        for name in args.scenarios:
+            family = name.split("/")[0]
+            feedback = {"on": True, "off": False, "family": family == "recommended"}[args.force_feedback]
+            result, runs[name] = run_one(name, args.out, args.duration, feedback, not args.no_record, node)
+            results.append(result)
+    except RunFailed as error:
+        print(f"\nrun_scenarios: FAILED: {error}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("\nrun_scenarios: interrupted", file=sys.stderr)
+        return 130
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    if not args.no_record:
+        for family in FAMILIES:
+            of_family = {r["case"]: runs[r["scenario"]] for r in results if r["family"] == family}
+            if of_family:
+                for path in plot_figures(of_family, os.path.join(args.out, "figures", family), family):
+                    print(path)
+    with open(os.path.join(args.out, "summary.json"), "w") as handle:
+        json.dump(results, handle, indent=2)
+    print(results_table(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
