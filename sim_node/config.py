@@ -24,6 +24,8 @@ SIM_PARAMETERS = COMMON_PARAMETERS + target_parameters(
               "whole multiple of physics_dt", (finite, positive)),
     ParamSpec("command_timeout", 0.5, "lock-step: wall-clock wait for a command before one "
               "zero-torque period [s]", (finite, positive)),
+    ParamSpec("wait_for_subscribers", 1, "offer state 0 once /joint_states has this many matched "
+              "subscriptions and every other state topic one fewer (2 with a recorder)", (non_negative,)),
     ParamSpec("max_sim_time", 0.0, "stop stepping at this simulation time [s]; 0 = never",
               (finite, non_negative)),
     ParamSpec("grasp.tumble_rate_error", 0.0, "actual minus expected tumble rate [rad/s] (0.05 for "

@@ -20,7 +20,9 @@ Lock-step (default): after publishing state k the sim waits for the command that
 it, then integrates one control period and publishes state k+1. A command tagged with
 the stamp of an older state is dropped (counted ``stale_commands``); an untagged command
 answers the state being waited on. Until the first command ever arrives the sim holds
-state 0 and re-publishes it every ``command_timeout`` (so a controller may start later).
+state 0, published once a command publisher exists and ``wait_for_subscribers`` readers are
+matched (so a recorder sees state 0), and again to each reader that matches later (so a
+controller may start later).
 After that, no answer within ``command_timeout`` (wall clock) means one period with zero
 torque (counted ``timeouts``, warned). A rejected command (wrong length, NaN/inf) answers
 its step with the last valid torque held (counted ``rejected_commands``); torques beyond
@@ -55,6 +57,7 @@ from space_robot_impedance.ros.qos import STATE_QOS, publisher
 
 from .config import SIM_PARAMETERS, SimConfig
 
+COMMAND_TOPIC = "/effort_controller/commands"
 COUNTERS = ("timeouts", "rejected_commands", "saturated_commands", "stale_commands")
 
 
@@ -72,13 +75,13 @@ class FreeFloatingSimNode(Node):
         self._target_pub = publisher(self, Odometry, "/target/odom")
         self._clock_pub = publisher(self, Clock, "/clock")
         self._status_pub = publisher(self, String, "~/status")
-        self.create_subscription(Float64MultiArray, "/effort_controller/commands",
+        self.create_subscription(Float64MultiArray, COMMAND_TOPIC,
                                  self._on_command, STATE_QOS)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/pause", lambda req, res: self._set_paused(True, res))
         self.create_service(Trigger, "~/resume", lambda req, res: self._set_paused(False, res))
         self.paused = False
-        self._reset()
+        self._reset(offer=False)  # state 0 is offered once a controller is there
         if self.mode == "lockstep":
             self.create_timer(min(0.01, self.command_timeout / 5), self._watchdog)
         else:
@@ -104,7 +107,7 @@ class FreeFloatingSimNode(Node):
 
     # --- stepping -----------------------------------------------------------------
 
-    def _reset(self) -> None:
+    def _reset(self, offer: bool = True) -> None:
         self.plant.set_state(self.initial_state)
         self.sensor.reset()
         self.step_index = 0
@@ -112,7 +115,10 @@ class FreeFloatingSimNode(Node):
         self.latest_tau = np.zeros(self.robot.n_joints)
         self.first_command_seen = False
         self.diverged = False
-        self._publish_state()
+        self._offered, self._offered_to = offer, self._state_pub.get_subscription_count() if offer else 0
+        self._deadline = time.monotonic()
+        if offer:
+            self._publish_state()
 
     @property
     def sim_ns(self) -> int:
@@ -180,11 +186,17 @@ class FreeFloatingSimNode(Node):
             self._deadline = time.monotonic() + self.command_timeout
 
     def _watchdog(self) -> None:
-        if not self._can_step() or time.monotonic() < self._deadline:
+        if not self._can_step():
             return
         if not self.first_command_seen:
-            self._publish_state()  # a controller may join late: offer state 0 again
-            self._deadline = time.monotonic() + self.command_timeout
+            # offer state 0 once a controller and the awaited readers are matched, and again
+            # only to readers that match later (reliable delivery covers the others)
+            readers = self._state_pub.get_subscription_count()
+            if (self._offered and readers > self._offered_to) or (not self._offered and self._subscribers_ready()):
+                self._offered, self._offered_to = True, readers
+                self._publish_state()
+            return
+        if time.monotonic() < self._deadline:
             return
         count = self._count("timeouts")
         self.get_logger().warning(f"no command for t = {self.sim_ns * 1e-9:.3f} s within "
@@ -192,6 +204,13 @@ class FreeFloatingSimNode(Node):
                                   throttle_duration_sec=1.0)
         self._advance(np.zeros(self.robot.n_joints))
         self._deadline = time.monotonic() + self.command_timeout
+
+    def _subscribers_ready(self) -> bool:
+        """A controller is there, and everyone who waits for state 0 is matched."""
+        wanted = self.config.values["wait_for_subscribers"]
+        others = (self._wrench_pub, self._base_pub, self._target_pub, self._clock_pub)
+        return (self.count_publishers(COMMAND_TOPIC) > 0 and self._state_pub.get_subscription_count() >= wanted
+                and all(pub.get_subscription_count() >= wanted - 1 for pub in others))
 
     def _free_running_tick(self) -> None:
         if self._can_step():

@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -67,7 +68,9 @@ class ImpedanceControllerNode(Node):
         self._answered_ns: int | None = None
         self._tau_prev = np.zeros(self.robot.n_joints)
         self.commands_sent = 0
-        self._command_pub = publisher(self, Float64MultiArray, "/effort_controller/commands")
+        self.create_subscription(JointState, "/joint_states", self._on_joints, STATE_QOS)
+        self.create_subscription(Odometry, "/base/odom", self._on_base, STATE_QOS)
+        self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, STATE_QOS)
         self._pose_pub = publisher(self, PoseStamped, "/impedance/pose")
         self._pose_d_pub = publisher(self, PoseStamped, "/impedance/pose_desired")
         self._twist_pub = publisher(self, TwistStamped, "/impedance/twist")
@@ -75,9 +78,12 @@ class ImpedanceControllerNode(Node):
         self._wrench_used_pub = publisher(self, WrenchStamped, "/impedance/wrench_used")
         self._nominal_wrench_pub = publisher(self, WrenchStamped, "/impedance/nominal_wrench")
         self._nominal_base_pub = publisher(self, PoseStamped, "/impedance/base_pose_nominal")
-        self.create_subscription(JointState, "/joint_states", self._on_joints, STATE_QOS)
-        self.create_subscription(Odometry, "/base/odom", self._on_base, STATE_QOS)
-        self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, STATE_QOS)
+        # the command publisher last: the simulator offers its first state once it sees it
+        self._command_pub = publisher(self, Float64MultiArray, "/effort_controller/commands")
+        self._telemetry_pubs = (self._pose_pub, self._pose_d_pub, self._twist_pub, self._twist_d_pub,
+                                self._wrench_used_pub, self._nominal_wrench_pub, self._nominal_base_pub)
+        self._matched = False
+        self.create_timer(0.01, self._try_answer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(live_update_validator(
             CONTROLLER_PARAMETERS, cross_check=self._check_settings, current=lambda: self.values))
         self.add_post_set_parameters_callback(self._apply_parameters)
@@ -129,8 +135,16 @@ class ImpedanceControllerNode(Node):
         self._wrench = msg
         self._try_answer()
 
+    def _ready_to_publish(self) -> bool:
+        """The simulator and everyone who records the telemetry are matched (checked once)."""
+        if not self._matched:
+            wanted = self.values["wait_for_subscribers"]
+            self._matched = (self._command_pub.get_subscription_count() >= 1
+                             and all(p.get_subscription_count() >= wanted for p in self._telemetry_pubs))
+        return self._matched
+
     def _try_answer(self) -> None:
-        if self._joints is None or self._base is None:
+        if self._joints is None or self._base is None or not self._ready_to_publish():
             return
         t_ns = conv.nanoseconds(self._joints.header.stamp)
         if self._answered_ns is not None and t_ns == self._answered_ns:

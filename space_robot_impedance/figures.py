@@ -76,36 +76,25 @@ def figure_velocity(runs: dict[str, RunData], cases: tuple[str, ...], path: str,
     return _save(fig, axes, path)
 
 
-def figure_base(runs: dict[str, RunData], path: str, title: str) -> str | None:
-    present = [c for c in ("case1", "case2") if c in runs and runs[c].has("base")]
-    if not present:
-        return None
-    fig, axes = _grid(title, ("position [m]", "orientation [rad]"))
-    names = [f"x_b,{a}" for a in AXES] + ["roll", "pitch", "yaw"]
-    first = runs[present[0]]
-    if first.has("base_nominal"):
-        nominal = first.data["base_nominal"]
-        _plot6(axes, first.time["base_nominal"], np.hstack([nominal[:, :3], _rpy(nominal[:, 3:7])]),
-               STYLES["desired"], "nominal (planner)", names)
-    for case in present:
-        base = runs[case].data["base"]
-        _plot6(axes, runs[case].time["base"], np.hstack([base[:, :3], _rpy(base[:, 3:7])]),
-               STYLES[case], LABELS[case], names)
-    return _save(fig, axes, path)
+def _base_rows(rows: np.ndarray) -> np.ndarray:
+    """(position, quaternion) rows -> (position, roll, pitch, yaw)."""
+    return np.hstack([rows[:, :3], _rpy(rows[:, 3:7])])
 
 
-def figure_wrench(runs: dict[str, RunData], path: str, title: str) -> str | None:
-    present = [c for c in ("case1", "case2") if c in runs and runs[c].has("wrench")]
+def figure_with_nominal(runs: dict[str, RunData], series: str, nominal: str, rows: tuple[str, str],
+                        names: list[str], path: str, title: str, transform=lambda x: x) -> str | None:
+    """Cases 1 and 2 of ``series`` with the planner's ``nominal`` (from the first case's bag)."""
+    present = [c for c in ("case1", "case2") if c in runs and runs[c].has(series)]
     if not present:
         return None
-    fig, axes = _grid(title, ("force [N]", "torque [N m]"))
-    names = [f"f_{a}" for a in AXES] + [f"n_{a}" for a in AXES]
+    fig, axes = _grid(title, rows)
     first = runs[present[0]]
-    if first.has("nominal_wrench"):
-        _plot6(axes, first.time["nominal_wrench"], first.data["nominal_wrench"], STYLES["desired"],
+    if first.has(nominal):
+        _plot6(axes, first.time[nominal], transform(first.data[nominal]), STYLES["desired"],
                "nominal (planner)", names)
     for case in present:
-        _plot6(axes, runs[case].time["wrench"], runs[case].data["wrench"], STYLES[case], LABELS[case], names)
+        _plot6(axes, runs[case].time[series], transform(runs[case].data[series]), STYLES[case],
+               LABELS[case], names)
     return _save(fig, axes, path)
 
 
@@ -116,10 +105,14 @@ def plot_figures(runs: dict[str, RunData], out_dir: str, title: str = "") -> lis
     made = [
         figure_velocity(runs, ("case1", "case2"), os.path.join(out_dir, "fig4_ee_velocity.png"),
                         f"{prefix}Fig. 4 end-effector velocity relative to the base"),
-        figure_base(runs, os.path.join(out_dir, "fig5_base_motion.png"),
-                    f"{prefix}Fig. 5 position and orientation of the base"),
-        figure_wrench(runs, os.path.join(out_dir, "fig6_internal_wrench.png"),
-                      f"{prefix}Fig. 6 internal force and torque (wrist, ee frame)"),
+        figure_with_nominal(runs, "base", "base_nominal", ("position [m]", "orientation [rad]"),
+                            [f"x_b,{a}" for a in AXES] + ["roll", "pitch", "yaw"],
+                            os.path.join(out_dir, "fig5_base_motion.png"),
+                            f"{prefix}Fig. 5 position and orientation of the base", _base_rows),
+        figure_with_nominal(runs, "wrench", "nominal_wrench", ("force [N]", "torque [N m]"),
+                            [f"f_{a}" for a in AXES] + [f"n_{a}" for a in AXES],
+                            os.path.join(out_dir, "fig6_internal_wrench.png"),
+                            f"{prefix}Fig. 6 internal force and torque (wrist, ee frame)"),
         figure_velocity(runs, ("impact",), os.path.join(out_dir, "fig7_impact_velocity.png"),
                         f"{prefix}Fig. 7 end-effector velocity, initial impact case"),
     ]

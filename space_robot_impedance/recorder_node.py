@@ -5,8 +5,9 @@
 For machines where ROS 2 comes from PyPI wheels (no ``ros2 bag``). Subscribes *raw*: the
 serialized CDR bytes as they arrived on the wire are written unchanged, with the
 ``rosbags`` library, so ``ros2 bag info/play``, ``rosbags`` and Foxglove read the bag.
-Each topic is subscribed once a publisher appears, with that publisher's reliability and
-durability and a deep queue, and the offered QoS is stored in the bag's metadata.
+The package's own topics are subscribed at start-up (reliable, volatile, as the nodes offer
+them); any other topic once a publisher appears, with that publisher's reliability and
+durability. Queues are deep, and the QoS is stored in the bag's metadata.
 Timestamps are the node's clock, simulation time when ``/clock`` is published
 (``use_sim_time`` defaults to true here), as ``ros2 bag record --use-sim-time`` does.
 SIGINT/SIGTERM close the bag with its metadata.
@@ -30,12 +31,21 @@ from .parameters import ParameterError, ParamSpec
 from .ros.node_main import run_node
 from .ros.params import declare_and_read
 
-DEFAULT_TOPICS = [
-    "/clock", "/joint_states", "/ft_sensor/wrench", "/base/odom", "/target/odom",
-    "/effort_controller/commands", "/free_floating_sim/status",
-    "/impedance/pose", "/impedance/pose_desired", "/impedance/twist", "/impedance/twist_desired",
-    "/impedance/wrench_used", "/impedance/nominal_wrench", "/impedance/base_pose_nominal",
-]
+# the package's topics, subscribed at once (reliable, volatile: what the nodes offer), so that
+# nothing published after the recorder started is missed while discovery runs
+KNOWN_TYPES = {
+    "/clock": "rosgraph_msgs/msg/Clock", "/joint_states": "sensor_msgs/msg/JointState",
+    "/ft_sensor/wrench": "geometry_msgs/msg/WrenchStamped", "/base/odom": "nav_msgs/msg/Odometry",
+    "/target/odom": "nav_msgs/msg/Odometry", "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
+    "/free_floating_sim/status": "std_msgs/msg/String",
+    "/impedance/pose": "geometry_msgs/msg/PoseStamped", "/impedance/pose_desired": "geometry_msgs/msg/PoseStamped",
+    "/impedance/twist": "geometry_msgs/msg/TwistStamped",
+    "/impedance/twist_desired": "geometry_msgs/msg/TwistStamped",
+    "/impedance/wrench_used": "geometry_msgs/msg/WrenchStamped",
+    "/impedance/nominal_wrench": "geometry_msgs/msg/WrenchStamped",
+    "/impedance/base_pose_nominal": "geometry_msgs/msg/PoseStamped",
+}
+DEFAULT_TOPICS = list(KNOWN_TYPES)
 QUEUE_DEPTH = 1000
 
 PARAMETERS = (
@@ -73,30 +83,34 @@ class BagRecorderNode(Node):
         self.writer.open()
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
+        for topic in self.topics:
+            if topic in KNOWN_TYPES:
+                self._subscribe(topic, KNOWN_TYPES[topic], ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
         self._discover()
         # a steady clock: discovery must run while simulation time stands still
         self.create_timer(0.05, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(f"recording {len(self.topics)} topics to {self.output}")
 
     def _discover(self) -> None:
-        """Subscribe to each topic once it has a publisher, with that publisher's QoS."""
+        """Subscribe to each other topic once it has a publisher, with that publisher's QoS."""
         types = dict(self.get_topic_names_and_types())
         for topic in self.topics:
             if topic in self.connections or topic not in types:
                 continue
             publishers = self.get_publishers_info_by_topic(topic)
-            if not publishers:
-                continue
-            type_name = types[topic][0]
-            offered = publishers[0].qos_profile
-            qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH,
-                             reliability=offered.reliability, durability=offered.durability)
-            self.connections[topic] = self.writer.add_connection(
-                topic, type_name, typestore=self.typestore,
-                offered_qos_profiles=[_bag_qos(offered.reliability, offered.durability)])
-            self.counts[topic] = 0
-            self.create_subscription(message_class(type_name), topic,
-                                     lambda data, t=topic: self._write(t, data), qos, raw=True)
+            if publishers:
+                offered = publishers[0].qos_profile
+                self._subscribe(topic, types[topic][0], offered.reliability, offered.durability)
+
+    def _subscribe(self, topic: str, type_name: str, reliability: ReliabilityPolicy,
+                   durability: DurabilityPolicy) -> None:
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH, reliability=reliability,
+                         durability=durability)
+        self.connections[topic] = self.writer.add_connection(
+            topic, type_name, typestore=self.typestore, offered_qos_profiles=[_bag_qos(reliability, durability)])
+        self.counts[topic] = 0
+        self.create_subscription(message_class(type_name), topic,
+                                 lambda data, t=topic: self._write(t, data), qos, raw=True)
 
     def _write(self, topic: str, data: bytes) -> None:
         self.writer.write(self.connections[topic], self.get_clock().now().nanoseconds, data)

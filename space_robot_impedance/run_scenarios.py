@@ -86,12 +86,13 @@ class Child:
         return self.process.returncode
 
 
-def _write_overrides(path: str, duration: float, force_feedback: bool) -> None:
+def _write_overrides(path: str, duration: float, force_feedback: bool, record: bool) -> None:
     with open(path, "w") as handle:
         handle.write("# written by run_scenarios, layered last\n"
                      f"free_floating_sim:\n  ros__parameters:\n    max_sim_time: {float(duration)!r}\n"
+                     f"    wait_for_subscribers: {2 if record else 1}\n"
                      f"impedance_controller:\n  ros__parameters:\n    force_feedback: {str(force_feedback).lower()}\n"
-                     "    use_sim_time: true\n")
+                     f"    wait_for_subscribers: {1 if record else 0}\n    use_sim_time: true\n")
 
 
 def run_one(scenario: str, out: str, duration: float, force_feedback: bool, record: bool,
@@ -101,7 +102,7 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool, reco
     os.makedirs(folder, exist_ok=True)
     files = scenario_files(family, case)
     overrides = os.path.join(folder, "overrides.yaml")
-    _write_overrides(overrides, duration, force_feedback)
+    _write_overrides(overrides, duration, force_feedback, record)
     for path in files:
         shutil.copy(path, folder)
     params = [arg for path in [*files, overrides] for arg in ("--params-file", path)]
@@ -122,7 +123,7 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool, reco
         children.append(Child("free_floating_sim", params, os.path.join(folder, "sim.log"), env))
         children.append(Child("impedance_controller", params, os.path.join(folder, "controller.log"), env))
         deadline = start + 60.0 + timeout_factor * duration
-        first_step = None
+        first_step, shown = None, None
         while not status.get("finished"):
             rclpy.spin_once(status_node, timeout_sec=0.2)
             for child in children:
@@ -131,7 +132,8 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool, reco
                 raise RunFailed(f"{scenario}: the simulation diverged at t = {status.get('sim_time')} s")
             if first_step is None and status.get("step", 0) > 0:
                 first_step = time.monotonic()
-            if first_step is not None and status:
+            if first_step is not None and status.get("step") != shown:
+                shown = status.get("step")
                 wall = time.monotonic() - first_step
                 print(f"\r[{scenario}] t = {status['sim_time']:6.1f} / {duration:g} s   real-time factor "
                       f"{status['sim_time'] / max(wall, 1e-9):5.2f}   timeouts {status.get('timeouts', 0)}",

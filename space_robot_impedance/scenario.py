@@ -81,6 +81,9 @@ CONTROLLER_PARAMETERS = COMMON_PARAMETERS + target_parameters(
               "zero [s]", (finite, positive)),
     ParamSpec("telemetry_period", 0.01, "period of the /impedance/* telemetry in sim time [s]; "
               "0 = with every command", (finite, non_negative)),
+    ParamSpec("wait_for_subscribers", 0, "answer the first state only once each telemetry topic "
+              "has this many matched subscriptions (1 with a recorder) and the command topic one",
+              (non_negative,)),
     ParamSpec("state_timeout", 0.1, "inputs older than this in sim time, relative to the newest "
               "joint state, are stale [s]", (finite, positive)),
 )

@@ -129,11 +129,16 @@ def test_lockstep_topics_frames_stamps_and_causal_wrench(controller):
 
 
 def test_waits_for_a_late_controller_then_pairs_every_step(controller):
+    """State 0 is held until a controller answers it, offered again to a reader that joins."""
     ctl = controller()
     with node_process(SIM, *params(max_sim_time=0.05, command_timeout=0.3)) as sim:
-        assert ctl.spin_until(lambda: len(ctl.msgs["joints"]) >= 3 and ctl.status, 20.0), sim.output()
+        assert ctl.spin_until(lambda: len(ctl.msgs["joints"]) >= 1 and ctl.status, 20.0), sim.output()
+        ctl.spin_until(lambda: False, 1.0)
         assert ctl.status.get("waiting_for_first_command") and ctl.status["step"] == 0
-        assert set(ctl.stamps()) == {0}  # state 0 offered again, nothing integrated
+        assert set(ctl.stamps()) == {0}  # nothing integrated without a controller
+        late = controller()  # a second reader joins: it is offered state 0 too
+        assert late.spin_until(lambda: len(late.msgs["joints"]) >= 1, 20.0), sim.output()
+        assert late.stamps()[0] == 0
         ctl.policy = lambda k, m: np.full(7, 0.1)
         ctl.send(np.full(7, 0.1), 0)
         assert ctl.spin_until(lambda: ctl.status.get("finished"), 20.0), sim.output()

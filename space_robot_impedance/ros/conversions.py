@@ -77,28 +77,33 @@ def pose_from_message(pose: Pose) -> tuple[np.ndarray, np.ndarray]:
     return np.array([p.x, p.y, p.z]), np.array([o.x, o.y, o.z, o.w])
 
 
+def _set_pair(first, second, values: np.ndarray) -> None:
+    first.x, first.y, first.z = (float(x) for x in values[:3])
+    second.x, second.y, second.z = (float(x) for x in values[3:])
+
+
+def _get_pair(first, second) -> np.ndarray:
+    return np.array([first.x, first.y, first.z, second.x, second.y, second.z])
+
+
 def twist_message(twist: np.ndarray) -> Twist:
     msg = Twist()
-    msg.linear.x, msg.linear.y, msg.linear.z = (float(x) for x in twist[:3])
-    msg.angular.x, msg.angular.y, msg.angular.z = (float(x) for x in twist[3:])
+    _set_pair(msg.linear, msg.angular, twist)
     return msg
 
 
 def twist_from_message(msg: Twist) -> np.ndarray:
-    return np.array([msg.linear.x, msg.linear.y, msg.linear.z,
-                     msg.angular.x, msg.angular.y, msg.angular.z])
+    return _get_pair(msg.linear, msg.angular)
 
 
 def wrench_message(wrench: np.ndarray) -> Wrench:
     msg = Wrench()
-    msg.force.x, msg.force.y, msg.force.z = (float(x) for x in wrench[:3])
-    msg.torque.x, msg.torque.y, msg.torque.z = (float(x) for x in wrench[3:])
+    _set_pair(msg.force, msg.torque, wrench)
     return msg
 
 
 def wrench_from_message(msg: Wrench) -> np.ndarray:
-    return np.array([msg.force.x, msg.force.y, msg.force.z,
-                     msg.torque.x, msg.torque.y, msg.torque.z])
+    return _get_pair(msg.force, msg.torque)
 
 
 def odometry_message(ns: int, frame: str, child: str, placement: pin.SE3,

@@ -1,0 +1,88 @@
+"""Real-time factor of the plant: the core alone, and the node in lock-step.
+
+    python bench/bench_plant.py [--seconds 5]
+
+Core: RK4 steps of the 13-DOF compound (7 joints + free base) at 1 ms, per wall second.
+Node: free_floating_sim as its own process in lock-step against a minimal responder that
+answers every state with zero torque (this process), over DDS on localhost.
+Both measured in this run, one after the other.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+from sim_node.closed_loop import Scenario
+from space_robot_impedance.scenario import scenario_files
+
+
+def core_rate(seconds: float) -> tuple[float, float]:
+    plant = Scenario.from_files(scenario_files("recommended", "case1")).plant
+    tau = np.zeros(7)
+    samples = []
+    for _ in range(5):
+        steps = int(seconds * 1000 / 5)
+        start = time.perf_counter()
+        for _ in range(steps):
+            plant.step(tau)
+        samples.append(steps / (time.perf_counter() - start))
+    return float(np.median(samples)), 1e6 / float(np.median(samples))
+
+
+def node_rate(seconds: float) -> float:
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    import rclpy
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from space_robot_impedance.ros import conversions as conv
+    from space_robot_impedance.ros.qos import STATE_QOS
+
+    sim = subprocess.Popen([sys.executable, "-m", "sim_node.sim_node", "--ros-args", "-p",
+                            f"max_sim_time:={seconds + 1.0}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    rclpy.init()
+    node = rclpy.create_node("bench_responder")
+    publisher = node.create_publisher(Float64MultiArray, "/effort_controller/commands", STATE_QOS)
+    received = []
+
+    def answer(msg: JointState) -> None:
+        received.append(time.perf_counter())
+        publisher.publish(conv.command_message(np.zeros(7), conv.nanoseconds(msg.header.stamp)))
+
+    node.create_subscription(JointState, "/joint_states", answer, STATE_QOS)
+    try:
+        deadline = time.monotonic() + 60 + 10 * seconds
+        while len(received) < 1000 * seconds + 500 and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    finally:
+        sim.terminate()
+        sim.wait(10)
+        node.destroy_node()
+        rclpy.try_shutdown()
+    steady = np.array(received[500:])  # skip start-up
+    return (len(steady) - 1) / (steady[-1] - steady[0])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per measurement")
+    args = parser.parse_args()
+    steps, us = core_rate(args.seconds)
+    lockstep = node_rate(args.seconds)
+    print("plant, 13-DOF compound, RK4 at 1 ms (median of 5)")
+    print("| what | steps per wall second | real-time factor | µs per step |")
+    print("|---|---:|---:|---:|")
+    print(f"| core (FreeFloatingPlant.step) | {steps:.0f} | {steps / 1000:.1f} | {us:.0f} |")
+    print(f"| node, lock-step vs zero-torque responder | {lockstep:.0f} | {lockstep / 1000:.2f} | {1e6 / lockstep:.0f} |")
+    print(f"\nratio core / node: {steps / lockstep:.1f}")
+
+
+if __name__ == "__main__":
+    main()
