@@ -1,5 +1,5 @@
 # Two commands for a fresh machine:
-#   make run    set up .venv from PyPI and run the main job
+#   make run    set up .venv from PyPI and run the main job (ARGS="--scenarios ... --duration ...")
 #   make test   set up .venv from PyPI and run the whole test suite
 PYTHON ?= python3
 VENV ?= .venv
@@ -18,13 +18,16 @@ $(STAMP): requirements.txt setup.py
 	touch $(STAMP)
 
 run: setup
-	$(PY) bench/bench_dynamics.py
+	$(VENV)/bin/run_scenarios --out runs/study $(ARGS)
 
 test: setup
 	$(PY) -m pytest -q test
 
 bench: setup
 	$(PY) bench/bench_dynamics.py
+	$(PY) bench/bench_plant.py
+	$(PY) bench/bench_controller.py
+	$(PY) bench/bench_dds.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

@@ -132,7 +132,7 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool, reco
                 raise RunFailed(f"{scenario}: the simulation diverged at t = {status.get('sim_time')} s")
             if first_step is None and status.get("step", 0) > 0:
                 first_step = time.monotonic()
-            if first_step is not None and status.get("step") != shown:
+            if first_step is not None and status.get("step") != shown and time.monotonic() > first_step + 0.5:
                 shown = status.get("step")
                 wall = time.monotonic() - first_step
                 print(f"\r[{scenario}] t = {status['sim_time']:6.1f} / {duration:g} s   real-time factor "

@@ -94,7 +94,8 @@ def robot_from_params(values: dict[str, Any]) -> FreeFloatingRobot:
     try:
         robot = FreeFloatingRobot.from_urdf(path, ee_frame=values["ee_frame"])
     except (FileNotFoundError, ValueError) as error:
-        raise ParameterError(f"parameter 'urdf_path' = {values['urdf_path']!r}: {error}") from None
+        raise ParameterError(f"parameters 'urdf_path' = {values['urdf_path']!r}, 'ee_frame' = "
+                             f"{values['ee_frame']!r}: {error}") from None
     if len(values["grasp.joint_positions"]) != robot.n_joints:
         raise ParameterError(f"parameter 'grasp.joint_positions' = {values['grasp.joint_positions']!r}: "
                              f"must have {robot.n_joints} elements (the joints of {path})")

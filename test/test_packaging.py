@@ -44,3 +44,8 @@ def test_colcon_build_layout(tmp_path):
                              "--scenario", "recommended/case1"], cwd=tmp_path, env=env, capture_output=True,
                             text=True, timeout=120)
     assert report.returncode == 0 and "STABLE" in report.stdout, report.stdout + report.stderr
+    for node in ("free_floating_sim", "impedance_controller"):  # they start, read parameters, and say why they stop
+        started = subprocess.run([str(prefix / "lib" / "space_robot_impedance" / node), "--ros-args", "-p",
+                                  "ee_frame:=tool0"], cwd=tmp_path, env=env, capture_output=True, text=True,
+                                 timeout=120)
+        assert started.returncode == 2 and "no frame 'tool0'" in started.stderr, started.stderr
