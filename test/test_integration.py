@@ -122,14 +122,17 @@ def test_controller_killed_and_restarted_mid_run(node):
         assert sim.alive()
     stamps = sorted(seen["joints"])
     assert stamps[-1] == 1_500_000_000 and np.all(np.diff(stamps) == 1_000_000)
-    zero_steps = 0
+    zero_steps, unseen = 0, []
     for previous, current in zip(stamps, stamps[1:]):
         effort = seen["joints"][current]
-        if previous in seen["commands"] and np.array_equal(effort, seen["commands"][previous]):
-            continue
-        assert np.array_equal(effort, np.zeros(7)), f"state {current} ran with a torque nobody sent for it"
-        zero_steps += 1
+        if previous in seen["commands"]:
+            assert np.array_equal(effort, seen["commands"][previous]), f"state {current} paired with another command"
+        elif np.array_equal(effort, np.zeros(7)):
+            zero_steps += 1
+        else:
+            unseen.append(current)  # answered, but the killed writer's last sample never reached this test
     assert zero_steps >= 1  # the gap while no controller ran
+    assert len(unseen) <= 1, unseen
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])

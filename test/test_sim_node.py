@@ -41,13 +41,17 @@ class Controller:
         self.policy, self.tag = policy, tag
         self.msgs: dict[str, list] = {name: [] for name in ("joints", "wrench", "base", "target", "clock")}
         self.status: dict = {}
+        self.history: list[dict] = []
         self.pub = self.node.create_publisher(Float64MultiArray, "/effort_controller/commands", QOS)
         self.node.create_subscription(JointState, "/joint_states", self._on_joints, QOS)
         for name, kind, topic in (("wrench", WrenchStamped, "/ft_sensor/wrench"), ("base", Odometry, "/base/odom"),
                                   ("target", Odometry, "/target/odom"), ("clock", Clock, "/clock")):
             self.node.create_subscription(kind, topic, lambda m, n=name: self.msgs[n].append(m), QOS)
-        self.node.create_subscription(String, "/free_floating_sim/status",
-                                      lambda m: self.status.update(json.loads(m.data)), QOS)
+        self.node.create_subscription(String, "/free_floating_sim/status", self._on_status, QOS)
+
+    def _on_status(self, msg):
+        self.status.update(json.loads(msg.data))
+        self.history.append(json.loads(msg.data))
 
     def _on_joints(self, msg):
         self.msgs["joints"].append(msg)
@@ -211,9 +215,10 @@ def test_pause_resume_reset(controller):
         assert ctl.call("resume").success
         assert ctl.spin_until(lambda: ctl.status.get("step", 0) > paused_at + 20, 10.0)
         first = ctl.msgs["joints"][0]
+        before = len(ctl.msgs["joints"])
         assert ctl.call("reset").success
-        assert ctl.spin_until(lambda: ctl.stamps()[-1] == 0 and len(ctl.msgs["joints"]) > 60, 10.0)
-        again = [m for m in ctl.msgs["joints"] if conv.nanoseconds(m.header.stamp) == 0][-1]
+        assert ctl.spin_until(lambda: 0 in ctl.stamps()[before:], 10.0)
+        again = [m for m in ctl.msgs["joints"][before:] if conv.nanoseconds(m.header.stamp) == 0][0]
         np.testing.assert_array_equal(again.position, first.position)
         np.testing.assert_array_equal(again.velocity, first.velocity)
 
@@ -238,8 +243,9 @@ def test_divergence_stops_stepping_and_keeps_services(controller):
         step = ctl.status["step"]
         ctl.spin_until(lambda: False, 0.5)
         assert ctl.status["step"] == step
+        before = len(ctl.history)
         assert ctl.call("reset").success
-        assert ctl.spin_until(lambda: not ctl.status.get("diverged"), 5.0)
+        assert ctl.spin_until(lambda: any(not h["diverged"] and h["step"] == 0 for h in ctl.history[before:]), 5.0)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
