@@ -161,7 +161,7 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool, reco
 
 
 def results_table(results: list[dict]) -> str:
-    lines = ["| scenario | force feedback | final |v error| [m/s] | final |omega error| [rad/s] | peak / final "
+    lines = ["| scenario | force feedback | final v error [m/s] | final ω error [rad/s] | peak / final "
              "force [N] | peak / final torque [N m] | peak joint torque [N m] | momentum drift | wall [s] | RTF |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in results:
