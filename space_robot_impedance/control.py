@@ -156,7 +156,7 @@ def impedance_law(robot: FreeFloatingRobot, state: RobotState, reference: TaskRe
     He_inv_Hem_T = np.linalg.solve(inv.H_e, inv.H_em).T  # H_em^T H_e^-1 (H_e symmetric)
     n = robot.n_joints
     if task_frame == "inertial":
-        pose, twist = robot.ee_placement(state), inv.x_e_dot
+        pose, twist = inv.ee_pose, inv.x_e_dot
         A, drift = inv.H_em, None
     else:
         kin = relative_kinematics(robot, state.joint_positions, state.joint_velocities)
@@ -305,8 +305,8 @@ class ImpedanceController:
             F_meas = np.asarray(wrench_measured, dtype=float)
             tau_prev = (np.zeros(self.robot.n_joints) if tau_measured_under is None
                         else np.asarray(tau_measured_under, dtype=float))
-            R = self.robot.ee_placement(state).rotation
             inv = law.inverted
+            R = inv.ee_pose.rotation
             if self.adapt:
                 self.estimator.update(R, inv.x_e_dot, inv.ee_acceleration(tau_prev, F_meas), F_meas)
             W = self.predicted_wrench_jacobian(law, R)

@@ -65,6 +65,7 @@ class InvertedChain:
             ``-H_e^-1 H_em`` (eq 14).
         d: (6,) -H_e^-1 c_e + H_e^-1 H_em Hm_hat^-1 cm_hat, Coriolis/centrifugal term of (4).
         x_e_dot: (6,) end-effector twist; phi_dot: (n,) joint rates.
+        ee_pose: pose of the end-effector in ``world`` (the root of this chain).
     """
 
     H_e: np.ndarray
@@ -78,6 +79,7 @@ class InvertedChain:
     d: np.ndarray
     x_e_dot: np.ndarray
     phi_dot: np.ndarray
+    ee_pose: pin.SE3
 
     @property
     def momentum(self) -> np.ndarray:
@@ -137,7 +139,7 @@ def inverted_chain(robot: FreeFloatingRobot, state: RobotState) -> InvertedChain
     return InvertedChain(H_e=H_e, H_em=H_em, H_m=H_m, c_e=c_e, c_m=c_m, Hm_hat=Hm_hat,
                          cm_hat=cm_hat, Jm_hat=Jm_hat, d=d,
                          x_e_dot=_world_twist(q, v),
-                         phi_dot=np.array(state.joint_velocities))
+                         phi_dot=np.array(state.joint_velocities), ee_pose=pin.XYZQUATToSE3(q[:7]))
 
 
 def _world_twist(q: np.ndarray, v: np.ndarray) -> np.ndarray:

@@ -109,6 +109,7 @@ def test_momentum_6_7_and_transformation_8(robot):
         assert_rel_close(inv.momentum, np.r_[P, L_about(p_e)], RTOL, "(7)")
         assert_rel_close(fwd.J_b.T @ inv.momentum, fwd.momentum_about_base, RTOL, "(8)")
         assert_rel_close(fwd.x_e_dot, robot.ee_twist(state), RTOL, "(9)")
+        assert inv.ee_pose.isApprox(robot.ee_placement(state), 1e-12)
         # the inverted chain's base generalized Jacobian, the mirror image of (9)
         J_e = twist_transform(state.base_position - p_e)
         assert_rel_close(inv.Jm_hat @ state.joint_velocities + J_e @ np.linalg.solve(inv.H_e, inv.momentum),
