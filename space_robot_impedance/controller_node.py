@@ -67,7 +67,6 @@ class ImpedanceControllerNode(Node):
         self._wrench: WrenchStamped | None = None
         self._answered_ns: int | None = None
         self._tau_prev = np.zeros(self.robot.n_joints)
-        self.commands_sent = 0
         self.create_subscription(JointState, "/joint_states", self._on_joints, STATE_QOS)
         self.create_subscription(Odometry, "/base/odom", self._on_base, STATE_QOS)
         self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, STATE_QOS)
@@ -188,7 +187,6 @@ class ImpedanceControllerNode(Node):
             return
         self._command_pub.publish(conv.command_message(out.tau, t_ns))
         self._answered_ns, self._tau_prev = t_ns, out.tau
-        self.commands_sent += 1
         if out.saturated:
             self._warn(f"torque saturated at the URDF effort limits ({self.controller.saturation_count} so far)")
         if out.law.damped:

@@ -416,17 +416,21 @@ class FreeFloatingRobot:
         pin.framesForwardKinematics(self.model, self.data, self.q_forward(state))
         return self.data.oMf[self.ee_frame_id].copy()
 
+    def ee_pose_twist(self, state: RobotState) -> tuple[pin.SE3, np.ndarray]:
+        """End-effector pose in ``world`` and twist x_e_dot (origin velocity, angular
+        velocity) in ``world``, from one forward-kinematics pass."""
+        pin.forwardKinematics(self.model, self.data, self.q_forward(state), self.v_forward(state))
+        oMe = pin.updateFramePlacement(self.model, self.data, self.ee_frame_id).copy()
+        return oMe, pin.getFrameVelocity(self.model, self.data, self.ee_frame_id,
+                                         pin.LOCAL_WORLD_ALIGNED).vector.copy()
+
     def ee_twist(self, state: RobotState) -> np.ndarray:
         """End-effector twist x_e_dot (origin velocity, angular velocity) in ``world``."""
-        pin.forwardKinematics(self.model, self.data, self.q_forward(state), self.v_forward(state))
-        pin.updateFramePlacements(self.model, self.data)
-        return pin.getFrameVelocity(self.model, self.data, self.ee_frame_id,
-                                    pin.LOCAL_WORLD_ALIGNED).vector.copy()
+        return self.ee_pose_twist(state)[1]
 
     def inverted_configuration(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) of the inverted-chain model: free-flyer at ``ee``, joints tip to base."""
-        oMe = self.ee_placement(state)
-        twist = self.ee_twist(state)
+        oMe, twist = self.ee_pose_twist(state)
         quat = pin.Quaternion(oMe.rotation).coeffs()
         q = np.concatenate([oMe.translation, quat, state.joint_positions[::-1]])
         v = root_velocity_to_pinocchio(oMe.rotation, twist, state.joint_velocities[::-1])

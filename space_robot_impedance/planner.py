@@ -76,7 +76,7 @@ def expected_contact_state(robot: FreeFloatingRobot, target: TargetParams,
 def task_pose_twist(robot: FreeFloatingRobot, state: RobotState, task_frame: str) -> tuple[pin.SE3, np.ndarray]:
     """End-effector pose and twist in the task frame."""
     if task_frame == "inertial":
-        return robot.ee_placement(state), robot.ee_twist(state)
+        return robot.ee_pose_twist(state)
     kin = relative_kinematics(robot, state.joint_positions, state.joint_velocities)
     return kin.pose, kin.twist
 
