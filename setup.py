@@ -8,6 +8,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "test.*", "bench"]),
+    package_data={package_name: ["py.typed"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
@@ -22,12 +23,12 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "free_floating_sim = sim_node.sim_node:main",
-            "stability_report = sim_node.stability_cli:main",
-            "impedance_controller = space_robot_impedance.controller_node:main",
-            "bag_recorder = space_robot_impedance.recorder_node:main",
-            "run_scenarios = space_robot_impedance.run_scenarios:main",
-            "plot_figures = space_robot_impedance.figures:main",
+            "free_floating_sim = sim_node.free_floating_sim:main",
+            "impedance_controller = space_robot_impedance.ros.impedance_controller:main",
+            "bag_recorder = space_robot_impedance.ros.bag_recorder:main",
+            "run_scenarios = space_robot_impedance.tools.run_scenarios:main",
+            "stability_report = space_robot_impedance.tools.stability_report:main",
+            "plot_figures = space_robot_impedance.tools.plot_figures:main",
         ],
     },
 )

@@ -14,8 +14,8 @@ import time
 
 import numpy as np
 
-from sim_node.closed_loop import Scenario
-from space_robot_impedance.scenario import scenario_files
+from space_robot_impedance.study.closed_loop import Scenario
+from space_robot_impedance.params.scenarios import scenario_files
 
 LAWS = {
     "(16)-(18), no force feedback": {"force_feedback": False, "wrench_prediction": False},

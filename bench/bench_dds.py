@@ -32,7 +32,7 @@ def main() -> None:
 
     from space_robot_impedance.ros import conversions as conv
     from space_robot_impedance.ros.qos import STATE_QOS
-    from space_robot_impedance.run_scenarios import run_one
+    from space_robot_impedance.tools.run_scenarios import run_one
 
     rclpy.init()
     status_node = rclpy.create_node("bench_status")

@@ -14,10 +14,10 @@ import time
 import numpy as np
 import pinocchio as pin
 
-from space_robot_impedance.dynamics import (forward_chain, inverted_chain,
+from space_robot_impedance.core.dynamics import (forward_chain, inverted_chain,
                                             world_mass_matrix_and_bias)
-from space_robot_impedance.model import FreeFloatingRobot, RobotState
-from space_robot_impedance.resources import default_urdf
+from space_robot_impedance.core.model import FreeFloatingRobot, RobotState
+from space_robot_impedance.params.resources import default_urdf
 
 
 def random_state(rng: np.random.Generator, n: int) -> RobotState:

@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-from sim_node.closed_loop import Scenario
-from space_robot_impedance.scenario import scenario_files
+from space_robot_impedance.study.closed_loop import Scenario
+from space_robot_impedance.params.scenarios import scenario_files
 
 
 def core_rate(seconds: float) -> tuple[float, float]:
@@ -45,7 +45,7 @@ def node_rate(seconds: float) -> float:
     from space_robot_impedance.ros import conversions as conv
     from space_robot_impedance.ros.qos import STATE_QOS
 
-    sim = subprocess.Popen([sys.executable, "-m", "sim_node.sim_node", "--ros-args", "-p",
+    sim = subprocess.Popen([sys.executable, "-m", "sim_node.free_floating_sim", "--ros-args", "-p",
                             f"max_sim_time:={seconds + 1.0}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     rclpy.init()
     node = rclpy.create_node("bench_responder")

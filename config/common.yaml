@@ -7,7 +7,7 @@
   ros__parameters:
     urdf_path: ""                 # '' = the package's config/chaser.urdf
     ee_frame: ee
-    grasp:                        # the contact state (t = 0), DESIGN §2
+    grasp:                        # the contact state (t = 0), docs/design.md
       base_position: [0.0, 0.0, 0.0]
       base_orientation: [0.0, 0.0, 0.0, 1.0]
       joint_positions: [0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 0.1]
@@ -29,7 +29,6 @@ free_floating_sim:
 impedance_controller:
   ros__parameters:
     task_frame: base
-    force_feedback: true          # false: eqs (16)-(18); true: eqs (21)-(23)
     estimated_target:             # Table II, used by the planner (and as the estimator's prior)
       mass: 50.0
       inertia: [10.0, 10.0, 10.0]

@@ -1,38 +1,27 @@
-"""Shared fixtures: the chaser model and seeded random states."""
+"""Fixtures, and the ``ros`` marker's collection rule: modules marked ``ros`` at module
+level are skipped where rclpy is not installed, so ``pytest -m "not ros"`` runs the core
+in a bare venv."""
 
 from __future__ import annotations
 
-import os
+import importlib.util
+from pathlib import Path
 
-import numpy as np
-import pinocchio as pin
 import pytest
 
-from space_robot_impedance.model import FreeFloatingRobot, RobotState
+from helpers import CHASER_URDF
+from space_robot_impedance.core.model import FreeFloatingRobot
 
-REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CHASER_URDF = os.path.join(REPO, "config", "chaser.urdf")
+ROS_AVAILABLE = importlib.util.find_spec("rclpy") is not None
+
+
+def pytest_ignore_collect(collection_path: Path, config) -> bool | None:
+    if ROS_AVAILABLE or collection_path.suffix != ".py":
+        return None
+    lines = collection_path.read_text().splitlines()
+    return any(line.startswith("pytestmark") and "pytest.mark.ros" in line for line in lines) or None
 
 
 @pytest.fixture(scope="session")
 def robot() -> FreeFloatingRobot:
     return FreeFloatingRobot.from_urdf(CHASER_URDF)
-
-
-def random_state(rng: np.random.Generator, n: int = 7, speed: float = 0.5) -> RobotState:
-    """A random state with non-zero base twist and joint rates (so non-zero momentum)."""
-    quat = pin.Quaternion(rng.normal(size=4))
-    quat.normalize()
-    return RobotState(base_position=rng.normal(size=3), base_orientation=quat.coeffs(),
-                      base_twist=speed * rng.normal(size=6),
-                      joint_positions=rng.uniform(-2.0, 2.0, n),
-                      joint_velocities=speed * rng.normal(size=n))
-
-
-def assert_rel_close(actual, expected, rtol: float, what: str = "") -> None:
-    """Relative error in the Frobenius norm, with both arrays in the failure message."""
-    actual, expected = np.asarray(actual), np.asarray(expected)
-    scale = max(np.linalg.norm(expected), np.finfo(float).tiny)
-    error = np.linalg.norm(actual - expected) / scale
-    assert error <= rtol, (f"{what}: relative error {error:.3e} > {rtol:.1e}\n"
-                           f"actual=\n{actual}\nexpected=\n{expected}")

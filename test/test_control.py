@@ -6,14 +6,15 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import assert_rel_close
-from sim_node.closed_loop import Scenario, wrench_model
-from space_robot_impedance.control import (ImpedanceController, ImpedanceGains,
+from helpers import assert_rel_close
+from space_robot_impedance.study.closed_loop import Scenario, wrench_model
+from space_robot_impedance.core.control import (ImpedanceController, ImpedanceGains,
                                            damped_pinv)
-from space_robot_impedance.estimation import GraspedInertiaEstimator
-from space_robot_impedance.parameters import ParameterError, validate
-from space_robot_impedance.planner import StabilizationPlan, predict_nominal
-from space_robot_impedance.scenario import CONTROLLER_PARAMETERS, scenario_files
+from space_robot_impedance.core.estimation import GraspedInertiaEstimator
+from space_robot_impedance.params.schema import ParameterError, validate
+from space_robot_impedance.core.planner import StabilizationPlan, predict_nominal
+from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
+from space_robot_impedance.params.scenarios import scenario_files
 
 TABLE_III = ImpedanceGains([100.0] * 3 + [300.0] * 3, [300.0] * 6, [100.0] * 3 + [500.0] * 3)
 
@@ -104,7 +105,7 @@ def test_estimator_recovers_the_target_from_the_sensor(case1):
     estimator = GraspedInertiaEstimator(case1.controller_config.estimated_target.inertia_in_ee(), 1e-12)
     rng = np.random.default_rng(2)
     tau = np.zeros(7)
-    from space_robot_impedance.dynamics import inverted_chain
+    from space_robot_impedance.core.dynamics import inverted_chain
     for k in range(300):
         state = plant.state()
         F = plant.internal_wrench(tau)

@@ -17,12 +17,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ros_harness import node_process, spin_until
-from sim_node.closed_loop import Scenario
+from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.scenario import scenario_files
+from space_robot_impedance.params.scenarios import scenario_files
+
+pytestmark = pytest.mark.ros
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-CONTROLLER = "space_robot_impedance.controller_node"
+CONTROLLER = "space_robot_impedance.ros.impedance_controller"
 FILES = scenario_files("recommended", "case1")
 
 

@@ -10,9 +10,10 @@ import pinocchio as pin
 import pytest
 
 import urdf_samples
-from conftest import assert_rel_close, random_state
-from space_robot_impedance.dynamics import forward_chain, inverted_chain
-from space_robot_impedance.model import FreeFloatingRobot, twist_transform
+from helpers import assert_rel_close, random_state
+from space_robot_impedance.core.dynamics import forward_chain, inverted_chain
+from space_robot_impedance.core.frames import twist_transform
+from space_robot_impedance.core.model import FreeFloatingRobot
 
 N_STATES = 100
 RTOL = 1e-9

@@ -16,12 +16,14 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ros_harness import node_process, spin_until
-from sim_node.closed_loop import Scenario
+from space_robot_impedance.study.closed_loop import Scenario
 
-from space_robot_impedance.bag_analysis import read_run
+from space_robot_impedance.study.bag_analysis import read_run
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.run_scenarios import run_one
-from space_robot_impedance.scenario import scenario_files
+from space_robot_impedance.tools.run_scenarios import run_one
+from space_robot_impedance.params.scenarios import scenario_files
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 DURATION = 2.0
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
@@ -110,36 +112,38 @@ def test_controller_killed_and_restarted_mid_run(node):
                              lambda m: seen["joints"].__setitem__(conv.nanoseconds(m.header.stamp), np.array(m.effort)), QOS)
     node.create_subscription(Float64MultiArray, "/effort_controller/commands",
                              lambda m: seen["commands"].__setitem__(conv.parse_command(m)[1], conv.parse_command(m)[0]), QOS)
-    with node_process("sim_node.sim_node", *files, "-p", "command_timeout:=0.2", "-p", "max_sim_time:=1.5") as sim:
-        with node_process("space_robot_impedance.controller_node", *files, name="controller1") as first:
+    with node_process("sim_node.free_floating_sim", *files, "-p", "command_timeout:=0.2", "-p", "max_sim_time:=1.5") as sim:
+        with node_process("space_robot_impedance.ros.impedance_controller", *files, name="controller1") as first:
             assert spin_until(node, lambda: max(seen["joints"], default=0) > 500_000_000, 60.0), sim.output()
             first.stop(signal.SIGKILL)
         assert spin_until(node, lambda: "zero torque" in sim.output(), 10.0)
         assert sim.alive()
-        with node_process("space_robot_impedance.controller_node", *files, name="controller2") as second:
+        with node_process("space_robot_impedance.ros.impedance_controller", *files, name="controller2") as second:
             assert spin_until(node, lambda: "reached max_sim_time" in sim.output(), 90.0), second.output()
             spin_until(node, lambda: False, 0.5)
         assert sim.alive()
     stamps = sorted(seen["joints"])
     assert stamps[-1] == 1_500_000_000 and np.all(np.diff(stamps) == 1_000_000)
-    zero_steps, unseen = 0, []
+    zero_steps, unseen = [], []
     for previous, current in zip(stamps, stamps[1:]):
         effort = seen["joints"][current]
         if previous in seen["commands"]:
             assert np.array_equal(effort, seen["commands"][previous]), f"state {current} paired with another command"
         elif np.array_equal(effort, np.zeros(7)):
-            zero_steps += 1
+            zero_steps.append(current)
         else:
-            unseen.append(current)  # answered, but the killed writer's last sample never reached this test
-    assert zero_steps >= 1  # the gap while no controller ran
-    assert len(unseen) <= 1, unseen
+            unseen.append(current)
+    assert zero_steps  # the gap while no controller ran
+    # answers this test never saw can only be the killed writer's last samples (a SIGKILLed
+    # DDS writer's queue is lost to some readers); every answer of the second controller is seen
+    assert all(stamp < zero_steps[0] for stamp in unseen), (unseen, zero_steps[0])
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
     bag = tmp_path / "bag"
-    with node_process("space_robot_impedance.recorder_node", "-p", f"output:={bag}") as recorder:
-        with node_process("sim_node.sim_node", "-p", "mode:=free_running", "-p", "control_period:=0.01") as sim:
+    with node_process("space_robot_impedance.ros.bag_recorder", "-p", f"output:={bag}") as recorder:
+        with node_process("sim_node.free_floating_sim", "-p", "mode:=free_running", "-p", "control_period:=0.01") as sim:
             assert spin_until(node, lambda: "recording" in recorder.output(), 30.0), recorder.output()
             spin_until(node, lambda: False, 2.0)
             assert recorder.stop(sig) == 0, recorder.output()

@@ -7,8 +7,8 @@ import pinocchio as pin
 import pytest
 
 import urdf_samples
-from conftest import CHASER_URDF, assert_rel_close, random_state
-from space_robot_impedance.model import (FreeFloatingRobot, RobotModelError, RobotState,
+from helpers import CHASER_URDF, assert_rel_close, random_state
+from space_robot_impedance.core.model import (FreeFloatingRobot, RobotModelError, RobotState,
                                          TargetParams)
 
 

@@ -9,6 +9,9 @@ import subprocess
 import sys
 
 from ros_harness import REPO
+import pytest
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 EXECUTABLES = ("free_floating_sim", "impedance_controller", "bag_recorder", "run_scenarios", "plot_figures",
                "stability_report")
@@ -33,7 +36,7 @@ def test_colcon_build_layout(tmp_path):
     assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "space_robot_impedance").is_file()
     site = next((prefix / "lib").glob("python3*/site-packages"))
     env = {**os.environ, "AMENT_PREFIX_PATH": str(prefix), "PYTHONPATH": str(site)}
-    found = subprocess.run([sys.executable, "-c", "from space_robot_impedance.resources import default_urdf, "
+    found = subprocess.run([sys.executable, "-c", "from space_robot_impedance.params.resources import default_urdf, "
                             "share_directory; import space_robot_impedance; print(share_directory()); "
                             "print(space_robot_impedance.__file__)"], cwd=tmp_path, env=env,
                            capture_output=True, text=True, timeout=60)

@@ -7,11 +7,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import assert_rel_close
-from sim_node.plant import (FreeFloatingPlant, GraspConditions, SensorModel, TargetParams,
-                            contact_state)
-from space_robot_impedance.integration import rkmk4_step
-from space_robot_impedance.dynamics import forward_chain, inverted_chain
+from helpers import assert_rel_close
+from sim_node import FreeFloatingPlant, SensorModel
+from space_robot_impedance.core.grasp import GraspConditions, contact_state
+from space_robot_impedance.core.model import TargetParams
+from space_robot_impedance.core.integration import rkmk4_step
+from space_robot_impedance.core.dynamics import forward_chain, inverted_chain
 
 TARGET = TargetParams(mass=140.0, inertia=(18.0, 20.0, 22.0), grasp_offset=(0.0, 0.0, 0.5))
 GRASP = GraspConditions(base_position=(0.1, -0.2, 0.3), base_orientation=(0.0, 0.0, 0.0, 1.0),

@@ -1,14 +1,16 @@
 """The paper's scenarios in-process over 60 s: what the `recommended` and `paper` parameter
-files do (DESIGN §4). The numbers pinned here are the ones the README reports."""
+files do (docs/design.md, "Remedies"). The numbers pinned here are the ones the README reports."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from sim_node.closed_loop import Scenario
-from space_robot_impedance.planner import expected_contact_state
-from space_robot_impedance.scenario import scenario_files
+from space_robot_impedance.study.closed_loop import Scenario
+from space_robot_impedance.core.planner import expected_contact_state
+from space_robot_impedance.params.scenarios import scenario_files
+
+pytestmark = pytest.mark.slow
 
 DURATION = 60.0
 _runs: dict = {}
@@ -62,11 +64,11 @@ def test_recommended_impact_starts_off_by_the_rate_error():
 def test_paper_force_feedback_with_a_causal_sensor_is_unstable():
     """The sensor's one-step loop gain is just below 1, the sampled loop has a mode
     outside the unit circle, and the error grows."""
-    scenario = Scenario.from_files(scenario_files("paper", "case1"))
+    scenario = Scenario.from_files(scenario_files("paper", "case1"), {"force_feedback": True})
     report = scenario.stability()
     assert 0.99 < np.max(np.abs(report.sensor_loop_eigenvalues)) < 1.0
     assert not report.stable and report.spectral_radius > 1.0001
-    _, result, _ = run("paper", "case1", 30.0)
+    _, result, _ = run("paper", "case1", 30.0, force_feedback=True)
     error = np.linalg.norm(result.velocity_error, axis=1)
     assert error[result.time >= 29.0].max() > 10 * error[(result.time > 4.0) & (result.time < 5.0)].max()
     remedy = Scenario.from_files(scenario_files("recommended", "case1")).stability()

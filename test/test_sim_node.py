@@ -18,12 +18,14 @@ from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from ros_harness import REPO, node_process, params, spin_until
-from sim_node.plant import FreeFloatingPlant
-from space_robot_impedance.model import TargetParams
+from sim_node import FreeFloatingPlant
+from space_robot_impedance.core.model import TargetParams
 from space_robot_impedance.ros import conversions as conv
 
+pytestmark = pytest.mark.ros
+
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-SIM = "sim_node.sim_node"
+SIM = "sim_node.free_floating_sim"
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -118,7 +120,7 @@ def test_lockstep_topics_frames_stamps_and_causal_wrench(controller):
         np.testing.assert_allclose(joints[k].effort, _sine(k - 1, None), rtol=0, atol=1e-12)
     np.testing.assert_array_equal(joints[0].effort, np.zeros(7))
     # the wrench of state k is the target's reaction at that state under the held torque
-    from space_robot_impedance.model import FreeFloatingRobot
+    from space_robot_impedance.core.model import FreeFloatingRobot
     robot = FreeFloatingRobot.from_urdf(f"{REPO}/config/chaser.urdf")
     plant = FreeFloatingPlant(robot, TargetParams(140.0, (18.0, 20.0, 22.0), (0.0, 0.0, 0.5)))
     for k in (0, 150, 300):
@@ -239,7 +241,7 @@ def test_divergence_stops_stepping_and_keeps_services(controller):
     ctl = controller(lambda k, m: (-1.0) ** k * np.array([170.0, 170.0, 100.0, 100.0, 50.0, 50.0, 50.0]))
     with node_process(SIM, *params(control_period=2.0, physics_dt=2.0)) as sim:
         assert ctl.spin_until(lambda: ctl.status.get("diverged"), 30.0), (ctl.status, sim.output())
-        assert "non-finite" in sim.output()
+        assert "the plant diverged" in sim.output()
         step = ctl.status["step"]
         ctl.spin_until(lambda: False, 0.5)
         assert ctl.status["step"] == step

@@ -1,1 +1,2 @@
-"""ROS 2 glue shared by the nodes: parameter tables and message conversions (imports rclpy)."""
+"""The ROS 2 side (imports rclpy): QoS, message conversions, parameter glue, the node
+``main()``, and the nodes ``impedance_controller`` and ``bag_recorder``."""

@@ -4,10 +4,8 @@
   *child* frame (REP 105), linear part = velocity of the child's origin.
 * ``geometry_msgs/WrenchStamped`` on ``/ft_sensor/wrench``: in frame ``ee``, about its origin.
 * ``std_msgs/Float64MultiArray`` on ``/effort_controller/commands``: joint torques in
-  ``/joint_states`` order (ros2_control's effort-group convention). Our controller also
-  tags each command with the stamp of the state it answers, in the label of its single
-  layout dimension (``answers_ns=<nanoseconds>``); ros2_control ignores the layout, and
-  the lock-step simulator uses the tag so that a late command never answers a later step.
+  ``/joint_states`` order (ros2_control's effort-group convention), tagged with the stamp
+  of the state they answer (:mod:`space_robot_impedance.protocol`).
 """
 
 from __future__ import annotations
@@ -15,14 +13,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, Twist, Wrench
+from geometry_msgs.msg import Pose, PoseStamped, Twist, TwistStamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..model import RobotState
-
-COMMAND_TAG = "answers_ns="
+from ..core.frames import rotate6
+from ..core.model import RobotState
+from ..protocol import command_label, parse_command_tag, split_ns, stamp_ns
 
 
 class MessageError(ValueError):
@@ -30,11 +28,11 @@ class MessageError(ValueError):
 
 
 def stamp(ns: int) -> Time:
-    return Time(sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
+    sec, nanosec = split_ns(ns)
+    return Time(sec=sec, nanosec=nanosec)
 
 
-def nanoseconds(time: Time) -> int:
-    return int(time.sec) * 1_000_000_000 + int(time.nanosec)
+nanoseconds = stamp_ns
 
 
 # --- commands ----------------------------------------------------------------------
@@ -43,21 +41,14 @@ def command_message(tau: np.ndarray, answers_ns: int | None = None) -> Float64Mu
     msg = Float64MultiArray()
     msg.data = [float(x) for x in tau]
     if answers_ns is not None:
-        msg.layout.dim = [MultiArrayDimension(label=f"{COMMAND_TAG}{int(answers_ns)}",
+        msg.layout.dim = [MultiArrayDimension(label=command_label(answers_ns),
                                               size=len(tau), stride=len(tau))]
     return msg
 
 
 def parse_command(msg: Float64MultiArray) -> tuple[np.ndarray, int | None]:
     """(torques, stamp in ns of the state answered or None if untagged)."""
-    tag = None
-    for dim in msg.layout.dim:
-        if dim.label.startswith(COMMAND_TAG):
-            try:
-                tag = int(dim.label[len(COMMAND_TAG):])
-            except ValueError:
-                tag = None
-    return np.asarray(msg.data, dtype=float), tag
+    return np.asarray(msg.data, dtype=float), parse_command_tag(dim.label for dim in msg.layout.dim)
 
 
 # --- poses, twists, wrenches -------------------------------------------------------
@@ -106,15 +97,36 @@ def wrench_from_message(msg: Wrench) -> np.ndarray:
     return _get_pair(msg.force, msg.torque)
 
 
+def _header(msg, ns: int, frame: str):
+    msg.header.stamp, msg.header.frame_id = stamp(ns), frame
+    return msg
+
+
+def wrench_stamped_message(ns: int, frame: str, wrench: np.ndarray) -> WrenchStamped:
+    msg = _header(WrenchStamped(), ns, frame)
+    msg.wrench = wrench_message(wrench)
+    return msg
+
+
+def twist_stamped_message(ns: int, frame: str, twist: np.ndarray) -> TwistStamped:
+    msg = _header(TwistStamped(), ns, frame)
+    msg.twist = twist_message(twist)
+    return msg
+
+
+def pose_stamped_message(ns: int, frame: str, placement: pin.SE3) -> PoseStamped:
+    msg = _header(PoseStamped(), ns, frame)
+    msg.pose = pose_message(placement)
+    return msg
+
+
 def odometry_message(ns: int, frame: str, child: str, placement: pin.SE3,
                      twist_world: np.ndarray) -> Odometry:
     """Odometry of ``child`` with its world twist rotated into the child frame (REP 105)."""
-    msg = Odometry()
-    msg.header.stamp = stamp(ns)
-    msg.header.frame_id, msg.child_frame_id = frame, child
+    msg = _header(Odometry(), ns, frame)
+    msg.child_frame_id = child
     msg.pose.pose = pose_message(placement)
-    R = placement.rotation
-    msg.twist.twist = twist_message(np.concatenate([R.T @ twist_world[:3], R.T @ twist_world[3:]]))
+    msg.twist.twist = twist_message(rotate6(placement.rotation.T, twist_world))
     return msg
 
 
@@ -148,7 +160,6 @@ def robot_state_from_messages(joints: JointState, base: Odometry, names: list[st
     base_position, base_orientation = pose_from_message(base.pose.pose)
     if not np.linalg.norm(base_orientation) > 0:
         raise MessageError("Odometry.pose.pose.orientation is not a quaternion (all zeros)")
-    R = pin.Quaternion(base_orientation / np.linalg.norm(base_orientation)).toRotationMatrix()
-    local = twist_from_message(base.twist.twist)
+    R_world_base = pin.Quaternion(base_orientation / np.linalg.norm(base_orientation)).toRotationMatrix()
     return RobotState(base_position, base_orientation,
-                      np.concatenate([R @ local[:3], R @ local[3:]]), positions, velocities)
+                      rotate6(R_world_base, twist_from_message(base.twist.twist)), positions, velocities)

@@ -10,7 +10,7 @@ from rclpy.exceptions import InvalidParameterTypeException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..parameters import ParameterError, ParamSpec, fail, validate
+from ..params.schema import ParameterError, ParamSpec, fail, validate
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:

@@ -1,20 +1,35 @@
-"""QoS of the package's topics, and publishers without per-publisher event handlers."""
+"""QoS of the package's topics, message classes from type names, and publishers without
+per-publisher event handlers."""
 
 from __future__ import annotations
+
+import importlib
 
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.publisher import Publisher
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from ..topics import QUEUE_DEPTH, Topic
+
 # State, command and telemetry topics: reliable (rosbag and late joiners see every
 # message) and deep, so that a recorder that falls behind for a moment loses nothing.
-STATE_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+STATE_QOS = QoSProfile(depth=QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def publisher(node: Node, msg_type, topic: str, qos: QoSProfile = STATE_QOS) -> Publisher:
+def message_class(type_name: str) -> type:
+    """'sensor_msgs/msg/JointState' -> the Python message class."""
+    package, kind, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+
+
+def publisher(node: Node, topic: Topic, qos: QoSProfile = STATE_QOS, name: str | None = None) -> Publisher:
     """A publisher without rclpy's default QoS-event handlers: each one is a waitable that
     the executor rebuilds into its wait set on every wake-up, which at 1 kHz costs more than
     the control law. The subscriptions keep theirs, so incompatible QoS is still reported."""
-    return node.create_publisher(msg_type, topic, qos,
+    return node.create_publisher(message_class(topic.type), name or topic.name, qos,
                                  event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+
+
+def subscription(node: Node, topic: Topic, callback, qos: QoSProfile = STATE_QOS):
+    return node.create_subscription(message_class(topic.type), topic.name, callback, qos)

@@ -13,7 +13,7 @@ Both are affine in the wrench the law uses, ``tau = tau0 + B F_used`` (F_used = 
 force feedback); :func:`impedance_law` returns tau0 and B, so that the causal-sensor remedy
 and the ideal sensor can solve for a wrench that depends on tau.
 
-Task frames (DESIGN §4):
+Task frames (docs/design.md, "Task frames"):
 
 * ``inertial``: x_e is the end-effector pose in ``world``, the paper literally.
 * ``base``: x_e is the end-effector pose relative to the base, in base axes. The same
@@ -242,7 +242,6 @@ class ImpedanceController:
     settings: ControllerSettings
     estimator: GraspedInertiaEstimator | None = None
     saturation_count: int = field(default=0, init=False)
-    adapt: bool = field(default=True, init=False)  # False freezes the estimate (linearization)
 
     def __post_init__(self) -> None:
         if self.settings.wrench_prediction and self.estimator is None:
@@ -280,7 +279,8 @@ class ImpedanceController:
     def step(self, state: RobotState, reference: TaskReference,
              wrench_measured: np.ndarray | None = None,
              tau_measured_under: np.ndarray | None = None,
-             wrench_model: tuple[np.ndarray, np.ndarray] | None = None) -> ControlStep:
+             wrench_model: tuple[np.ndarray, np.ndarray] | None = None,
+             adapt: bool = True) -> ControlStep:
         """One control period.
 
         Args:
@@ -292,6 +292,8 @@ class ImpedanceController:
                 command); used by the wrench prediction.
             wrench_model: (F_at_zero, W) with the true wrench F = F_at_zero + W tau: the
                 paper's ideal measurement, for analysis; replaces the two above.
+            adapt: update the inertia estimate with this sample (False freezes it, e.g. to
+                linearize the loop).
         """
         s = self.settings
         law = self.law(state, reference)
@@ -307,7 +309,7 @@ class ImpedanceController:
                         else np.asarray(tau_measured_under, dtype=float))
             inv = law.inverted
             R = inv.ee_pose.rotation
-            if self.adapt:
+            if adapt:
                 self.estimator.update(R, inv.x_e_dot, inv.ee_acceleration(tau_prev, F_meas), F_meas)
             W = self.predicted_wrench_jacobian(law, R)
             tau, F_used = self.solve_with_wrench_model(law, F_meas - W @ tau_prev, W)

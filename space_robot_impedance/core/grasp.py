@@ -1,4 +1,5 @@
-"""The state at contact: the grasp conditions and the no-impact initial condition (DESIGN §2).
+"""The state at contact: the grasp conditions and the no-impact initial condition
+(docs/design.md, "The contact state").
 
 Shared by the plant (actual conditions) and the planner (the conditions it expects).
 """
@@ -15,7 +16,7 @@ from .model import FreeFloatingRobot, RobotState, TargetParams
 
 @dataclass(frozen=True)
 class GraspConditions:
-    """The state at contact, t = 0 (DESIGN §2).
+    """The state at contact, t = 0 (docs/design.md, "The contact state").
 
     Attributes:
         base_position: (3,) [m]; base_orientation: (4,) quaternion (x, y, z, w).

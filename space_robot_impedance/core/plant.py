@@ -2,70 +2,27 @@
 
 The compound (chaser + target welded to the end-effector's body) is integrated with
 Pinocchio's forward dynamics (ABA) in zero gravity. It deliberately uses none of the
-controller's formulas (``space_robot_impedance.dynamics``), so that the one checks the
+controller's formulas (:mod:`.dynamics`), so that the one checks the
 other. The internal wrench between target and end-effector is the target's Newton–Euler
 equation evaluated on the compound's accelerations.
 
-Integration is RK4 on the Lie group (:func:`space_robot_impedance.integration.rkmk4_step`),
+Integration is RK4 on the Lie group (:func:`.integration.rkmk4_step`),
 so the free-flyer stays on SE(3) and the method keeps its fourth order.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 import pinocchio as pin
 
-from space_robot_impedance.grasp import GraspConditions, contact_state
-from space_robot_impedance.integration import rkmk4_step
-from space_robot_impedance.model import (Compound, FreeFloatingRobot, RobotState, TargetParams,
-                                         root_acceleration_from_pinocchio)
-
-__all__ = ["FreeFloatingPlant", "FreeFloatingRobot", "GraspConditions", "SensorModel",
-           "TargetParams", "contact_state"]
+from .frames import root_acceleration_from_pinocchio
+from .integration import rkmk4_step
+from .model import Compound, FreeFloatingRobot, RobotState, TargetParams
 
 
-@dataclass
-class SensorModel:
-    """Optional measurement errors, all off by default.
-
-    Attributes:
-        force_noise_std, torque_noise_std: white noise on the wrist wrench [N, N m].
-        wrench_bias: (6,) constant offset of the wrist wrench, sensor frame.
-        joint_position_noise_std, joint_velocity_noise_std: [rad, rad/s].
-        seed: seed of the noise generator, for reproducible runs.
-    """
-
-    force_noise_std: float = 0.0
-    torque_noise_std: float = 0.0
-    wrench_bias: tuple[float, ...] = (0.0,) * 6
-    joint_position_noise_std: float = 0.0
-    joint_velocity_noise_std: float = 0.0
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        for name in ("force_noise_std", "torque_noise_std", "joint_position_noise_std",
-                     "joint_velocity_noise_std"):
-            value = getattr(self, name)
-            if not (np.isfinite(value) and value >= 0):
-                raise ValueError(f"SensorModel.{name} must be finite and >= 0, got {value!r}")
-        if len(self.wrench_bias) != 6 or not np.all(np.isfinite(self.wrench_bias)):
-            raise ValueError(f"SensorModel.wrench_bias must be 6 finite values, got {self.wrench_bias!r}")
-        self.reset()
-
-    def reset(self) -> None:
-        self._rng = np.random.default_rng(self.seed)
-
-    def wrench(self, wrench: np.ndarray) -> np.ndarray:
-        noise = np.r_[self.force_noise_std * self._rng.standard_normal(3),
-                      self.torque_noise_std * self._rng.standard_normal(3)]
-        return wrench + np.asarray(self.wrench_bias) + noise
-
-    def joints(self, positions: np.ndarray, velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        n = len(positions)
-        return (positions + self.joint_position_noise_std * self._rng.standard_normal(n),
-                velocities + self.joint_velocity_noise_std * self._rng.standard_normal(n))
+class PlantDiverged(ArithmeticError):
+    """The state became non-finite, or the integrator failed; the plant keeps the last
+    finite state (``time`` included), so it can be inspected or reset."""
 
 
 class FreeFloatingPlant:
@@ -144,9 +101,20 @@ class FreeFloatingPlant:
     # --- integration --------------------------------------------------------------
 
     def step(self, tau: np.ndarray) -> None:
-        """Advance by ``dt`` with the joint torques ``tau`` held constant."""
+        """Advance by ``dt`` with the joint torques ``tau`` held constant.
+
+        Raises PlantDiverged, leaving the state as it was, if the step fails or its result
+        is not finite.
+        """
         tau_full = np.concatenate([np.zeros(6), np.asarray(tau, dtype=float)])
-        self.q, self.v = rkmk4_step(
-            self.model, self.q, self.v,
-            lambda q, v, _: pin.aba(self.model, self.data, q, v, tau_full), self.dt)
+        try:
+            q, v = rkmk4_step(self.model, self.q, self.v,
+                              lambda q, v, _: pin.aba(self.model, self.data, q, v, tau_full), self.dt)
+        except (np.linalg.LinAlgError, ArithmeticError, RuntimeError, ValueError) as error:
+            raise PlantDiverged(f"the integrator failed at t = {self.time:.6f} s under torque "
+                                f"{tau_full[6:].tolist()}: {type(error).__name__}: {error}") from error
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+            raise PlantDiverged(f"the state became non-finite at t = {self.time:.6f} s under "
+                                f"torque {tau_full[6:].tolist()}")
+        self.q, self.v = q, v
         self.time += self.dt

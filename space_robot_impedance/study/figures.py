@@ -1,6 +1,4 @@
-"""``plot_figures``: the paper's Figs. 4–7 from recorded bags, as PNG files.
-
-    plot_figures --case1 BAG --case2 BAG --impact BAG --out DIR [--title TEXT]
+"""The paper's Figs. 4–7 from recorded runs, as PNG files (the ``plot_figures`` tool).
 
 * Fig. 4: end-effector linear and angular velocity in the task frame (relative to the
   base): desired (solid), case 1 (dashed), case 2 (dotted).
@@ -9,15 +7,13 @@
 * Fig. 6: internal force and torque at the wrist (ee frame): nominal, case 1, case 2.
 * Fig. 7: end-effector velocity in the impact case: desired (solid), impact (dashed).
 
-Any bag may be missing; its lines are then left out. Reading is :mod:`bag_analysis`;
+Any bag may be missing; its lines are then left out. Reading is :mod:`.bag_analysis`;
 this module only draws.
 """
 
 from __future__ import annotations
 
-import argparse
 import os
-import sys
 
 import matplotlib
 
@@ -26,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from .bag_analysis import RunData, read_run  # noqa: E402
+from .bag_analysis import RunData  # noqa: E402
 
 STYLES = {"desired": "-", "case1": "--", "case2": ":", "impact": "--"}
 LABELS = {"desired": "desired", "case1": "case (1)", "case2": "case (2)", "impact": "with impact"}
@@ -117,22 +113,3 @@ def plot_figures(runs: dict[str, RunData], out_dir: str, title: str = "") -> lis
                         f"{prefix}Fig. 7 end-effector velocity, initial impact case"),
     ]
     return [path for path in made if path]
-
-
-def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    for case in ("case1", "case2", "impact"):
-        parser.add_argument(f"--{case}", help=f"rosbag2 directory of the {case} run")
-    parser.add_argument("--out", required=True, help="folder for the PNG files")
-    parser.add_argument("--title", default="", help="prefix of the figure titles")
-    args = parser.parse_args(argv)
-    runs = {case: read_run(getattr(args, case)) for case in ("case1", "case2", "impact") if getattr(args, case)}
-    if not runs:
-        parser.error("give at least one of --case1, --case2, --impact")
-    for path in plot_figures(runs, args.out, args.title):
-        print(path)
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

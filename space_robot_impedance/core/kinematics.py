@@ -1,4 +1,5 @@
-"""Task-space kinematics of the end-effector, in the two task frames of DESIGN §4."""
+"""Task-space kinematics of the end-effector, in the two task frames
+(docs/design.md, "Task frames")."""
 
 from __future__ import annotations
 

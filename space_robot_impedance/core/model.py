@@ -1,16 +1,8 @@
 """Robot model of a free-floating space robot: URDF loading, the serial chain, state.
 
-Conventions used everywhere in the public API (DESIGN.md §3):
-
-* twists are ``(linear, angular)`` in ``world`` coordinates, the linear part being the
-  velocity of the frame's *origin*;
-* wrenches are ``(force, torque)`` in ``world`` coordinates, the torque taken about the
-  origin of the frame they act on;
-* quaternions are ``(x, y, z, w)``.
-
-Pinocchio's free-flyer velocity is expressed in the *local* frame of the root body.
-The conversion between the two happens only in :func:`root_velocity_to_pinocchio`,
-:func:`root_velocity_from_pinocchio` and :func:`root_coordinates_transform`.
+Twists and wrenches are in ``world`` coordinates unless a name says otherwise; the
+conventions and the conversion to Pinocchio's local free-flyer velocity are in
+:mod:`space_robot_impedance.core.frames`.
 
 The robot is held twice as a Pinocchio model, built from one :class:`SerialChain`:
 
@@ -28,6 +20,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
+
+from .frames import rotate6, root_velocity_from_pinocchio, root_velocity_to_pinocchio
 
 
 class RobotModelError(ValueError):
@@ -203,68 +197,6 @@ class TargetParams:
         ee_target = pin.SE3(quat.toRotationMatrix(), np.asarray(self.grasp_offset, dtype=float))
         principal = pin.Inertia(self.mass, np.zeros(3), np.diag(np.asarray(self.inertia, dtype=float)))
         return ee_target.act(principal)
-
-
-# --- the single boundary between our world-frame twists and Pinocchio's local ones -----
-
-def root_coordinates_transform(R_world_root: np.ndarray, nv: int) -> np.ndarray:
-    """T with ``v_pinocchio = T @ v_ours``: local free-flyer velocity from world twist.
-
-    ``v_ours`` = (root origin velocity in world, angular velocity in world, joint rates);
-    Pinocchio's free-flyer uses the same two vectors rotated into the root frame.
-    """
-    T = np.eye(nv)
-    T[:3, :3] = R_world_root.T
-    T[3:6, 3:6] = R_world_root.T
-    return T
-
-
-def root_velocity_to_pinocchio(R_world_root: np.ndarray, twist_world: np.ndarray,
-                               joint_velocities: np.ndarray) -> np.ndarray:
-    return np.concatenate([R_world_root.T @ twist_world[:3], R_world_root.T @ twist_world[3:],
-                           joint_velocities])
-
-
-def root_velocity_from_pinocchio(R_world_root: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(root twist in world, joint rates) from a Pinocchio velocity vector."""
-    return np.concatenate([R_world_root @ v[:3], R_world_root @ v[3:6]]), np.array(v[6:])
-
-
-def root_acceleration_from_pinocchio(R_world_root: np.ndarray, v: np.ndarray,
-                                     a: np.ndarray) -> np.ndarray:
-    """World-frame time derivative of the root twist from Pinocchio's (v, a).
-
-    Pinocchio's free-flyer acceleration is the derivative of the *local* velocity; the
-    origin's classical acceleration adds ``omega x v`` in the local frame.
-    """
-    linear = R_world_root @ (a[:3] + np.cross(v[3:6], v[:3]))
-    return np.concatenate([linear, R_world_root @ a[3:6]])
-
-
-def root_bias_acceleration(v: np.ndarray) -> np.ndarray:
-    """Pinocchio acceleration that corresponds to a zero world-frame twist rate.
-
-    With ``v_local = R^T v_world``, d/dt ``v_local = -omega_local x v_local`` when the
-    world-frame twist is constant (the angular part and the joints stay 0).
-    """
-    a = np.zeros_like(v)
-    a[:3] = -np.cross(v[3:6], v[:3])
-    return a
-
-
-def skew(vector: np.ndarray) -> np.ndarray:
-    return pin.skew(np.asarray(vector, dtype=float))
-
-
-def twist_transform(r_from_to: np.ndarray) -> np.ndarray:
-    """J with ``twist_to = J twist_from`` for two frames of one rigid body.
-
-    ``[[E, -r x], [0, E]]`` with ``r`` from the 'from' origin to the 'to' origin (world);
-    this is the paper's J_b of eq (8) for r = r_be.
-    """
-    J = np.eye(6)
-    J[:3, 3:] = -skew(r_from_to)
-    return J
 
 
 # --- URDF --------------------------------------------------------------------------
@@ -477,8 +409,8 @@ class Compound:
             return on_ee.vector.copy()
         if frame != "world":
             raise ValueError(f"frame must be 'world' or 'ee', got {frame!r}")
-        R = (self.data.oMi[self.ee_joint] * self.joint_ee).rotation
-        return np.concatenate([R @ on_ee.linear, R @ on_ee.angular])
+        R_world_ee = (self.data.oMi[self.ee_joint] * self.joint_ee).rotation
+        return rotate6(R_world_ee, on_ee.vector)
 
     def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Total (linear momentum, angular momentum about the ``world`` origin) in ``world``."""

@@ -27,20 +27,21 @@ import sys
 
 import numpy as np
 import pinocchio as pin
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-from nav_msgs.msg import Odometry
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
 
-from .parameters import ParameterError
-from .planner import predict_nominal
-from .ros import conversions as conv
-from .ros.node_main import run_node
-from .ros.params import declare_and_read, live_update_validator
-from .ros.qos import STATE_QOS, publisher
-from .scenario import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
+from .. import topics
+from ..core.control import ControlStep, TaskReference
+from ..core.frames import rotate6
+from ..core.model import RobotState
+from ..core.planner import predict_nominal
+from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
+from ..params.schema import ParameterError
+from ..protocol import ExactStampSync
+from . import conversions as conv
+from .node_main import run_node
+from .params import declare_and_read, live_update_validator
+from .qos import publisher, subscription
 
 NOMINAL_HORIZON = 60.0  # s of planner prediction (the paper's figures); held constant after
 NOMINAL_DT = 0.02
@@ -50,7 +51,7 @@ class ImpedanceControllerNode(Node):
     """The controller node. ``**kwargs`` go to ``rclpy.node.Node``."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__("impedance_controller", **kwargs)
+        super().__init__(topics.CONTROLLER_NODE, **kwargs)
         self.values = declare_and_read(self, CONTROLLER_PARAMETERS)
         self.config = ControllerConfig.from_params(self.values)
         self.robot = self.config.robot
@@ -60,27 +61,15 @@ class ImpedanceControllerNode(Node):
                                        self.plan, NOMINAL_HORIZON, NOMINAL_DT)
         self.ee_frame = self.values["ee_frame"]
         self.task_frame_id = self.robot.base_link if self.config.settings.task_frame == "base" else "world"
-        self.stale_ns = int(self.values["state_timeout"] * 1e9)
+        self.sync = ExactStampSync(int(self.values["state_timeout"] * 1e9))
         self.telemetry_ns = int(round(self.values["telemetry_period"] * 1e9))
-        self._joints: JointState | None = None
-        self._base: Odometry | None = None
-        self._wrench: WrenchStamped | None = None
-        self._answered_ns: int | None = None
         self._tau_prev = np.zeros(self.robot.n_joints)
-        self.create_subscription(JointState, "/joint_states", self._on_joints, STATE_QOS)
-        self.create_subscription(Odometry, "/base/odom", self._on_base, STATE_QOS)
-        self.create_subscription(WrenchStamped, "/ft_sensor/wrench", self._on_wrench, STATE_QOS)
-        self._pose_pub = publisher(self, PoseStamped, "/impedance/pose")
-        self._pose_d_pub = publisher(self, PoseStamped, "/impedance/pose_desired")
-        self._twist_pub = publisher(self, TwistStamped, "/impedance/twist")
-        self._twist_d_pub = publisher(self, TwistStamped, "/impedance/twist_desired")
-        self._wrench_used_pub = publisher(self, WrenchStamped, "/impedance/wrench_used")
-        self._nominal_wrench_pub = publisher(self, WrenchStamped, "/impedance/nominal_wrench")
-        self._nominal_base_pub = publisher(self, PoseStamped, "/impedance/base_pose_nominal")
+        subscription(self, topics.JOINT_STATES, self._on_joints)
+        subscription(self, topics.BASE_ODOM, self._on_base)
+        subscription(self, topics.WRIST_WRENCH, self._on_wrench)
+        self._telemetry = {topic.name: publisher(self, topic) for topic in topics.TELEMETRY_TOPICS}
         # the command publisher last: the simulator offers its first state once it sees it
-        self._command_pub = publisher(self, Float64MultiArray, "/effort_controller/commands")
-        self._telemetry_pubs = (self._pose_pub, self._pose_d_pub, self._twist_pub, self._twist_d_pub,
-                                self._wrench_used_pub, self._nominal_wrench_pub, self._nominal_base_pub)
+        self._command_pub = publisher(self, topics.COMMANDS)
         self._matched = False
         self.create_timer(0.01, self._try_answer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.add_on_set_parameters_callback(live_update_validator(
@@ -116,22 +105,22 @@ class ImpedanceControllerNode(Node):
     def _warn(self, text: str) -> None:
         self.get_logger().warning(text, throttle_duration_sec=1.0)
 
-    def _on_joints(self, msg: JointState) -> None:
-        self._joints = msg
+    def _on_joints(self, msg) -> None:
+        self.sync.put("joints", conv.nanoseconds(msg.header.stamp), msg)
         self._try_answer()
 
-    def _on_base(self, msg: Odometry) -> None:
-        self._base = msg
+    def _on_base(self, msg) -> None:
+        self.sync.put("base", conv.nanoseconds(msg.header.stamp), msg)
         self._try_answer()
 
-    def _on_wrench(self, msg: WrenchStamped) -> None:
+    def _on_wrench(self, msg) -> None:
         if msg.header.frame_id != self.ee_frame:
             self._warn(f"wrench in frame '{msg.header.frame_id}' rejected: the sensor frame is '{self.ee_frame}'")
             return
         if not np.all(np.isfinite(conv.wrench_from_message(msg.wrench))):
             self._warn("non-finite wrench dropped")
             return
-        self._wrench = msg
+        self.sync.put("wrench", conv.nanoseconds(msg.header.stamp), msg)
         self._try_answer()
 
     def _ready_to_publish(self) -> bool:
@@ -139,54 +128,47 @@ class ImpedanceControllerNode(Node):
         if not self._matched:
             wanted = self.values["wait_for_subscribers"]
             self._matched = (self._command_pub.get_subscription_count() >= 1
-                             and all(p.get_subscription_count() >= wanted for p in self._telemetry_pubs))
+                             and all(p.get_subscription_count() >= wanted for p in self._telemetry.values()))
         return self._matched
 
     def _try_answer(self) -> None:
-        if self._joints is None or self._base is None or not self._ready_to_publish():
+        if not self._ready_to_publish():
             return
-        t_ns = conv.nanoseconds(self._joints.header.stamp)
-        if self._answered_ns is not None and t_ns == self._answered_ns:
+        t_ns, lagging = self.sync.ready(self.controller.settings.force_feedback)
+        if lagging:
+            self._warn(f"inputs stale at t = {self.sync.latest['joints'][0] * 1e-9:.3f} s "
+                       f"(stamps {[s * 1e-9 for s in lagging]})")
+        if t_ns is None:
             return
-        needs_wrench = self.controller.settings.force_feedback
-        stamps = [conv.nanoseconds(self._base.header.stamp)]
-        if needs_wrench:
-            if self._wrench is None:
-                return
-            stamps.append(conv.nanoseconds(self._wrench.header.stamp))
-        if any(stamp != t_ns for stamp in stamps):
-            if any(t_ns - stamp > self.stale_ns for stamp in stamps):
-                self._warn(f"inputs stale at t = {t_ns * 1e-9:.3f} s (stamps {[s * 1e-9 for s in stamps]})")
-            return  # the matching messages of this stamp are still on their way
+        joints = self.sync.message("joints")
         try:
-            state = conv.robot_state_from_messages(self._joints, self._base, self.robot.joint_names)
+            state = conv.robot_state_from_messages(joints, self.sync.message("base"), self.robot.joint_names)
         except ValueError as error:
             self._warn(f"state dropped: {error}")
             return
         if not state.is_finite():
             self._warn(f"non-finite state at t = {t_ns * 1e-9:.3f} s dropped")
             return
-        if self._answered_ns is not None and t_ns < self._answered_ns:
+        if self.sync.went_back(t_ns):
             self.get_logger().info("state stamp went back in time: plan and estimate restart")
             self.controller.reset()
-        self._answer(t_ns, state)
+        self._answer(t_ns, state, np.asarray(joints.effort, dtype=float))
 
-    def _answer(self, t_ns: int, state) -> None:
+    def _answer(self, t_ns: int, state: RobotState, efforts: np.ndarray) -> None:
         t = t_ns * 1e-9
         reference = self.plan.reference(t)
         wrench_world = None
         if self.controller.settings.force_feedback:
-            R = self.robot.ee_placement(state).rotation
-            w_ee = conv.wrench_from_message(self._wrench.wrench)
-            wrench_world = np.concatenate([R @ w_ee[:3], R @ w_ee[3:]])
-        efforts = np.asarray(self._joints.effort, dtype=float)
+            R_world_ee = self.robot.ee_placement(state).rotation
+            wrench_world = rotate6(R_world_ee, conv.wrench_from_message(self.sync.message("wrench").wrench))
         tau_prev = efforts if efforts.shape == (self.robot.n_joints,) else self._tau_prev
         out = self.controller.step(state, reference, wrench_world, tau_prev)
         if not np.all(np.isfinite(out.tau)):
             self._warn(f"non-finite torque at t = {t:.3f} s not sent")
             return
         self._command_pub.publish(conv.command_message(out.tau, t_ns))
-        self._answered_ns, self._tau_prev = t_ns, out.tau
+        self.sync.answered(t_ns)
+        self._tau_prev = out.tau
         if out.saturated:
             self._warn(f"torque saturated at the URDF effort limits ({self.controller.saturation_count} so far)")
         if out.law.damped:
@@ -194,33 +176,19 @@ class ImpedanceControllerNode(Node):
         if self.telemetry_ns == 0 or t_ns % self.telemetry_ns == 0:
             self._publish_telemetry(t_ns, out, reference)
 
-    def _publish_telemetry(self, t_ns: int, out, reference) -> None:
-        stamp = conv.stamp(t_ns)
-        for pub, pose in ((self._pose_pub, out.law.pose), (self._pose_d_pub, reference.pose)):
-            msg = PoseStamped()
-            msg.header.stamp, msg.header.frame_id = stamp, self.task_frame_id
-            msg.pose = conv.pose_message(pose)
-            pub.publish(msg)
-        for pub, twist in ((self._twist_pub, out.law.twist), (self._twist_d_pub, reference.twist)):
-            msg = TwistStamped()
-            msg.header.stamp, msg.header.frame_id = stamp, self.task_frame_id
-            msg.twist = conv.twist_message(twist)
-            pub.publish(msg)
-        used = WrenchStamped()
-        used.header.stamp, used.header.frame_id = stamp, "world"
-        used.wrench = conv.wrench_message(out.F_used)
-        self._wrench_used_pub.publish(used)
+    def _publish_telemetry(self, t_ns: int, out: ControlStep, reference: TaskReference) -> None:
+        pubs, frame = self._telemetry, self.task_frame_id
+        pubs[topics.POSE.name].publish(conv.pose_stamped_message(t_ns, frame, out.law.pose))
+        pubs[topics.POSE_DESIRED.name].publish(conv.pose_stamped_message(t_ns, frame, reference.pose))
+        pubs[topics.TWIST.name].publish(conv.twist_stamped_message(t_ns, frame, out.law.twist))
+        pubs[topics.TWIST_DESIRED.name].publish(conv.twist_stamped_message(t_ns, frame, reference.twist))
+        pubs[topics.WRENCH_USED.name].publish(conv.wrench_stamped_message(t_ns, "world", out.F_used))
         t = min(t_ns * 1e-9, self.nominal.time[-1])
-        nominal = WrenchStamped()
-        nominal.header.stamp, nominal.header.frame_id = stamp, self.ee_frame
-        nominal.wrench = conv.wrench_message(self.nominal.wrench_at(t))
-        self._nominal_wrench_pub.publish(nominal)
-        base = PoseStamped()
-        base.header.stamp, base.header.frame_id = stamp, "world"
+        pubs[topics.NOMINAL_WRENCH.name].publish(
+            conv.wrench_stamped_message(t_ns, self.ee_frame, self.nominal.wrench_at(t)))
         k = int(round(t / NOMINAL_DT))
-        base.pose = conv.pose_message(pin.XYZQUATToSE3(np.concatenate(
-            [self.nominal.base_position[k], self.nominal.base_orientation[k]])))
-        self._nominal_base_pub.publish(base)
+        base = pin.XYZQUATToSE3(np.concatenate([self.nominal.base_position[k], self.nominal.base_orientation[k]]))
+        pubs[topics.BASE_POSE_NOMINAL.name].publish(conv.pose_stamped_message(t_ns, "world", base))
 
 
 def main(args: list[str] | None = None) -> None:

@@ -15,7 +15,6 @@ SIGINT/SIGTERM close the bag with its metadata.
 
 from __future__ import annotations
 
-import importlib
 import os
 import sys
 
@@ -27,38 +26,20 @@ from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, Qo
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from .parameters import ParameterError, ParamSpec
-from .ros.node_main import run_node
-from .ros.params import declare_and_read
+from .. import topics
+from ..params.schema import ParameterError, ParamSpec
+from ..topics import QUEUE_DEPTH
+from .node_main import run_node
+from .params import declare_and_read
+from .qos import message_class
 
-# the package's topics, subscribed at once (reliable, volatile: what the nodes offer), so that
-# nothing published after the recorder started is missed while discovery runs
-KNOWN_TYPES = {
-    "/clock": "rosgraph_msgs/msg/Clock", "/joint_states": "sensor_msgs/msg/JointState",
-    "/ft_sensor/wrench": "geometry_msgs/msg/WrenchStamped", "/base/odom": "nav_msgs/msg/Odometry",
-    "/target/odom": "nav_msgs/msg/Odometry", "/effort_controller/commands": "std_msgs/msg/Float64MultiArray",
-    "/free_floating_sim/status": "std_msgs/msg/String",
-    "/impedance/pose": "geometry_msgs/msg/PoseStamped", "/impedance/pose_desired": "geometry_msgs/msg/PoseStamped",
-    "/impedance/twist": "geometry_msgs/msg/TwistStamped",
-    "/impedance/twist_desired": "geometry_msgs/msg/TwistStamped",
-    "/impedance/wrench_used": "geometry_msgs/msg/WrenchStamped",
-    "/impedance/nominal_wrench": "geometry_msgs/msg/WrenchStamped",
-    "/impedance/base_pose_nominal": "geometry_msgs/msg/PoseStamped",
-}
-DEFAULT_TOPICS = list(KNOWN_TYPES)
-QUEUE_DEPTH = 1000
+DEFAULT_TOPICS = [topic.name for topic in topics.PACKAGE_TOPICS]
 
 PARAMETERS = (
     ParamSpec("output", "", "rosbag2 directory to create (must not exist)",
               (lambda value: None if value else "must be set",)),
     ParamSpec("topics", DEFAULT_TOPICS, "topics to record"),
 )
-
-
-def message_class(type_name: str):
-    """'sensor_msgs/msg/JointState' -> the Python message class."""
-    package, kind, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
 def _bag_qos(reliability: ReliabilityPolicy, durability: DurabilityPolicy) -> Qos:
@@ -72,7 +53,7 @@ def _bag_qos(reliability: ReliabilityPolicy, durability: DurabilityPolicy) -> Qo
 class BagRecorderNode(Node):
     def __init__(self, **kwargs) -> None:
         kwargs.setdefault("parameter_overrides", [Parameter("use_sim_time", value=True)])
-        super().__init__("bag_recorder", **kwargs)
+        super().__init__(topics.RECORDER_NODE, **kwargs)
         values = declare_and_read(self, PARAMETERS)
         self.output = values["output"]
         if os.path.exists(self.output):
@@ -83,9 +64,9 @@ class BagRecorderNode(Node):
         self.writer.open()
         self.connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
-        for topic in self.topics:
-            if topic in KNOWN_TYPES:
-                self._subscribe(topic, KNOWN_TYPES[topic], ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
+        for topic in self.topics:  # the package's own at once: nothing is missed during discovery
+            if (type_name := topics.topic_type(topic)) is not None:
+                self._subscribe(topic, type_name, ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
         self._discover()
         # a steady clock: discovery must run while simulation time stands still
         self.create_timer(0.05, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))

@@ -1,4 +1,4 @@
-"""Stabilization trajectory after the grasp (DESIGN §4), and its nominal prediction.
+"""Stabilization trajectory after the grasp (docs/design.md, "Planner"), and its nominal prediction.
 
 The planner starts from the grasp conditions it *expects* (the expected tumble rate, not
 the measured one: that is what makes the impact case an error) and brings the

@@ -1,4 +1,5 @@
-"""Online estimate of the grasped body's inertia from the wrist sensor (DESIGN §4 remedy).
+"""Online estimate of the grasped body's inertia from the wrist sensor (the causal-sensor
+remedy, docs/design.md "Remedies").
 
 The target is rigid on the end-effector, so in ``ee`` axes its ten inertial parameters
 pi = (m, m c, I_o) are constant and the Newton–Euler wrench is linear in them:
@@ -15,14 +16,16 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .frames import rotate6
+
 
 def _spatial_in_ee(R_world_ee: np.ndarray, twist: np.ndarray,
                    twist_rate: np.ndarray) -> tuple[pin.Motion, pin.Motion]:
     """(spatial velocity, spatial acceleration) of the ee frame in ee axes from world-frame
     twist (origin velocity, angular velocity) and its time derivative."""
-    v_lin, omega = R_world_ee.T @ twist[:3], R_world_ee.T @ twist[3:]
-    a_lin, alpha = R_world_ee.T @ twist_rate[:3], R_world_ee.T @ twist_rate[3:]
-    return pin.Motion(v_lin, omega), pin.Motion(a_lin - np.cross(omega, v_lin), alpha)
+    twist_ee, rate_ee = rotate6(R_world_ee.T, twist), rotate6(R_world_ee.T, twist_rate)
+    v_lin, omega = twist_ee[:3], twist_ee[3:]
+    return pin.Motion(twist_ee), pin.Motion(rate_ee[:3] - np.cross(omega, v_lin), rate_ee[3:])
 
 
 class GraspedInertiaEstimator:
@@ -53,7 +56,7 @@ class GraspedInertiaEstimator:
         the ee (world axes, about the ee origin), all at the same instant."""
         v, a = _spatial_in_ee(R_world_ee, twist, twist_rate)
         Y = pin.bodyRegressor(v, a)
-        on_body = -np.concatenate([R_world_ee.T @ wrench_on_ee[:3], R_world_ee.T @ wrench_on_ee[3:]])
+        on_body = -rotate6(R_world_ee.T, wrench_on_ee)
         self._normal += Y.T @ Y
         self._rhs += Y.T @ on_body
         self.samples += 1
@@ -65,9 +68,7 @@ class GraspedInertiaEstimator:
         zero = pin.Motion.Zero()
         M_ee = np.column_stack([pin.bodyRegressor(zero, pin.Motion(unit)) @ self.parameters
                                 for unit in np.eye(6)])
-        X = np.zeros((6, 6))
-        X[:3, :3] = X[3:, 3:] = R_world_ee
-        return X @ M_ee @ X.T
+        return rotate6(R_world_ee, rotate6(R_world_ee, M_ee).T).T  # X M_ee X^T, X = diag(R, R)
 
     @property
     def mass(self) -> float:

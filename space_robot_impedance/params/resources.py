@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 
 PACKAGE = "space_robot_impedance"
-_SOURCE_ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+_SOURCE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def share_directory() -> str:

@@ -4,7 +4,7 @@
     stability_report --params-file common.yaml recommended.yaml case1.yaml [-p force_feedback:=false]
 
 Linearizes plant + controller over one control period at the contact configuration at
-rest (DESIGN §4) and prints every eigenvalue, the spectral radius, the slowest time
+rest (docs/design.md, "Stability report") and prints every eigenvalue, the spectral radius, the slowest time
 constant and the causal sensor's loop eigenvalues. Exit status 0 if stable, 1 if not,
 2 for a bad parameter.
 """
@@ -17,10 +17,9 @@ import sys
 import numpy as np
 import yaml
 
-from space_robot_impedance.parameters import ParameterError
-from space_robot_impedance.scenario import parse_scenario, scenario_files
-
-from .closed_loop import Scenario
+from ..params.scenarios import parse_scenario, scenario_files
+from ..params.schema import ParameterError
+from ..study.closed_loop import Scenario
 
 
 def _overrides(pairs: list[str]) -> dict:
@@ -34,7 +33,7 @@ def _overrides(pairs: list[str]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="stability_report", description=__doc__.splitlines()[0])
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--scenario", help="family/case, e.g. recommended/case1")
     source.add_argument("--params-file", nargs="+", help="ROS parameter files, layered in order")

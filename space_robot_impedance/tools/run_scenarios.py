@@ -10,9 +10,9 @@ and leaves in ``<out>/<family>_<case>/``: the parameter files used, the bag, the
 logs. Then the figures of each family (``<out>/figures/<family>/``), ``summary.json`` and
 a results table.
 
-The paper's Figs. 4–7 were made without force measurement, so the ``paper`` family runs
-with ``force_feedback: false`` and the ``recommended`` family with ``true``, unless
-``--force-feedback on|off`` says otherwise. A child that dies makes the run fail with
+The paper's Figs. 4–7 were made without force measurement, so ``config/paper.yaml`` sets
+``force_feedback: false`` and ``config/recommended.yaml`` ``true``; ``--force-feedback
+on|off`` overrides the family file. A child that dies makes the run fail with
 its output; nothing waits without a deadline.
 """
 
@@ -28,19 +28,21 @@ import sys
 import time
 
 import rclpy
+import yaml
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from sim_node.config import SIM_PARAMETERS, SimConfig
+from .. import topics
+from ..params.controller import CONTROLLER_PARAMETERS
+from ..params.scenarios import CASES, FAMILIES, parse_scenario, scenario_files
+from ..params.schema import load_parameter_files, validate
+from ..params.sim import SIM_PARAMETERS, SimConfig
+from ..study.bag_analysis import RunData, read_run, summarize
+from ..study.figures import plot_figures
 
-from .bag_analysis import RunData, read_run, summarize
-from .figures import plot_figures
-from .parameters import load_parameter_files, validate
-from .scenario import CASES, FAMILIES, parse_scenario, scenario_files
-
-EXECUTABLES = {"free_floating_sim": "sim_node.sim_node",
-               "impedance_controller": "space_robot_impedance.controller_node",
-               "bag_recorder": "space_robot_impedance.recorder_node"}
+EXECUTABLES = {topics.SIM_NODE: "sim_node.free_floating_sim",
+               topics.CONTROLLER_NODE: "space_robot_impedance.ros.impedance_controller",
+               topics.RECORDER_NODE: "space_robot_impedance.ros.bag_recorder"}
 ALL_SCENARIOS = [f"{family}/{case}" for family in FAMILIES for case in CASES]
 
 
@@ -86,23 +88,30 @@ class Child:
         return self.process.returncode
 
 
-def _write_overrides(path: str, duration: float, force_feedback: bool, record: bool) -> None:
-    with open(path, "w") as handle:
-        handle.write("# written by run_scenarios, layered last\n"
-                     f"free_floating_sim:\n  ros__parameters:\n    max_sim_time: {float(duration)!r}\n"
-                     f"    wait_for_subscribers: {2 if record else 1}\n"
-                     f"impedance_controller:\n  ros__parameters:\n    force_feedback: {str(force_feedback).lower()}\n"
-                     f"    wait_for_subscribers: {1 if record else 0}\n    use_sim_time: true\n")
+def runner_overrides(duration: float, force_feedback: bool | None, record: bool) -> dict:
+    """The parameter file the runner layers last: run length, start-up matching, and the
+    force-feedback switch only when the command line overrides the family file."""
+    sim = {"max_sim_time": float(duration), "wait_for_subscribers": 2 if record else 1}
+    controller: dict = {"wait_for_subscribers": 1 if record else 0, "use_sim_time": True}
+    if force_feedback is not None:
+        controller["force_feedback"] = bool(force_feedback)
+    return {topics.SIM_NODE: {"ros__parameters": sim},
+            topics.CONTROLLER_NODE: {"ros__parameters": controller}}
 
 
-def run_one(scenario: str, out: str, duration: float, force_feedback: bool, record: bool,
-            status_node, timeout_factor: float = 20.0) -> tuple[dict, "RunData | None"]:
+def run_one(scenario: str, out: str, duration: float, force_feedback: bool | None = None,
+            record: bool = True, status_node=None,
+            timeout_factor: float = 20.0) -> tuple[dict, "RunData | None"]:
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
     files = scenario_files(family, case)
     overrides = os.path.join(folder, "overrides.yaml")
-    _write_overrides(overrides, duration, force_feedback, record)
+    with open(overrides, "w") as handle:
+        handle.write("# written by run_scenarios, layered last\n")
+        yaml.safe_dump(runner_overrides(duration, force_feedback, record), handle, sort_keys=False)
+    controller_values = validate(CONTROLLER_PARAMETERS, load_parameter_files(
+        [*files, overrides], topics.CONTROLLER_NODE), topics.CONTROLLER_NODE)
     for path in files:
         shutil.copy(path, folder)
     params = [arg for path in [*files, overrides] for arg in ("--params-file", path)]
@@ -112,16 +121,17 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool, reco
     env = dict(os.environ)
     status: dict = {}
     subscription = status_node.create_subscription(
-        String, "/free_floating_sim/status", lambda m: status.update(json.loads(m.data)),
+        String, topics.SIM_STATUS.name, lambda m: status.update(json.loads(m.data)),
         QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
     children: list[Child] = []
     start = time.monotonic()
     try:
         if record:
-            children.append(Child("bag_recorder", ["-p", f"output:={bag}"], os.path.join(folder, "recorder.log"), env))
+            children.append(Child(topics.RECORDER_NODE, ["-p", f"output:={bag}"],
+                                  os.path.join(folder, "recorder.log"), env))
             time.sleep(1.0)  # let it load before the first state is published
-        children.append(Child("free_floating_sim", params, os.path.join(folder, "sim.log"), env))
-        children.append(Child("impedance_controller", params, os.path.join(folder, "controller.log"), env))
+        children.append(Child(topics.SIM_NODE, params, os.path.join(folder, "sim.log"), env))
+        children.append(Child(topics.CONTROLLER_NODE, params, os.path.join(folder, "controller.log"), env))
         deadline = start + 60.0 + timeout_factor * duration
         first_step, shown = None, None
         while not status.get("finished"):
@@ -147,12 +157,13 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool, reco
         for child in children:  # recorder first: it closes the bag with everything in it
             child.stop()
         status_node.destroy_subscription(subscription)
-    result = {"scenario": scenario, "family": family, "case": case, "force_feedback": force_feedback,
+    result = {"scenario": scenario, "family": family, "case": case,
+              "force_feedback": controller_values["force_feedback"],
               "wall_time": wall, "real_time_factor": duration / wall, "timeouts": status.get("timeouts", 0),
               "rejected_commands": status.get("rejected_commands", 0), "folder": folder}
     if record:
         sim = SimConfig.from_params(validate(SIM_PARAMETERS, load_parameter_files(
-            [*files, overrides], "free_floating_sim")))
+            [*files, overrides], topics.SIM_NODE), topics.SIM_NODE))
         run = read_run(bag)
         result.update(summarize(run, sim.robot, sim.target))
         result["bag"] = bag
@@ -178,13 +189,14 @@ def results_table(results: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="run_scenarios", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/study", help="output folder")
     parser.add_argument("--duration", type=float, default=60.0, help="simulation time per scenario [s]")
     parser.add_argument("--scenarios", nargs="+", default=ALL_SCENARIOS, metavar="FAMILY/CASE",
                         help=f"subset of {ALL_SCENARIOS}")
     parser.add_argument("--force-feedback", choices=("family", "on", "off"), default="family",
-                        help="family: paper off (as in the paper's figures), recommended on")
+                        help="family: as the family file says (paper off, as in the paper's figures; "
+                        "recommended on)")
     parser.add_argument("--no-record", action="store_true", help="no bag, no figures (benchmarks)")
     args = parser.parse_args(argv)
     try:
@@ -194,12 +206,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(error))
     os.makedirs(args.out, exist_ok=True)
     rclpy.init()
-    node = rclpy.create_node("run_scenarios")
+    node = rclpy.create_node(topics.RUNNER_NODE)
     results, runs = [], {}
     try:
+        feedback = {"on": True, "off": False, "family": None}[args.force_feedback]
         for name in args.scenarios:
-            family = name.split("/")[0]
-            feedback = {"on": True, "off": False, "family": family == "recommended"}[args.force_feedback]
             result, runs[name] = run_one(name, args.out, args.duration, feedback, not args.no_record, node)
             results.append(result)
     except RunFailed as error:

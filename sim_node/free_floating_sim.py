@@ -1,4 +1,5 @@
-"""``free_floating_sim``: the plant as a ROS 2 node (a thin adapter over sim_node.plant).
+"""``free_floating_sim``: the plant as a ROS 2 node (a thin adapter over the core's
+:class:`~space_robot_impedance.core.plant.FreeFloatingPlant` and :mod:`sim_node.lockstep`).
 
 Publishes, every control period, in simulation time:
 
@@ -38,45 +39,40 @@ from __future__ import annotations
 
 import json
 import sys
-import time
 
 import numpy as np
 import pinocchio as pin
-from geometry_msgs.msg import WrenchStamped
-from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
+from space_robot_impedance import topics
+from space_robot_impedance.core.plant import PlantDiverged
+from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.node_main import run_node
 from space_robot_impedance.ros.params import declare_and_read
-from space_robot_impedance.ros.qos import STATE_QOS, publisher
+from space_robot_impedance.ros.qos import publisher, subscription
 
-from .config import SIM_PARAMETERS, SimConfig
-
-COMMAND_TOPIC = "/effort_controller/commands"
-COUNTERS = ("timeouts", "rejected_commands", "saturated_commands", "stale_commands")
+from .lockstep import CommandPairing
 
 
 class FreeFloatingSimNode(Node):
     """The plant node. ``**kwargs`` go to ``rclpy.node.Node`` (e.g. parameter_overrides)."""
 
     def __init__(self, **kwargs) -> None:
-        super().__init__("free_floating_sim", **kwargs)
+        super().__init__(topics.SIM_NODE, **kwargs)
         self.config = SimConfig.from_params(declare_and_read(self, SIM_PARAMETERS))
         self._configure(self.config)
-        self.counters = dict.fromkeys(COUNTERS, 0)
-        self._state_pub = publisher(self, JointState, "/joint_states")
-        self._wrench_pub = publisher(self, WrenchStamped, "/ft_sensor/wrench")
-        self._base_pub = publisher(self, Odometry, "/base/odom")
-        self._target_pub = publisher(self, Odometry, "/target/odom")
-        self._clock_pub = publisher(self, Clock, "/clock")
-        self._status_pub = publisher(self, String, "~/status")
-        self.create_subscription(Float64MultiArray, COMMAND_TOPIC,
-                                 self._on_command, STATE_QOS)
+        self.pairing = CommandPairing(self.robot.effort_limit, self.command_timeout)
+        self._state_pub = publisher(self, topics.JOINT_STATES)
+        self._wrench_pub = publisher(self, topics.WRIST_WRENCH)
+        self._base_pub = publisher(self, topics.BASE_ODOM)
+        self._target_pub = publisher(self, topics.TARGET_ODOM)
+        self._clock_pub = publisher(self, topics.CLOCK)
+        self._status_pub = publisher(self, topics.SIM_STATUS, name="~/status")
+        subscription(self, topics.COMMANDS, self._on_command)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/pause", lambda req, res: self._set_paused(True, res))
         self.create_service(Trigger, "~/resume", lambda req, res: self._set_paused(False, res))
@@ -91,6 +87,10 @@ class FreeFloatingSimNode(Node):
             f"{self.mode}, control period {self.control_period_ns * 1e-6:g} ms, "
             f"{self.substeps} RK4 step(s) per period, robot {self.robot.n_joints} joints from "
             f"{self.urdf}, target {self.target.mass:g} kg, max_sim_time {self.max_sim_ns * 1e-9:g} s")
+
+    @property
+    def counters(self) -> dict[str, int]:
+        return self.pairing.counters
 
     # --- configuration ------------------------------------------------------------
 
@@ -112,12 +112,10 @@ class FreeFloatingSimNode(Node):
         self.sensor.reset()
         self.step_index = 0
         self.held_tau = np.zeros(self.robot.n_joints)
-        self.latest_tau = np.zeros(self.robot.n_joints)
-        self.first_command_seen = False
+        self.pairing.reset()
         self.diverged = False
-        self._offered, self._offered_to = offer, self._state_pub.get_subscription_count() if offer else 0
-        self._deadline = time.monotonic()
         if offer:
+            self.pairing.offered_now(self._state_pub.get_subscription_count())
             self._publish_state()
 
     @property
@@ -132,105 +130,67 @@ class FreeFloatingSimNode(Node):
         return not (self.paused or self.diverged or self.finished)
 
     def _advance(self, tau: np.ndarray) -> None:
-        cause = "the state became non-finite"
         try:
             for _ in range(self.substeps):
                 self.plant.step(tau)
-        except (np.linalg.LinAlgError, ArithmeticError, RuntimeError, ValueError) as error:
-            cause = f"the integrator failed ({type(error).__name__}: {error})"
-            self.plant.v[:] = np.nan
-        self.held_tau = tau
-        self.step_index += 1
-        if not self.plant.is_finite():
+        except PlantDiverged as error:
             self.diverged = True
-            self.get_logger().error(f"non-finite state at t = {self.sim_ns * 1e-9:.3f} s: {cause} under "
-                                    f"torque {tau.tolist()}; stepping stopped, call ~/reset")
+            self.get_logger().error(f"the plant diverged: {error}; stepping stopped, call ~/reset")
             self._publish_status()
             return
+        self.held_tau = tau
+        self.step_index += 1
         self._publish_state()
         if self.finished:
             self.get_logger().info(f"reached max_sim_time at step {self.step_index}")
             self._publish_status()
 
-    def _count(self, name: str) -> int:
-        self.counters[name] += 1
-        return self.counters[name]
+    def _warn(self, text: str | None) -> None:
+        if text:
+            self.get_logger().warning(text, throttle_duration_sec=1.0)
 
-    def _validated(self, tau: np.ndarray) -> np.ndarray:
-        """The torque to apply for a received command (DESIGN §7)."""
-        n = self.robot.n_joints
-        if tau.shape != (n,) or not np.all(np.isfinite(tau)):
-            count = self._count("rejected_commands")
-            why = f"{tau.size} values for {n} joints" if tau.shape != (n,) else "NaN or inf"
-            self.get_logger().warning(f"command rejected ({why}; {count} so far): holding the last "
-                                      "valid torque", throttle_duration_sec=1.0)
-            return self.latest_tau
-        limit = self.robot.effort_limit
-        if np.any(np.abs(tau) > limit):
-            count = self._count("saturated_commands")
-            self.get_logger().warning(f"command beyond the URDF effort limits saturated ({count} so far)",
-                                      throttle_duration_sec=1.0)
-            tau = np.clip(tau, -limit, limit)
-        self.latest_tau = tau
-        return tau
-
-    def _on_command(self, msg: Float64MultiArray) -> None:
+    def _on_command(self, msg) -> None:
         tau, answers_ns = conv.parse_command(msg)
-        if answers_ns is not None and answers_ns != self.sim_ns:
-            self._count("stale_commands")
-            return
-        tau = self._validated(tau)
-        self.first_command_seen = True
-        if self.mode == "lockstep" and self._can_step():
+        tau, warning = self.pairing.on_command(tau, answers_ns, self.sim_ns)
+        self._warn(warning)
+        if tau is not None and self.mode == "lockstep" and self._can_step():
             self._advance(tau)
-            self._deadline = time.monotonic() + self.command_timeout
 
     def _watchdog(self) -> None:
         if not self._can_step():
             return
-        if not self.first_command_seen:
-            # offer state 0 once a controller and the awaited readers are matched, and again
-            # only to readers that match later (reliable delivery covers the others)
-            readers = self._state_pub.get_subscription_count()
-            if (self._offered and readers > self._offered_to) or (not self._offered and self._subscribers_ready()):
-                self._offered, self._offered_to = True, readers
-                self._publish_state()
-            return
-        if time.monotonic() < self._deadline:
-            return
-        count = self._count("timeouts")
-        self.get_logger().warning(f"no command for t = {self.sim_ns * 1e-9:.3f} s within "
-                                  f"{self.command_timeout:g} s ({count} so far): zero torque",
-                                  throttle_duration_sec=1.0)
-        self._advance(np.zeros(self.robot.n_joints))
-        self._deadline = time.monotonic() + self.command_timeout
+        if self.pairing.should_offer_first_state(self._state_pub.get_subscription_count(),
+                                                 self._subscribers_ready()):
+            self._publish_state()
+        elif self.pairing.timed_out():
+            self._warn(f"no command for t = {self.sim_ns * 1e-9:.3f} s within {self.command_timeout:g} s "
+                       f"({self.counters['timeouts']} so far): zero torque")
+            self._advance(np.zeros(self.robot.n_joints))
 
     def _subscribers_ready(self) -> bool:
         """A controller is there, and everyone who waits for state 0 is matched."""
         wanted = self.config.values["wait_for_subscribers"]
         others = (self._wrench_pub, self._base_pub, self._target_pub, self._clock_pub)
-        return (self.count_publishers(COMMAND_TOPIC) > 0 and self._state_pub.get_subscription_count() >= wanted
+        return (self.count_publishers(topics.COMMANDS.name) > 0
+                and self._state_pub.get_subscription_count() >= wanted
                 and all(pub.get_subscription_count() >= wanted - 1 for pub in others))
 
     def _free_running_tick(self) -> None:
         if self._can_step():
-            self._advance(self.latest_tau)
+            self._advance(self.pairing.latest_tau)
 
     # --- publishing ---------------------------------------------------------------
 
     def _publish_state(self) -> None:
         ns = self.sim_ns
-        self._deadline = time.monotonic() + self.command_timeout
+        self.pairing.state_published()
         self._clock_pub.publish(Clock(clock=conv.stamp(ns)))
         state = self.plant.state()
         positions, velocities = self.sensor.joints(state.joint_positions, state.joint_velocities)
         self._state_pub.publish(conv.joint_state_message(ns, self.robot.joint_names, positions,
                                                          velocities, self.held_tau))
-        wrench = WrenchStamped()
-        wrench.header.stamp, wrench.header.frame_id = conv.stamp(ns), self.ee_frame
-        wrench.wrench = conv.wrench_message(self.sensor.wrench(
-            self.plant.internal_wrench(self.held_tau, frame="ee")))
-        self._wrench_pub.publish(wrench)
+        wrench = self.sensor.wrench(self.plant.internal_wrench(self.held_tau, frame="ee"))
+        self._wrench_pub.publish(conv.wrench_stamped_message(ns, self.ee_frame, wrench))
         base = pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation])
         self._base_pub.publish(conv.odometry_message(ns, self.world_frame, self.robot.base_link,
                                                      base, state.base_twist))
@@ -241,7 +201,7 @@ class FreeFloatingSimNode(Node):
     def status(self) -> dict:
         return {"step": self.step_index, "sim_time": self.sim_ns * 1e-9, "mode": self.mode,
                 "paused": self.paused, "diverged": self.diverged, "finished": self.finished,
-                "waiting_for_first_command": not self.first_command_seen, **self.counters}
+                "waiting_for_first_command": not self.pairing.first_command_seen, **self.counters}
 
     def _publish_status(self) -> None:
         self._status_pub.publish(String(data=json.dumps(self.status())))
@@ -256,7 +216,7 @@ class FreeFloatingSimNode(Node):
 
     def _set_paused(self, paused: bool, response: Trigger.Response) -> Trigger.Response:
         self.paused = paused
-        self._deadline = time.monotonic() + self.command_timeout
+        self.pairing.state_published()
         if not paused and self.mode == "lockstep":
             self._publish_state()  # the answer to the pending state may have been dropped
         self._publish_status()

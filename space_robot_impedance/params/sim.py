@@ -5,14 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from space_robot_impedance.grasp import GraspConditions, contact_state
-from space_robot_impedance.model import FreeFloatingRobot, RobotState, TargetParams
-from space_robot_impedance.parameters import (ParameterError, ParamSpec, finite, length, non_negative,
-                                              one_of, positive)
-from space_robot_impedance.scenario import (COMMON_PARAMETERS, grasp_from_params, robot_from_params,
-                                            target_from_params, target_parameters)
-
-from .plant import FreeFloatingPlant, SensorModel
+from ..core.grasp import GraspConditions, contact_state
+from ..core.model import FreeFloatingRobot, RobotState, TargetParams
+from ..core.plant import FreeFloatingPlant
+from ..core.sensor import SensorModel
+from .common import (COMMON_PARAMETERS, grasp_from_params, robot_from_params, target_from_params,
+                     target_parameters)
+from .schema import ParameterError, ParamSpec, finite, length, non_negative, one_of, positive
 
 SIM_PARAMETERS = COMMON_PARAMETERS + target_parameters(
     "target", "true target (Table I)", 140.0, [18.0, 20.0, 22.0]) + (

@@ -9,7 +9,7 @@
 -H_e^-1 H_em = Jm_star (14), and -H_e^-1 c_e equals the drift of (9) (15).
 ``test/test_dynamics.py`` checks these at random states.
 
-All quantities use the conventions of :mod:`space_robot_impedance.model`: world-frame
+All quantities use the conventions of :mod:`.frames`: world-frame
 twists (origin velocity, angular velocity) and wrenches (force, torque about the frame
 origin). F_e is the wrench exerted *on* the end-effector.
 
@@ -25,8 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .model import (FreeFloatingRobot, RobotState, root_bias_acceleration,
-                    root_coordinates_transform, twist_transform)
+from .frames import (root_bias_acceleration, root_coordinates_transform, twist_transform,
+                     world_twist_from_local)
+from .model import FreeFloatingRobot, RobotState
 
 
 def world_mass_matrix_and_bias(model: pin.Model, data: pin.Data, q: np.ndarray,
@@ -138,13 +139,8 @@ def inverted_chain(robot: FreeFloatingRobot, state: RobotState) -> InvertedChain
     Jm_hat = J_m - J_e @ He_inv_Hem
     return InvertedChain(H_e=H_e, H_em=H_em, H_m=H_m, c_e=c_e, c_m=c_m, Hm_hat=Hm_hat,
                          cm_hat=cm_hat, Jm_hat=Jm_hat, d=d,
-                         x_e_dot=_world_twist(q, v),
+                         x_e_dot=world_twist_from_local(q, v),
                          phi_dot=np.array(state.joint_velocities), ee_pose=pin.XYZQUATToSE3(q[:7]))
-
-
-def _world_twist(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    R = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
-    return np.concatenate([R @ v[:3], R @ v[3:6]])
 
 
 @dataclass(frozen=True)

@@ -13,20 +13,19 @@ import numpy as np
 import pinocchio as pin
 from rosbags.highlevel import AnyReader
 
-from .model import Compound, RobotState, TargetParams
-from .ros.conversions import COMMAND_TAG
+from .. import topics
+from ..core.frames import rotate6
+from ..core.model import Compound, RobotState, TargetParams
+from ..protocol import parse_command_tag
+from ..protocol import stamp_ns as _ns
 
 SERIES = {
-    "/joint_states": "joints", "/base/odom": "base", "/target/odom": "target",
-    "/ft_sensor/wrench": "wrench", "/effort_controller/commands": "command",
-    "/impedance/twist": "twist", "/impedance/twist_desired": "twist_desired",
-    "/impedance/nominal_wrench": "nominal_wrench", "/impedance/base_pose_nominal": "base_nominal",
-    "/impedance/wrench_used": "wrench_used",
+    topics.JOINT_STATES.name: "joints", topics.BASE_ODOM.name: "base", topics.TARGET_ODOM.name: "target",
+    topics.WRIST_WRENCH.name: "wrench", topics.COMMANDS.name: "command",
+    topics.TWIST.name: "twist", topics.TWIST_DESIRED.name: "twist_desired",
+    topics.NOMINAL_WRENCH.name: "nominal_wrench", topics.BASE_POSE_NOMINAL.name: "base_nominal",
+    topics.WRENCH_USED.name: "wrench_used",
 }
-
-
-def _ns(stamp) -> int:
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def _vector3(v) -> list[float]:
@@ -48,8 +47,7 @@ def _row(kind: str, msg) -> tuple[int | None, list[float]]:
         p, o = msg.pose.position, msg.pose.orientation
         return _ns(msg.header.stamp), [p.x, p.y, p.z, o.x, o.y, o.z, o.w]
     if kind == "command":
-        tag = next((int(d.label[len(COMMAND_TAG):]) for d in msg.layout.dim if d.label.startswith(COMMAND_TAG)), None)
-        return tag, list(msg.data)
+        return parse_command_tag(d.label for d in msg.layout.dim), list(msg.data)
     raise ValueError(kind)
 
 
@@ -104,9 +102,8 @@ def momentum_series(run: RunData, robot, target: TargetParams, every: int = 100)
         base = base_by_time.get(round(t * 1e9))
         if base is None:
             continue
-        R = pin.Quaternion(base[3:7]).normalized().toRotationMatrix()
-        twist = np.concatenate([R @ base[7:10], R @ base[10:13]])
-        state = RobotState(base[:3], base[3:7], twist, row[:n], row[n:2 * n])
+        R_world_base = pin.Quaternion(base[3:7]).normalized().toRotationMatrix()
+        state = RobotState(base[:3], base[3:7], rotate6(R_world_base, base[7:13]), row[:n], row[n:2 * n])
         out.append(compound.momentum(robot.q_forward(state), robot.v_forward(state)))
     return np.array(out)
 

@@ -1,0 +1,1 @@
+"""The physics and the control laws: numpy and Pinocchio only, no ROS, no files."""

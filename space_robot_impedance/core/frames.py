@@ -1,0 +1,90 @@
+"""The frame boundary: conventions, and the only place where 6-vectors change axes.
+
+Conventions of the whole API (docs/design.md, "Conventions"):
+
+* twists are ``(linear, angular)``; the linear part is the velocity of the frame's *origin*;
+* wrenches are ``(force, torque)``, the torque taken about the origin of the frame they act on;
+* quaternions are ``(x, y, z, w)``;
+* a rotation matrix is named ``R_<to>_<from>``: ``v_to = R_to_from @ v_from``.
+
+Pinocchio's free-flyer velocity is expressed in the *local* frame of the root body; ours is
+in ``world``. Every conversion between the two goes through :func:`rotate6` here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+
+def rotate6(R_to_from: np.ndarray, vector: np.ndarray) -> np.ndarray:
+    """A twist or wrench (both 3-vector halves) re-expressed in other axes, same point."""
+    return np.concatenate([R_to_from @ vector[:3], R_to_from @ vector[3:6]])
+
+
+def root_coordinates_transform(R_world_root: np.ndarray, nv: int) -> np.ndarray:
+    """T with ``v_pinocchio = T @ v_ours``: local free-flyer velocity from world twist.
+
+    ``v_ours`` = (root origin velocity in world, angular velocity in world, joint rates);
+    Pinocchio's free-flyer uses the same two vectors rotated into the root frame.
+    """
+    T = np.eye(nv)
+    T[:3, :3] = R_world_root.T
+    T[3:6, 3:6] = R_world_root.T
+    return T
+
+
+def root_velocity_to_pinocchio(R_world_root: np.ndarray, twist_world: np.ndarray,
+                               joint_velocities: np.ndarray) -> np.ndarray:
+    """Pinocchio's velocity vector (local free-flyer twist, joint rates)."""
+    return np.concatenate([rotate6(R_world_root.T, twist_world), joint_velocities])
+
+
+def root_velocity_from_pinocchio(R_world_root: np.ndarray,
+                                 v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(root twist in world, joint rates) from a Pinocchio velocity vector."""
+    return rotate6(R_world_root, v[:6]), np.array(v[6:])
+
+
+def root_acceleration_from_pinocchio(R_world_root: np.ndarray, v: np.ndarray,
+                                     a: np.ndarray) -> np.ndarray:
+    """World-frame time derivative of the root twist from Pinocchio's (v, a).
+
+    Pinocchio's free-flyer acceleration is the derivative of the *local* velocity; the
+    origin's classical acceleration adds ``omega x v`` in the local frame.
+    """
+    local = np.concatenate([a[:3] + np.cross(v[3:6], v[:3]), a[3:6]])
+    return rotate6(R_world_root, local)
+
+
+def root_bias_acceleration(v: np.ndarray) -> np.ndarray:
+    """Pinocchio acceleration that corresponds to a zero world-frame twist rate.
+
+    With ``v_local = R^T v_world``, d/dt ``v_local = -omega_local x v_local`` when the
+    world-frame twist is constant (the angular part and the joints stay 0).
+    """
+    a = np.zeros_like(v)
+    a[:3] = -np.cross(v[3:6], v[:3])
+    return a
+
+
+def world_twist_from_local(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """World twist of a free-flyer root from its configuration (x, y, z, quaternion, ...)
+    and Pinocchio velocity."""
+    R_world_root = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
+    return rotate6(R_world_root, v[:6])
+
+
+def skew(vector: np.ndarray) -> np.ndarray:
+    return pin.skew(np.asarray(vector, dtype=float))
+
+
+def twist_transform(r_from_to: np.ndarray) -> np.ndarray:
+    """J with ``twist_to = J twist_from`` for two frames of one rigid body.
+
+    ``[[E, -r x], [0, E]]`` with ``r`` from the 'from' origin to the 'to' origin (world);
+    this is the paper's J_b of eq (8) for r = r_be.
+    """
+    J = np.eye(6)
+    J[:3, 3:] = -skew(r_from_to)
+    return J

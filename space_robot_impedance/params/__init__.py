@@ -1,0 +1,1 @@
+"""Parameter tables of the nodes, their validation, and the scenario files (ROS-free)."""

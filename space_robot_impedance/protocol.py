@@ -1,0 +1,89 @@
+"""What the nodes agree on besides message types, ROS-free: stamps as integer
+nanoseconds, and the tag that pairs a command with the state it answers.
+
+Our controller tags each ``Float64MultiArray`` command with the stamp of the state it
+answers, in the label of its single layout dimension (``answers_ns=<nanoseconds>``);
+ros2_control ignores the layout, and the lock-step simulator uses the tag so that a late
+command never answers a later step (docs/design.md, "Commands").
+"""
+
+from __future__ import annotations
+
+from typing import Any, Iterable
+
+COMMAND_TAG = "answers_ns="
+NS_PER_S = 1_000_000_000
+
+
+def stamp_ns(stamp: Any) -> int:
+    """Integer nanoseconds of anything with ``sec`` and ``nanosec`` (builtin_interfaces/Time,
+    also as deserialized by ``rosbags``)."""
+    return int(stamp.sec) * NS_PER_S + int(stamp.nanosec)
+
+
+def split_ns(ns: int) -> tuple[int, int]:
+    """(sec, nanosec) of a non-negative stamp in nanoseconds."""
+    return int(ns // NS_PER_S), int(ns % NS_PER_S)
+
+
+def command_label(answers_ns: int) -> str:
+    return f"{COMMAND_TAG}{int(answers_ns)}"
+
+
+def parse_command_tag(labels: Iterable[str]) -> int | None:
+    """The stamp a command answers, from its layout labels; None when untagged or malformed."""
+    for label in labels:
+        if label.startswith(COMMAND_TAG):
+            try:
+                return int(label[len(COMMAND_TAG):])
+            except ValueError:
+                return None
+    return None
+
+
+class ExactStampSync:
+    """The controller's inputs paired by stamp (lock-step): it answers a state once the
+    joint state, the base odometry and, with force feedback, the wrist wrench of that one
+    simulation stamp have all arrived, and answers each stamp once.
+
+    Args:
+        stale_ns: inputs lagging the newest joint state by more than this are stale.
+    """
+
+    KINDS = ("joints", "base", "wrench")
+
+    def __init__(self, stale_ns: int) -> None:
+        self.stale_ns = int(stale_ns)
+        self.latest: dict[str, tuple[int, Any] | None] = dict.fromkeys(self.KINDS)
+        self.answered_ns: int | None = None
+
+    def put(self, kind: str, stamp: int, message: Any) -> None:
+        if kind not in self.KINDS:
+            raise ValueError(f"input kind {kind!r}: must be one of {list(self.KINDS)}")
+        self.latest[kind] = (int(stamp), message)
+
+    def message(self, kind: str) -> Any:
+        entry = self.latest[kind]
+        return None if entry is None else entry[1]
+
+    def ready(self, needs_wrench: bool) -> tuple[int | None, list[int]]:
+        """(stamp of a complete, unanswered input set or None, the lagging stamps if any
+        input is stale). A stamp equal to the last answered is not answered again."""
+        wanted = ("joints", "base", "wrench") if needs_wrench else ("joints", "base")
+        if any(self.latest[kind] is None for kind in wanted):
+            return None, []
+        t_ns = self.latest["joints"][0]
+        if t_ns == self.answered_ns:
+            return None, []
+        stamps = [self.latest[kind][0] for kind in wanted[1:]]
+        if any(stamp != t_ns for stamp in stamps):
+            lagging = [stamp for stamp in stamps if t_ns - stamp > self.stale_ns]
+            return None, lagging  # the matching messages of this stamp may still be on their way
+        return t_ns, []
+
+    def went_back(self, t_ns: int) -> bool:
+        """The state stamp went back in time (the simulator was reset)."""
+        return self.answered_ns is not None and t_ns < self.answered_ns
+
+    def answered(self, t_ns: int) -> None:
+        self.answered_ns = int(t_ns)

@@ -1,0 +1,164 @@
+"""The plant and the impedance controller in one process, without ROS.
+
+:func:`run_closed_loop` samples the plant every control period exactly as the nodes do in
+lock-step: the controller sees the state at t_k and the wrist wrench read at t_k under the
+torque still held from the previous period (the *causal* sensor), and its torque is held
+for the next period. ``sensor="ideal"`` gives the controller the wrench under the torque it
+is computing, the paper's "no error on the force measurement", solved exactly.
+
+:func:`.stability.stability_report` linearizes that sampled loop at a rest configuration.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..core.control import ImpedanceController, TaskReference
+from ..core.kinematics import relative_kinematics
+from ..core.plant import FreeFloatingPlant, PlantDiverged
+from ..core.planner import StabilizationPlan
+from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig
+from ..params.schema import load_parameter_files, validate
+from ..params.sim import SIM_PARAMETERS, SimConfig
+from ..topics import CONTROLLER_NODE, SIM_NODE
+from .stability import StabilityReport, stability_report
+
+SENSORS = ("causal", "ideal")
+
+
+def wrench_model(plant: FreeFloatingPlant) -> tuple[np.ndarray, np.ndarray]:
+    """The true wrench as an affine function of the torque at the current state:
+    F(tau) = F0 + W tau (the plant's accelerations are affine in tau)."""
+    n = plant.robot.n_joints
+    F0 = plant.internal_wrench(np.zeros(n))
+    W = np.column_stack([plant.internal_wrench(unit) - F0 for unit in np.eye(n)])
+    return F0, W
+
+
+def task_twist_rate(plant: FreeFloatingPlant, tau: np.ndarray, task_frame: str) -> np.ndarray:
+    """The true rate of the task-frame twist under ``tau``, from the plant's accelerations."""
+    if task_frame == "inertial":
+        return plant.ee_acceleration(tau)
+    _, phi_ddot = plant.accelerations(tau)
+    state = plant.state()
+    kin = relative_kinematics(plant.robot, state.joint_positions, state.joint_velocities)
+    return kin.J @ phi_ddot + kin.drift
+
+
+@dataclass
+class ClosedLoopResult:
+    """Time series of a closed-loop run, one row per control period (t_k, k = 0..N-1).
+
+    Twists and poses are in the task frame; wrenches in world axes about the ee origin.
+    ``residual`` is Lambda_d x_tilde_ddot + D_d x_tilde_dot + K_d x_tilde from the plant's
+    true accelerations, ``residual_predicted`` is Lambda_d G (F_true - F_used).
+    """
+
+    time: np.ndarray
+    task_twist: np.ndarray
+    task_twist_desired: np.ndarray
+    x_tilde: np.ndarray
+    tau: np.ndarray
+    F_true: np.ndarray
+    F_measured: np.ndarray
+    F_used: np.ndarray
+    base_position: np.ndarray
+    base_orientation: np.ndarray
+    base_twist: np.ndarray
+    ee_twist_world: np.ndarray
+    momentum: np.ndarray
+    residual: np.ndarray
+    residual_predicted: np.ndarray
+    damped: np.ndarray
+    saturated: np.ndarray
+    estimated_mass: np.ndarray
+    diverged: bool = False
+
+    @property
+    def velocity_error(self) -> np.ndarray:
+        return self.task_twist - self.task_twist_desired
+
+
+def run_closed_loop(plant: FreeFloatingPlant, controller: ImpedanceController, plan: StabilizationPlan,
+                    duration: float, control_period: float = 1e-3, sensor: str = "causal") -> ClosedLoopResult:
+    """Run ``duration`` seconds from the plant's current state. The plant's step must divide
+    the control period. Stops early (``diverged``) when the plant diverges."""
+    if sensor not in SENSORS:
+        raise ValueError(f"sensor = {sensor!r}: must be one of {list(SENSORS)}")
+    substeps = control_period / plant.dt
+    if abs(substeps - round(substeps)) > 1e-9 * substeps:
+        raise ValueError(f"control_period = {control_period!r} is not a multiple of the plant step {plant.dt!r}")
+    substeps = int(round(substeps))
+    gains = controller.settings.gains
+    n = plant.robot.n_joints
+    tau_prev = np.zeros(n)
+    rows: dict[str, list] = {name: [] for name in ClosedLoopResult.__dataclass_fields__ if name != "diverged"}
+    diverged = False
+    for k in range(int(round(duration / control_period))):
+        t = k * control_period
+        state = plant.state()
+        reference: TaskReference = plan.reference(t)
+        F_measured = plant.internal_wrench(tau_prev)
+        if sensor == "ideal":
+            out = controller.step(state, reference, wrench_model=wrench_model(plant))
+        else:
+            out = controller.step(state, reference, F_measured, tau_prev)
+        F_true = plant.internal_wrench(out.tau)
+        e_ddot = task_twist_rate(plant, out.tau, controller.settings.task_frame) - reference.acceleration
+        law = out.law
+        rows["time"].append(t)
+        rows["task_twist"].append(law.twist)
+        rows["task_twist_desired"].append(reference.twist)
+        rows["x_tilde"].append(law.x_tilde)
+        rows["tau"].append(out.tau)
+        rows["F_true"].append(F_true)
+        rows["F_measured"].append(F_measured)
+        rows["F_used"].append(out.F_used)
+        rows["base_position"].append(state.base_position)
+        rows["base_orientation"].append(state.base_orientation)
+        rows["base_twist"].append(state.base_twist)
+        rows["ee_twist_world"].append(law.inverted.x_e_dot)
+        rows["momentum"].append(plant.momentum())
+        rows["residual"].append(gains.impedance_residual(law.x_tilde, law.x_tilde_dot, e_ddot))
+        rows["residual_predicted"].append(gains.Lambda_d * (law.G @ (F_true - out.F_used)))
+        rows["damped"].append(law.damped)
+        rows["saturated"].append(out.saturated)
+        rows["estimated_mass"].append(controller.estimator.mass if controller.estimator else np.nan)
+        tau_prev = out.tau
+        try:
+            for _ in range(substeps):
+                plant.step(out.tau)
+        except PlantDiverged:
+            diverged = True
+            break
+    return ClosedLoopResult(**{name: np.array(values) for name, values in rows.items()}, diverged=diverged)
+
+
+# --- scenarios from parameter files ----------------------------------------------
+
+@dataclass
+class Scenario:
+    """The plant and the controller of a set of parameter files, ready to run in-process."""
+
+    sim: SimConfig
+    controller_config: ControllerConfig
+    plant: FreeFloatingPlant
+    controller: ImpedanceController
+    plan: StabilizationPlan
+
+    @classmethod
+    def from_files(cls, files: list[str], controller_overrides: dict | None = None) -> "Scenario":
+        sim = SimConfig.from_params(validate(SIM_PARAMETERS, load_parameter_files(files, SIM_NODE), SIM_NODE))
+        values = {**load_parameter_files(files, CONTROLLER_NODE), **(controller_overrides or {})}
+        config = ControllerConfig.from_params(validate(CONTROLLER_PARAMETERS, values, CONTROLLER_NODE))
+        return cls(sim=sim, controller_config=config, plant=sim.make_plant(),
+                   controller=config.make_controller(), plan=config.make_plan())
+
+    def run(self, duration: float, sensor: str = "causal") -> ClosedLoopResult:
+        return run_closed_loop(self.plant, self.controller, self.plan, duration,
+                               self.sim.values["control_period"], sensor)
+
+    def stability(self) -> StabilityReport:
+        return stability_report(self.plant, self.controller, self.sim.values["control_period"])

@@ -1,0 +1,31 @@
+"""``plot_figures``: the paper's Figs. 4–7 from recorded bags, as PNG files.
+
+    plot_figures --case1 BAG --case2 BAG --impact BAG --out DIR [--title TEXT]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from ..study.bag_analysis import read_run
+from ..study.figures import plot_figures
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="plot_figures", description=__doc__.splitlines()[0])
+    for case in ("case1", "case2", "impact"):
+        parser.add_argument(f"--{case}", help=f"rosbag2 directory of the {case} run")
+    parser.add_argument("--out", required=True, help="folder for the PNG files")
+    parser.add_argument("--title", default="", help="prefix of the figure titles")
+    args = parser.parse_args(argv)
+    runs = {case: read_run(getattr(args, case)) for case in ("case1", "case2", "impact") if getattr(args, case)}
+    if not runs:
+        parser.error("give at least one of --case1, --case2, --impact")
+    for path in plot_figures(runs, args.out, args.title):
+        print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,58 @@
+"""Every name on the ROS graph, in one place (ROS-free): node names, topics with their
+message types, and the QoS they are offered with.
+
+Both nodes, the recorder, the bag analysis, the runner, the benchmarks and the tests take
+their names from here. Message types are written as rosbag2 type names
+(``package/msg/Type``), so that this module imports no message package; the ROS side
+(:mod:`space_robot_impedance.ros.qos`) turns them into classes and profiles.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SIM_NODE = "free_floating_sim"
+CONTROLLER_NODE = "impedance_controller"
+RECORDER_NODE = "bag_recorder"
+RUNNER_NODE = "run_scenarios"
+
+#: Depth of the reliable queues of every package topic: a recorder that falls behind for a
+#: moment loses nothing.
+QUEUE_DEPTH = 1000
+
+
+@dataclass(frozen=True)
+class Topic:
+    """A topic of the package: its default name and rosbag2 message type name."""
+
+    name: str
+    type: str
+
+
+CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock")
+JOINT_STATES = Topic("/joint_states", "sensor_msgs/msg/JointState")
+WRIST_WRENCH = Topic("/ft_sensor/wrench", "geometry_msgs/msg/WrenchStamped")
+BASE_ODOM = Topic("/base/odom", "nav_msgs/msg/Odometry")
+TARGET_ODOM = Topic("/target/odom", "nav_msgs/msg/Odometry")
+COMMANDS = Topic("/effort_controller/commands", "std_msgs/msg/Float64MultiArray")
+SIM_STATUS = Topic(f"/{SIM_NODE}/status", "std_msgs/msg/String")
+POSE = Topic("/impedance/pose", "geometry_msgs/msg/PoseStamped")
+POSE_DESIRED = Topic("/impedance/pose_desired", "geometry_msgs/msg/PoseStamped")
+TWIST = Topic("/impedance/twist", "geometry_msgs/msg/TwistStamped")
+TWIST_DESIRED = Topic("/impedance/twist_desired", "geometry_msgs/msg/TwistStamped")
+WRENCH_USED = Topic("/impedance/wrench_used", "geometry_msgs/msg/WrenchStamped")
+NOMINAL_WRENCH = Topic("/impedance/nominal_wrench", "geometry_msgs/msg/WrenchStamped")
+BASE_POSE_NOMINAL = Topic("/impedance/base_pose_nominal", "geometry_msgs/msg/PoseStamped")
+
+#: What the simulator publishes every control period.
+SIM_STATE_TOPICS = (CLOCK, JOINT_STATES, WRIST_WRENCH, BASE_ODOM, TARGET_ODOM)
+#: The controller's telemetry, every ``telemetry_period`` of simulation time.
+TELEMETRY_TOPICS = (POSE, POSE_DESIRED, TWIST, TWIST_DESIRED, WRENCH_USED, NOMINAL_WRENCH,
+                    BASE_POSE_NOMINAL)
+#: Everything the package publishes; what the recorder records by default.
+PACKAGE_TOPICS = (*SIM_STATE_TOPICS, COMMANDS, SIM_STATUS, *TELEMETRY_TOPICS)
+
+
+def topic_type(name: str) -> str | None:
+    """The message type of a package topic, or None for a foreign one."""
+    return next((topic.type for topic in PACKAGE_TOPICS if topic.name == name), None)
