@@ -14,13 +14,16 @@ import time
 
 import numpy as np
 
-from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.params.scenarios import scenario_files
+from space_robot_impedance.study.closed_loop import Scenario
 
 LAWS = {
     "(16)-(18), no force feedback": {"force_feedback": False, "wrench_prediction": False},
     "(21)-(23), sensor as read (paper)": {"force_feedback": True, "wrench_prediction": False},
-    "(21)-(23) + wrench prediction (recommended)": {"force_feedback": True, "wrench_prediction": True},
+    "(21)-(23) + wrench prediction (recommended)": {
+        "force_feedback": True,
+        "wrench_prediction": True,
+    },
 }
 
 
@@ -54,8 +57,10 @@ def main() -> None:
     start = time.perf_counter()
     scenario.run(args.closed_loop_seconds)
     wall = time.perf_counter() - start
-    print(f"\nin-process closed loop, recommended/case1, {args.closed_loop_seconds:g} s at 1 kHz: "
-          f"{wall:.1f} s wall, real-time factor {args.closed_loop_seconds / wall:.2f}")
+    print(
+        f"\nin-process closed loop, recommended/case1, {args.closed_loop_seconds:g} s at 1 kHz: "
+        f"{wall:.1f} s wall, real-time factor {args.closed_loop_seconds / wall:.2f}"
+    )
 
 
 if __name__ == "__main__":

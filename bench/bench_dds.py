@@ -40,10 +40,20 @@ def main() -> None:
     rclpy.init(context=probe_context)
     probe = rclpy.create_node("bench_probe", context=probe_context)
     arrivals: dict[str, dict[int, float]] = {"state": {}, "command": {}}
-    probe.create_subscription(JointState, "/joint_states", lambda m: arrivals["state"].setdefault(
-        conv.nanoseconds(m.header.stamp), time.perf_counter()), STATE_QOS)
-    probe.create_subscription(Float64MultiArray, "/effort_controller/commands", lambda m: arrivals["command"].setdefault(
-        conv.parse_command(m)[1], time.perf_counter()), STATE_QOS)
+    probe.create_subscription(
+        JointState,
+        "/joint_states",
+        lambda m: arrivals["state"].setdefault(
+            conv.nanoseconds(m.header.stamp), time.perf_counter()
+        ),
+        STATE_QOS,
+    )
+    probe.create_subscription(
+        Float64MultiArray,
+        "/effort_controller/commands",
+        lambda m: arrivals["command"].setdefault(conv.parse_command(m)[1], time.perf_counter()),
+        STATE_QOS,
+    )
     executor = SingleThreadedExecutor(context=probe_context)
     executor.add_node(probe)
     spinning = threading.Thread(target=executor.spin, daemon=True)
@@ -55,19 +65,29 @@ def main() -> None:
                 kind.clear()
             result, _ = run_one("recommended/case1", out, args.seconds, True, record, status_node)
             common = sorted(set(arrivals["state"]) & set(arrivals["command"]))[500:]
-            latency = 1e6 * np.array([arrivals["command"][t] - arrivals["state"][t] for t in common])
+            latency = 1e6 * np.array(
+                [arrivals["command"][t] - arrivals["state"][t] for t in common]
+            )
             rows.append((record, result["real_time_factor"], latency))
     executor.shutdown()
     probe.destroy_node()
     status_node.destroy_node()
     rclpy.try_shutdown(context=probe_context)
     rclpy.try_shutdown()
-    print(f"lock-step over DDS, recommended/case1, {args.seconds:g} s at 1 kHz, 2 nodes (+ recorder)")
-    print("| recorder | steps per wall second | real-time factor | state -> command median µs | p99 µs |")
+    print(
+        f"lock-step over DDS, recommended/case1, {args.seconds:g} s at 1 kHz, 2 nodes (+ recorder)"
+    )
+    print(
+        "| recorder | steps per wall second | real-time factor | state -> command median µs | "
+        "p99 µs |"
+    )
     print("|---|---:|---:|---:|---:|")
     for record, rtf, latency in rows:
-        print(f"| {'on' if record else 'off'} | {1000 * rtf:.0f} | {rtf:.2f} | {np.median(latency):.0f} | "
-              f"{np.percentile(latency, 99):.0f} |")
+        print(
+            f"| {'on' if record else 'off'} | {1000 * rtf:.0f} | {rtf:.2f} | "
+            f"{np.median(latency):.0f} | "
+            f"{np.percentile(latency, 99):.0f} |"
+        )
     print(f"\nratio without / with recorder: {rows[0][1] / rows[1][1]:.2f}")
 
 

@@ -18,8 +18,8 @@ import time
 
 import numpy as np
 
-from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.params.scenarios import scenario_files
+from space_robot_impedance.study.closed_loop import Scenario
 
 
 def core_rate(seconds: float) -> tuple[float, float]:
@@ -45,8 +45,18 @@ def node_rate(seconds: float) -> float:
     from space_robot_impedance.ros import conversions as conv
     from space_robot_impedance.ros.qos import STATE_QOS
 
-    sim = subprocess.Popen([sys.executable, "-m", "sim_node.free_floating_sim", "--ros-args", "-p",
-                            f"max_sim_time:={seconds + 1.0}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    sim = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "sim_node.free_floating_sim",
+            "--ros-args",
+            "-p",
+            f"max_sim_time:={seconds + 1.0}",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     rclpy.init()
     node = rclpy.create_node("bench_responder")
     publisher = node.create_publisher(Float64MultiArray, "/effort_controller/commands", STATE_QOS)
@@ -72,7 +82,9 @@ def node_rate(seconds: float) -> float:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=5.0, help="simulated seconds per measurement")
+    parser.add_argument(
+        "--seconds", type=float, default=5.0, help="simulated seconds per measurement"
+    )
     args = parser.parse_args()
     steps, us = core_rate(args.seconds)
     lockstep = node_rate(args.seconds)
@@ -80,7 +92,10 @@ def main() -> None:
     print("| what | steps per wall second | real-time factor | µs per step |")
     print("|---|---:|---:|---:|")
     print(f"| core (FreeFloatingPlant.step) | {steps:.0f} | {steps / 1000:.1f} | {us:.0f} |")
-    print(f"| node, lock-step vs zero-torque responder | {lockstep:.0f} | {lockstep / 1000:.2f} | {1e6 / lockstep:.0f} |")
+    print(
+        f"| node, lock-step vs zero-torque responder | {lockstep:.0f} | {lockstep / 1000:.2f} "
+        f"| {1e6 / lockstep:.0f} |"
+    )
     print(f"\nratio core / node: {steps / lockstep:.1f}")
 
 

@@ -86,7 +86,9 @@ class FreeFloatingSimNode(Node):
         self.get_logger().info(
             f"{self.mode}, control period {self.control_period_ns * 1e-6:g} ms, "
             f"{self.substeps} RK4 step(s) per period, robot {self.robot.n_joints} joints from "
-            f"{self.urdf}, target {self.target.mass:g} kg, max_sim_time {self.max_sim_ns * 1e-9:g} s")
+            f"{self.urdf}, target {self.target.mass:g} kg, max_sim_time "
+            f"{self.max_sim_ns * 1e-9:g} s"
+        )
 
     @property
     def counters(self) -> dict[str, int]:
@@ -159,21 +161,26 @@ class FreeFloatingSimNode(Node):
     def _watchdog(self) -> None:
         if not self._can_step():
             return
-        if self.pairing.should_offer_first_state(self._state_pub.get_subscription_count(),
-                                                 self._subscribers_ready()):
+        if self.pairing.should_offer_first_state(
+            self._state_pub.get_subscription_count(), self._subscribers_ready()
+        ):
             self._publish_state()
         elif self.pairing.timed_out():
-            self._warn(f"no command for t = {self.sim_ns * 1e-9:.3f} s within {self.command_timeout:g} s "
-                       f"({self.counters['timeouts']} so far): zero torque")
+            self._warn(
+                f"no command for t = {self.sim_ns * 1e-9:.3f} s within {self.command_timeout:g} s "
+                f"({self.counters['timeouts']} so far): zero torque"
+            )
             self._advance(np.zeros(self.robot.n_joints))
 
     def _subscribers_ready(self) -> bool:
         """A controller is there, and everyone who waits for state 0 is matched."""
         wanted = self.config.values["wait_for_subscribers"]
         others = (self._wrench_pub, self._base_pub, self._target_pub, self._clock_pub)
-        return (self.count_publishers(topics.COMMANDS.name) > 0
-                and self._state_pub.get_subscription_count() >= wanted
-                and all(pub.get_subscription_count() >= wanted - 1 for pub in others))
+        return (
+            self.count_publishers(topics.COMMANDS.name) > 0
+            and self._state_pub.get_subscription_count() >= wanted
+            and all(pub.get_subscription_count() >= wanted - 1 for pub in others)
+        )
 
     def _free_running_tick(self) -> None:
         if self._can_step():
@@ -187,21 +194,35 @@ class FreeFloatingSimNode(Node):
         self._clock_pub.publish(Clock(clock=conv.stamp(ns)))
         state = self.plant.state()
         positions, velocities = self.sensor.joints(state.joint_positions, state.joint_velocities)
-        self._state_pub.publish(conv.joint_state_message(ns, self.robot.joint_names, positions,
-                                                         velocities, self.held_tau))
+        self._state_pub.publish(
+            conv.joint_state_message(
+                ns, self.robot.joint_names, positions, velocities, self.held_tau
+            )
+        )
         wrench = self.sensor.wrench(self.plant.internal_wrench(self.held_tau, frame="ee"))
         self._wrench_pub.publish(conv.wrench_stamped_message(ns, self.ee_frame, wrench))
         base = pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation])
-        self._base_pub.publish(conv.odometry_message(ns, self.world_frame, self.robot.base_link,
-                                                     base, state.base_twist))
+        self._base_pub.publish(
+            conv.odometry_message(
+                ns, self.world_frame, self.robot.base_link, base, state.base_twist
+            )
+        )
         target_pose, target_twist = self.plant.target_pose_twist()
-        self._target_pub.publish(conv.odometry_message(ns, self.world_frame, "target",
-                                                       target_pose, target_twist))
+        self._target_pub.publish(
+            conv.odometry_message(ns, self.world_frame, "target", target_pose, target_twist)
+        )
 
     def status(self) -> dict:
-        return {"step": self.step_index, "sim_time": self.sim_ns * 1e-9, "mode": self.mode,
-                "paused": self.paused, "diverged": self.diverged, "finished": self.finished,
-                "waiting_for_first_command": not self.pairing.first_command_seen, **self.counters}
+        return {
+            "step": self.step_index,
+            "sim_time": self.sim_ns * 1e-9,
+            "mode": self.mode,
+            "paused": self.paused,
+            "diverged": self.diverged,
+            "finished": self.finished,
+            "waiting_for_first_command": not self.pairing.first_command_seen,
+            **self.counters,
+        }
 
     def _publish_status(self) -> None:
         self._status_pub.publish(String(data=json.dumps(self.status())))

@@ -8,7 +8,7 @@ documented in docs/design.md, "Commands".
 from __future__ import annotations
 
 import time
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 
@@ -24,8 +24,12 @@ class CommandPairing:
         clock: monotonic wall clock [s] (injectable for tests).
     """
 
-    def __init__(self, effort_limit: np.ndarray, command_timeout: float,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self,
+        effort_limit: np.ndarray,
+        command_timeout: float,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
         self.effort_limit = np.asarray(effort_limit, dtype=float)
         self.command_timeout = float(command_timeout)
         self.clock = clock
@@ -54,7 +58,10 @@ class CommandPairing:
         if tau.shape != (n,) or not np.all(np.isfinite(tau)):
             count = self._count("rejected_commands")
             why = f"{tau.size} values for {n} joints" if tau.shape != (n,) else "NaN or inf"
-            return self.latest_tau, f"command rejected ({why}; {count} so far): holding the last valid torque"
+            return (
+                self.latest_tau,
+                f"command rejected ({why}; {count} so far): holding the last valid torque",
+            )
         warning = None
         if np.any(np.abs(tau) > self.effort_limit):
             count = self._count("saturated_commands")
@@ -63,8 +70,9 @@ class CommandPairing:
         self.latest_tau = tau
         return tau, warning
 
-    def on_command(self, tau: np.ndarray, answers_ns: int | None,
-                   waiting_ns: int) -> tuple[np.ndarray | None, str | None]:
+    def on_command(
+        self, tau: np.ndarray, answers_ns: int | None, waiting_ns: int
+    ) -> tuple[np.ndarray | None, str | None]:
         """(torque that answers the state of stamp ``waiting_ns`` or None, warning or None).
 
         A command tagged with another stamp is stale (dropped, counted); an untagged one

@@ -11,29 +11,73 @@ References:
     in the Grasping of a Tumbling Target with Parameter Uncertainty", IROS 2006.
 """
 
-from .core.control import (ControllerSettings, ControlStep, ImpedanceController, ImpedanceGains,
-                           ImpedanceLaw, TaskReference, impedance_law)
+from .core.control import (
+    ControllerSettings,
+    ControlStep,
+    ImpedanceController,
+    ImpedanceGains,
+    ImpedanceLaw,
+    TaskReference,
+    impedance_law,
+)
 from .core.dynamics import ForwardChain, InvertedChain, forward_chain, inverted_chain
 from .core.estimation import GraspedInertiaEstimator
 from .core.frames import rotate6
 from .core.grasp import GraspConditions, contact_state
 from .core.kinematics import RelativeKinematics, relative_kinematics
-from .core.model import Compound, FreeFloatingRobot, RobotModelError, RobotState, SerialChain, TargetParams
-from .core.plant import FreeFloatingPlant, PlantDiverged
+from .core.model import (
+    Compound,
+    FreeFloatingRobot,
+    RobotModelError,
+    RobotState,
+    SerialChain,
+    TargetParams,
+)
 from .core.planner import NominalPrediction, StabilizationPlan, plan_stabilization, predict_nominal
+from .core.plant import FreeFloatingPlant, PlantDiverged
 from .core.sensor import SensorModel
-from .params.schema import ParameterError, load_parameter_files
 from .params.scenarios import scenario_files
+from .params.schema import ParameterError, load_parameter_files
 from .study.closed_loop import ClosedLoopResult, Scenario, run_closed_loop
 from .study.stability import StabilityReport, stability_report
 
 __all__ = [
-    "ClosedLoopResult", "Compound", "ControlStep", "ControllerSettings", "ForwardChain",
-    "FreeFloatingPlant", "FreeFloatingRobot", "GraspConditions", "GraspedInertiaEstimator",
-    "ImpedanceController", "ImpedanceGains", "ImpedanceLaw", "InvertedChain", "NominalPrediction",
-    "ParameterError", "PlantDiverged", "RelativeKinematics", "RobotModelError", "RobotState",
-    "Scenario", "SensorModel", "SerialChain", "StabilityReport", "StabilizationPlan", "TargetParams",
-    "TaskReference", "contact_state", "forward_chain", "impedance_law", "inverted_chain",
-    "load_parameter_files", "plan_stabilization", "predict_nominal", "relative_kinematics",
-    "rotate6", "run_closed_loop", "scenario_files", "stability_report",
+    "ClosedLoopResult",
+    "Compound",
+    "ControlStep",
+    "ControllerSettings",
+    "ForwardChain",
+    "FreeFloatingPlant",
+    "FreeFloatingRobot",
+    "GraspConditions",
+    "GraspedInertiaEstimator",
+    "ImpedanceController",
+    "ImpedanceGains",
+    "ImpedanceLaw",
+    "InvertedChain",
+    "NominalPrediction",
+    "ParameterError",
+    "PlantDiverged",
+    "RelativeKinematics",
+    "RobotModelError",
+    "RobotState",
+    "Scenario",
+    "SensorModel",
+    "SerialChain",
+    "StabilityReport",
+    "StabilizationPlan",
+    "TargetParams",
+    "TaskReference",
+    "contact_state",
+    "forward_chain",
+    "impedance_law",
+    "inverted_chain",
+    "load_parameter_files",
+    "plan_stabilization",
+    "predict_nominal",
+    "relative_kinematics",
+    "rotate6",
+    "run_closed_loop",
+    "scenario_files",
+    "stability_report",
 ]

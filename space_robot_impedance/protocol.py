@@ -9,7 +9,8 @@ command never answers a later step (docs/design.md, "Commands").
 
 from __future__ import annotations
 
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 COMMAND_TAG = "answers_ns="
 NS_PER_S = 1_000_000_000
@@ -35,7 +36,7 @@ def parse_command_tag(labels: Iterable[str]) -> int | None:
     for label in labels:
         if label.startswith(COMMAND_TAG):
             try:
-                return int(label[len(COMMAND_TAG):])
+                return int(label[len(COMMAND_TAG) :])
             except ValueError:
                 return None
     return None

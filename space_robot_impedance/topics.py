@@ -47,8 +47,15 @@ BASE_POSE_NOMINAL = Topic("/impedance/base_pose_nominal", "geometry_msgs/msg/Pos
 #: What the simulator publishes every control period.
 SIM_STATE_TOPICS = (CLOCK, JOINT_STATES, WRIST_WRENCH, BASE_ODOM, TARGET_ODOM)
 #: The controller's telemetry, every ``telemetry_period`` of simulation time.
-TELEMETRY_TOPICS = (POSE, POSE_DESIRED, TWIST, TWIST_DESIRED, WRENCH_USED, NOMINAL_WRENCH,
-                    BASE_POSE_NOMINAL)
+TELEMETRY_TOPICS = (
+    POSE,
+    POSE_DESIRED,
+    TWIST,
+    TWIST_DESIRED,
+    WRENCH_USED,
+    NOMINAL_WRENCH,
+    BASE_POSE_NOMINAL,
+)
 #: Everything the package publishes; what the recorder records by default.
 PACKAGE_TOPICS = (*SIM_STATE_TOPICS, COMMANDS, SIM_STATUS, *TELEMETRY_TOPICS)
 

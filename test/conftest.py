@@ -8,8 +8,8 @@ import importlib.util
 from pathlib import Path
 
 import pytest
-
 from helpers import CHASER_URDF
+
 from space_robot_impedance.core.model import FreeFloatingRobot
 
 ROS_AVAILABLE = importlib.util.find_spec("rclpy") is not None
@@ -19,7 +19,9 @@ def pytest_ignore_collect(collection_path: Path, config) -> bool | None:
     if ROS_AVAILABLE or collection_path.suffix != ".py":
         return None
     lines = collection_path.read_text().splitlines()
-    return any(line.startswith("pytestmark") and "pytest.mark.ros" in line for line in lines) or None
+    return (
+        any(line.startswith("pytestmark") and "pytest.mark.ros" in line for line in lines) or None
+    )
 
 
 @pytest.fixture(scope="session")

@@ -17,10 +17,13 @@ def random_state(rng: np.random.Generator, n: int = 7, speed: float = 0.5) -> Ro
     """A random state with non-zero base twist and joint rates (so non-zero momentum)."""
     quat = pin.Quaternion(rng.normal(size=4))
     quat.normalize()
-    return RobotState(base_position=rng.normal(size=3), base_orientation=quat.coeffs(),
-                      base_twist=speed * rng.normal(size=6),
-                      joint_positions=rng.uniform(-2.0, 2.0, n),
-                      joint_velocities=speed * rng.normal(size=n))
+    return RobotState(
+        base_position=rng.normal(size=3),
+        base_orientation=quat.coeffs(),
+        base_twist=speed * rng.normal(size=6),
+        joint_positions=rng.uniform(-2.0, 2.0, n),
+        joint_velocities=speed * rng.normal(size=n),
+    )
 
 
 def assert_rel_close(actual, expected, rtol: float, what: str = "") -> None:
@@ -28,5 +31,7 @@ def assert_rel_close(actual, expected, rtol: float, what: str = "") -> None:
     actual, expected = np.asarray(actual), np.asarray(expected)
     scale = max(np.linalg.norm(expected), np.finfo(float).tiny)
     error = np.linalg.norm(actual - expected) / scale
-    assert error <= rtol, (f"{what}: relative error {error:.3e} > {rtol:.1e}\n"
-                           f"actual=\n{actual}\nexpected=\n{expected}")
+    assert error <= rtol, (
+        f"{what}: relative error {error:.3e} > {rtol:.1e}\n"
+        f"actual=\n{actual}\nexpected=\n{expected}"
+    )

@@ -13,13 +13,17 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Callable
 from contextlib import contextmanager
-from typing import Callable
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 DOMAIN_ID = str(1 + os.getpid() % 100)
-ROS_ENV = {"ROS_DOMAIN_ID": DOMAIN_ID, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-           "RCUTILS_LOGGING_BUFFERED_STREAM": "0", "PYTHONUNBUFFERED": "1"}
+ROS_ENV = {
+    "ROS_DOMAIN_ID": DOMAIN_ID,
+    "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+    "RCUTILS_LOGGING_BUFFERED_STREAM": "0",
+    "PYTHONUNBUFFERED": "1",
+}
 os.environ.update(ROS_ENV)
 
 
@@ -28,10 +32,17 @@ class NodeProcess:
 
     def __init__(self, module: str, ros_args: list[str], name: str | None = None) -> None:
         self.module, self.name = module, name or module
-        self._log = tempfile.NamedTemporaryFile("w+", prefix=f"{self.name}-", suffix=".log", delete=False)
-        self.process = subprocess.Popen([sys.executable, "-m", module, "--ros-args", *ros_args],
-                                        cwd=REPO, env={**os.environ, **ROS_ENV}, stdout=self._log,
-                                        stderr=subprocess.STDOUT, start_new_session=True)
+        self._log = tempfile.NamedTemporaryFile(
+            "w+", prefix=f"{self.name}-", suffix=".log", delete=False
+        )
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", module, "--ros-args", *ros_args],
+            cwd=REPO,
+            env={**os.environ, **ROS_ENV},
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
 
     def output(self) -> str:
         self._log.flush()
@@ -73,6 +84,7 @@ def params(**values) -> list[str]:
 def spin_until(node, predicate: Callable[[], bool], timeout: float) -> bool:
     """Spin ``node`` until ``predicate()`` holds or ``timeout`` wall seconds pass."""
     import rclpy
+
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)

@@ -13,13 +13,13 @@ from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_harness import node_process, spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ros_harness import node_process, spin_until
-from space_robot_impedance.study.closed_loop import Scenario
-from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.params.scenarios import scenario_files
+from space_robot_impedance.ros import conversions as conv
+from space_robot_impedance.study.closed_loop import Scenario
 
 pytestmark = pytest.mark.ros
 
@@ -54,25 +54,49 @@ class Peer:
         self.base = self.node.create_publisher(Odometry, "/base/odom", QOS)
         self.wrench = self.node.create_publisher(WrenchStamped, "/ft_sensor/wrench", QOS)
         self.commands: list[Float64MultiArray] = []
-        self.node.create_subscription(Float64MultiArray, "/effort_controller/commands",
-                                      self.commands.append, QOS)
+        self.node.create_subscription(
+            Float64MultiArray, "/effort_controller/commands", self.commands.append, QOS
+        )
 
     def wait_for_controller(self, timeout=30.0):
-        return spin_until(self.node, lambda: self.joints.get_subscription_count() > 0
-                          and self.node.count_publishers("/effort_controller/commands") > 0, timeout)
+        return spin_until(
+            self.node,
+            lambda: (
+                self.joints.get_subscription_count() > 0
+                and self.node.count_publishers("/effort_controller/commands") > 0
+            ),
+            timeout,
+        )
 
-    def publish(self, scenario, ns, effort, wrench_ee, parts=("joints", "base", "wrench"), frame="ee",
-                positions=None):
+    def publish(
+        self,
+        scenario,
+        ns,
+        effort,
+        wrench_ee,
+        parts=("joints", "base", "wrench"),
+        frame="ee",
+        positions=None,
+    ):
         state = scenario.plant.state()
         robot = scenario.sim.robot
         if "joints" in parts:
-            self.joints.publish(conv.joint_state_message(
-                ns, robot.joint_names, state.joint_positions if positions is None else positions,
-                state.joint_velocities, effort))
+            self.joints.publish(
+                conv.joint_state_message(
+                    ns,
+                    robot.joint_names,
+                    state.joint_positions if positions is None else positions,
+                    state.joint_velocities,
+                    effort,
+                )
+            )
         if "base" in parts:
             import pinocchio as pin
+
             placement = pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation])
-            self.base.publish(conv.odometry_message(ns, "world", "base_link", placement, state.base_twist))
+            self.base.publish(
+                conv.odometry_message(ns, "world", "base_link", placement, state.base_twist)
+            )
         if "wrench" in parts:
             msg = WrenchStamped()
             msg.header.stamp, msg.header.frame_id = conv.stamp(ns), frame
@@ -85,8 +109,12 @@ class Peer:
     def set_parameter(self, name, values):
         client = self.node.create_client(SetParameters, "/impedance_controller/set_parameters")
         assert client.wait_for_service(timeout_sec=10.0)
-        value = ParameterValue(type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=list(values))
-        future = client.call_async(SetParameters.Request(parameters=[ParameterMsg(name=name, value=value)]))
+        value = ParameterValue(
+            type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=list(values)
+        )
+        future = client.call_async(
+            SetParameters.Request(parameters=[ParameterMsg(name=name, value=value)])
+        )
         assert self.spin(future.done)
         return future.result().results[0]
 
@@ -118,15 +146,20 @@ def test_command_equals_the_core_and_waits_for_a_complete_state(peer, reference)
         assert peer.spin(lambda: peer.commands), ctl.output()
         tau, answers = conv.parse_command(peer.commands[0])
         assert answers == 0
-        np.testing.assert_allclose(tau, _expected(reference, effort, wrench_ee), rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(
+            tau, _expected(reference, effort, wrench_ee), rtol=1e-12, atol=1e-12
+        )
         assert ctl.stop(signal.SIGTERM) == 0 and "Traceback" not in ctl.output()
 
 
-@pytest.mark.parametrize("bad, warning", [
-    ({"frame": "tool0"}, "wrench in frame 'tool0' rejected"),
-    ({"positions": np.full(7, np.nan)}, "non-finite state"),
-    ({"wrench_ee": np.full(6, np.inf)}, "non-finite wrench"),
-])
+@pytest.mark.parametrize(
+    "bad, warning",
+    [
+        ({"frame": "tool0"}, "wrench in frame 'tool0' rejected"),
+        ({"positions": np.full(7, np.nan)}, "non-finite state"),
+        ({"wrench_ee": np.full(6, np.inf)}, "non-finite wrench"),
+    ],
+)
 def test_bad_inputs_are_dropped_and_warned(peer, reference, bad, warning):
     effort, wrench_ee = np.zeros(7), np.zeros(6)
     kwargs = {"wrench_ee": wrench_ee, **bad}
@@ -142,12 +175,16 @@ def test_bad_inputs_are_dropped_and_warned(peer, reference, bad, warning):
 def test_joint_state_with_missing_fields_is_dropped(peer, reference):
     with node_process(CONTROLLER, *_params_files()) as ctl:
         assert peer.wait_for_controller(), ctl.output()
-        msg = conv.joint_state_message(0, reference.sim.robot.joint_names, np.zeros(7), np.zeros(7), np.zeros(7))
+        msg = conv.joint_state_message(
+            0, reference.sim.robot.joint_names, np.zeros(7), np.zeros(7), np.zeros(7)
+        )
         msg.velocity = []
         peer.joints.publish(msg)
         peer.publish(reference, 0, np.zeros(7), np.zeros(6), parts=("base", "wrench"))
         assert not peer.spin(lambda: peer.commands, 1.5)
-        assert peer.spin(lambda: "JointState.velocity has 0 values" in ctl.output(), 5.0), ctl.output()
+        assert peer.spin(lambda: "JointState.velocity has 0 values" in ctl.output(), 5.0), (
+            ctl.output()
+        )
 
 
 def test_live_gain_change_is_validated_and_applied(peer, reference):
@@ -166,9 +203,12 @@ def test_live_gain_change_is_validated_and_applied(peer, reference):
     state = reference.plant.state()
     state.joint_positions = positions
     R = scenario.sim.robot.ee_placement(state).rotation
-    expected = scenario.controller.step(state, scenario.plan.reference(0.0),
-                                        np.r_[R @ wrench_ee[:3], R @ wrench_ee[3:]], effort).tau
-    np.testing.assert_allclose(conv.parse_command(peer.commands[0])[0], expected, rtol=1e-12, atol=1e-12)
+    expected = scenario.controller.step(
+        state, scenario.plan.reference(0.0), np.r_[R @ wrench_ee[:3], R @ wrench_ee[3:]], effort
+    ).tau
+    np.testing.assert_allclose(
+        conv.parse_command(peer.commands[0])[0], expected, rtol=1e-12, atol=1e-12
+    )
 
 
 def test_bad_parameter_exits_2(tmp_path):

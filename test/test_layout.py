@@ -12,26 +12,56 @@ import sys
 from pathlib import Path
 
 import pytest
-
 from helpers import REPO
 
 PACKAGE = Path(REPO) / "space_robot_impedance"
 PUBLIC_API = [
-    "ClosedLoopResult", "Compound", "ControlStep", "ControllerSettings", "ForwardChain",
-    "FreeFloatingPlant", "FreeFloatingRobot", "GraspConditions", "GraspedInertiaEstimator",
-    "ImpedanceController", "ImpedanceGains", "ImpedanceLaw", "InvertedChain", "NominalPrediction",
-    "ParameterError", "PlantDiverged", "RelativeKinematics", "RobotModelError", "RobotState",
-    "Scenario", "SensorModel", "SerialChain", "StabilityReport", "StabilizationPlan", "TargetParams",
-    "TaskReference", "contact_state", "forward_chain", "impedance_law", "inverted_chain",
-    "load_parameter_files", "plan_stabilization", "predict_nominal", "relative_kinematics",
-    "rotate6", "run_closed_loop", "scenario_files", "stability_report",
+    "ClosedLoopResult",
+    "Compound",
+    "ControlStep",
+    "ControllerSettings",
+    "ForwardChain",
+    "FreeFloatingPlant",
+    "FreeFloatingRobot",
+    "GraspConditions",
+    "GraspedInertiaEstimator",
+    "ImpedanceController",
+    "ImpedanceGains",
+    "ImpedanceLaw",
+    "InvertedChain",
+    "NominalPrediction",
+    "ParameterError",
+    "PlantDiverged",
+    "RelativeKinematics",
+    "RobotModelError",
+    "RobotState",
+    "Scenario",
+    "SensorModel",
+    "SerialChain",
+    "StabilityReport",
+    "StabilizationPlan",
+    "TargetParams",
+    "TaskReference",
+    "contact_state",
+    "forward_chain",
+    "impedance_law",
+    "inverted_chain",
+    "load_parameter_files",
+    "plan_stabilization",
+    "predict_nominal",
+    "relative_kinematics",
+    "rotate6",
+    "run_closed_loop",
+    "scenario_files",
+    "stability_report",
 ]
 # layer -> the package's layers it may import (besides itself)
 ALLOWED = {
     "core": set(),
     "params": {"core"},
     "study": {"core", "params", "topics", "protocol"},
-    "topics": set(), "protocol": set(),
+    "topics": set(),
+    "protocol": set(),
     "ros": {"core", "params", "study", "topics", "protocol"},
     "tools": {"core", "params", "study", "topics", "protocol"},
 }
@@ -55,7 +85,11 @@ def test_public_api_is_exactly_the_documented_list():
 def _imports(path: Path) -> set[str]:
     """Absolute names of the package modules and external packages ``path`` imports."""
     module = ".".join(path.relative_to(REPO).with_suffix("").parts)
-    package = module.rsplit(".", 1)[0] if path.name != "__init__.py" else module.removesuffix(".__init__")
+    package = (
+        module.rsplit(".", 1)[0]
+        if path.name != "__init__.py"
+        else module.removesuffix(".__init__")
+    )
     found = set()
     for node in ast.walk(ast.parse(path.read_text())):
         if isinstance(node, ast.Import):
@@ -63,7 +97,7 @@ def _imports(path: Path) -> set[str]:
         elif isinstance(node, ast.ImportFrom):
             if node.level:
                 base = package.split(".")
-                base = base[:len(base) - node.level + 1]
+                base = base[: len(base) - node.level + 1]
                 name = ".".join(base + ([node.module] if node.module else []))
             else:
                 name = node.module
@@ -77,45 +111,65 @@ def _layer(path: Path) -> str:
     return parts[0]
 
 
-@pytest.mark.parametrize("path", sorted(p for p in PACKAGE.rglob("*.py") if p.parent != PACKAGE
-                                        or p.name not in ("__init__.py",)),
-                         ids=lambda p: str(p.relative_to(PACKAGE)))
+@pytest.mark.parametrize(
+    "path",
+    sorted(
+        p for p in PACKAGE.rglob("*.py") if p.parent != PACKAGE or p.name not in ("__init__.py",)
+    ),
+    ids=lambda p: str(p.relative_to(PACKAGE)),
+)
 def test_dependencies_run_one_way(path):
     layer = _layer(path)
     imports = _imports(path)
-    assert not any(name.split(".")[0] == "sim_node" for name in imports), \
+    assert not any(name.split(".")[0] == "sim_node" for name in imports), (
         f"{path.name} imports sim_node: nothing in the package imports the simulator back"
-    used = {name.split(".")[1] for name in imports
-            if name.startswith("space_robot_impedance.") and len(name.split(".")) > 1}
+    )
+    used = {
+        name.split(".")[1]
+        for name in imports
+        if name.startswith("space_robot_impedance.") and len(name.split(".")) > 1
+    }
     used.discard(layer)
     forbidden = {u for u in used if u in ALLOWED} - ALLOWED[layer]
     assert not forbidden, f"{layer}/{path.name} imports {sorted(forbidden)}"
     if layer in ROS_FREE:
-        ros = sorted(name for name in imports
-                     if re.match(r"(rclpy|rcl_interfaces|rosidl|\w+_msgs|\w+_srvs)(\.|$)", name))
+        ros = sorted(
+            name
+            for name in imports
+            if re.match(r"(rclpy|rcl_interfaces|rosidl|\w+_msgs|\w+_srvs)(\.|$)", name)
+        )
         assert not ros, f"{path.name} is ROS-free but imports {ros}"
 
 
 def test_the_ros_free_layers_load_no_ros_module():
-    modules = sorted(".".join(p.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__")
-                     for layer in ROS_FREE
-                     for p in ([PACKAGE / f"{layer}.py"] if (PACKAGE / f"{layer}.py").exists()
-                               else (PACKAGE / layer).rglob("*.py")))
-    code = ("import sys, importlib\n"
-            f"for m in {modules!r}: importlib.import_module(m)\n"
-            "import sim_node, sim_node.lockstep\n"
-            "print(' '.join(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces')"
-            " or m.split('.')[0].endswith(('_msgs', '_srvs'))))")
-    out = subprocess.run([sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True,
-                         timeout=120)
+    modules = sorted(
+        ".".join(p.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__")
+        for layer in ROS_FREE
+        for p in (
+            [PACKAGE / f"{layer}.py"]
+            if (PACKAGE / f"{layer}.py").exists()
+            else (PACKAGE / layer).rglob("*.py")
+        )
+    )
+    code = (
+        "import sys, importlib\n"
+        f"for m in {modules!r}: importlib.import_module(m)\n"
+        "import sim_node, sim_node.lockstep\n"
+        "print(' '.join(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces')"
+        " or m.split('.')[0].endswith(('_msgs', '_srvs'))))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "", f"ROS modules loaded by the ROS-free layers: {out.stdout}"
 
 
 def test_ruff_finds_nothing():
     ruff = shutil.which("ruff") or os.path.join(os.path.dirname(sys.executable), "ruff")
-    out = subprocess.run([ruff, "check", "--no-cache", "."], cwd=REPO, capture_output=True,
-                         text=True, timeout=120)
+    out = subprocess.run(
+        [ruff, "check", "--no-cache", "."], cwd=REPO, capture_output=True, text=True, timeout=120
+    )
     assert out.returncode == 0, out.stdout + out.stderr
 
 

@@ -5,11 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-
 import urdf_samples
 from helpers import CHASER_URDF, assert_rel_close, random_state
-from space_robot_impedance.core.model import (FreeFloatingRobot, RobotModelError, RobotState,
-                                         TargetParams)
+
+from space_robot_impedance.core.model import (
+    FreeFloatingRobot,
+    RobotModelError,
+    RobotState,
+    TargetParams,
+)
 
 
 def test_chaser_matches_table_one(robot):
@@ -30,14 +34,18 @@ def test_chaser_matches_table_one(robot):
 def test_reversing_twice_gives_the_chain_back(robot):
     twice = robot.chain.reversed().reversed()
     assert twice.root_name == robot.chain.root_name and twice.tip_name == robot.chain.tip_name
-    assert np.allclose(twice.root_inertia.toDynamicParameters(),
-                       robot.chain.root_inertia.toDynamicParameters(), atol=1e-12)
-    for a, b in zip(twice.joints, robot.chain.joints):
+    assert np.allclose(
+        twice.root_inertia.toDynamicParameters(),
+        robot.chain.root_inertia.toDynamicParameters(),
+        atol=1e-12,
+    )
+    for a, b in zip(twice.joints, robot.chain.joints, strict=True):
         assert a.name == b.name
         np.testing.assert_allclose(a.axis, b.axis, atol=1e-15)
         assert a.placement.isApprox(b.placement, 1e-12)
-        np.testing.assert_allclose(a.body_inertia.toDynamicParameters(),
-                                   b.body_inertia.toDynamicParameters(), atol=1e-12)
+        np.testing.assert_allclose(
+            a.body_inertia.toDynamicParameters(), b.body_inertia.toDynamicParameters(), atol=1e-12
+        )
 
 
 @pytest.mark.parametrize("urdf", [CHASER_URDF, "skewed"])
@@ -66,13 +74,16 @@ def test_continuous_joint_has_no_position_limits(tmp_path):
     np.testing.assert_allclose(robot.chain.joints[0].axis, [0.0, 0.6, 0.8])
 
 
-@pytest.mark.parametrize("sample, ee_frame, message", [
-    ("branching", "ee", "not a serial chain"),
-    ("zero_mass_link", "ee", "zero mass"),
-    ("prismatic", "ee", "not revolute"),
-    ("ee_mid_chain", "ee", "not at the tip"),
-    ("skewed_arm", "gripper", "no frame 'gripper'"),
-])
+@pytest.mark.parametrize(
+    "sample, ee_frame, message",
+    [
+        ("branching", "ee", "not a serial chain"),
+        ("zero_mass_link", "ee", "zero mass"),
+        ("prismatic", "ee", "not revolute"),
+        ("ee_mid_chain", "ee", "not at the tip"),
+        ("skewed_arm", "gripper", "no frame 'gripper'"),
+    ],
+)
 def test_loader_rejects_what_is_not_a_floating_serial_chain(tmp_path, sample, ee_frame, message):
     path = urdf_samples.write(tmp_path, getattr(urdf_samples, sample)())
     with pytest.raises(RobotModelError, match=message):
@@ -89,22 +100,39 @@ def test_loader_reports_a_malformed_file(tmp_path):
         FreeFloatingRobot.from_urdf(urdf_samples.write(tmp_path, "<robot name='x'><link"))
 
 
-@pytest.mark.parametrize("field, value", [
-    ("base_position", [0.0, 0.0]), ("base_orientation", [0.0, 0.0, 0.0, 0.0]),
-    ("base_twist", np.zeros(5)), ("joint_velocities", np.zeros(6)),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("base_position", [0.0, 0.0]),
+        ("base_orientation", [0.0, 0.0, 0.0, 0.0]),
+        ("base_twist", np.zeros(5)),
+        ("joint_velocities", np.zeros(6)),
+    ],
+)
 def test_state_rejects_wrong_shapes(field, value):
-    fields = dict(base_position=np.zeros(3), base_orientation=[0, 0, 0, 1], base_twist=np.zeros(6),
-                  joint_positions=np.zeros(7), joint_velocities=np.zeros(7))
+    fields = dict(
+        base_position=np.zeros(3),
+        base_orientation=[0, 0, 0, 1],
+        base_twist=np.zeros(6),
+        joint_positions=np.zeros(7),
+        joint_velocities=np.zeros(7),
+    )
     fields[field] = value
     with pytest.raises(ValueError, match=field):
         RobotState(**fields)
 
 
-@pytest.mark.parametrize("field, value", [
-    ("mass", 0.0), ("mass", float("nan")), ("inertia", (1.0, 1.0, 3.0)), ("inertia", (1.0, -1.0, 1.0)),
-    ("grasp_offset", (0.0, 0.5)), ("grasp_orientation", (0.0, 0.0, 0.0, 0.0)),
-])
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("mass", 0.0),
+        ("mass", float("nan")),
+        ("inertia", (1.0, 1.0, 3.0)),
+        ("inertia", (1.0, -1.0, 1.0)),
+        ("grasp_offset", (0.0, 0.5)),
+        ("grasp_orientation", (0.0, 0.0, 0.0, 0.0)),
+    ],
+)
 def test_target_params_validation_names_the_field(field, value):
     fields = dict(mass=140.0, inertia=(18.0, 20.0, 22.0), grasp_offset=(0.0, 0.0, 0.5))
     fields[field] = value
@@ -120,6 +148,12 @@ def test_target_inertia_in_ee_frame():
     np.testing.assert_allclose(inertia.lever, [0.0, 0.0, 0.5])
     about_ee = inertia.inertia + 140.0 * (0.25 * np.eye(3) - np.outer([0, 0, 0.5], [0, 0, 0.5]))
     np.testing.assert_allclose(np.diag(about_ee), [18.0 + 35.0, 20.0 + 35.0, 22.0])
-    rotated = TargetParams(mass=1.0, inertia=(1.0, 2.0, 2.5), grasp_offset=(0.0, 0.0, 0.0),
-                           grasp_orientation=(0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4)))
-    assert_rel_close(np.diag(rotated.inertia_in_ee().inertia), [2.0, 1.0, 2.5], 1e-12, "rotated axes")
+    rotated = TargetParams(
+        mass=1.0,
+        inertia=(1.0, 2.0, 2.5),
+        grasp_offset=(0.0, 0.0, 0.0),
+        grasp_orientation=(0.0, 0.0, np.sin(np.pi / 4), np.cos(np.pi / 4)),
+    )
+    assert_rel_close(
+        np.diag(rotated.inertia_in_ee().inertia), [2.0, 1.0, 2.5], 1e-12, "rotated axes"
+    )

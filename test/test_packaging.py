@@ -8,47 +8,111 @@ import shutil
 import subprocess
 import sys
 
-from ros_harness import REPO
 import pytest
+from ros_harness import REPO
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
-EXECUTABLES = ("free_floating_sim", "impedance_controller", "bag_recorder", "run_scenarios", "plot_figures",
-               "stability_report")
+EXECUTABLES = (
+    "free_floating_sim",
+    "impedance_controller",
+    "bag_recorder",
+    "run_scenarios",
+    "plot_figures",
+    "stability_report",
+)
 
 
 def test_colcon_build_layout(tmp_path):
     colcon = os.path.join(os.path.dirname(sys.executable), "colcon")
     assert os.access(colcon, os.X_OK), "colcon is installed by requirements.txt"
     source = tmp_path / "src" / "space_robot_impedance"
-    shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(
-        ".git", ".venv", "build", "install", "log", "runs", "__pycache__", "*.egg-info", ".pytest_cache"))
-    build = subprocess.run([colcon, "build", "--base-paths", "src"], cwd=tmp_path, capture_output=True,
-                           text=True, timeout=300)
+    shutil.copytree(
+        REPO,
+        source,
+        ignore=shutil.ignore_patterns(
+            ".git",
+            ".venv",
+            "build",
+            "install",
+            "log",
+            "runs",
+            "__pycache__",
+            "*.egg-info",
+            ".pytest_cache",
+        ),
+    )
+    build = subprocess.run(
+        [colcon, "build", "--base-paths", "src"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert build.returncode == 0, build.stdout + build.stderr
     prefix = tmp_path / "install" / "space_robot_impedance"
     for name in EXECUTABLES:
         assert os.access(prefix / "lib" / "space_robot_impedance" / name, os.X_OK), name
     share = prefix / "share" / "space_robot_impedance"
-    for name in ("package.xml", "config/chaser.urdf", "config/common.yaml", "config/recommended.yaml",
-                 "config/case1.yaml", "config/impact.yaml"):
+    for name in (
+        "package.xml",
+        "config/chaser.urdf",
+        "config/common.yaml",
+        "config/recommended.yaml",
+        "config/case1.yaml",
+        "config/impact.yaml",
+    ):
         assert (share / name).is_file(), name
-    assert (prefix / "share" / "ament_index" / "resource_index" / "packages" / "space_robot_impedance").is_file()
+    assert (
+        prefix / "share" / "ament_index" / "resource_index" / "packages" / "space_robot_impedance"
+    ).is_file()
     site = next((prefix / "lib").glob("python3*/site-packages"))
     env = {**os.environ, "AMENT_PREFIX_PATH": str(prefix), "PYTHONPATH": str(site)}
-    found = subprocess.run([sys.executable, "-c", "from space_robot_impedance.params.resources import default_urdf, "
-                            "share_directory; import space_robot_impedance; print(share_directory()); "
-                            "print(space_robot_impedance.__file__)"], cwd=tmp_path, env=env,
-                           capture_output=True, text=True, timeout=60)
+    found = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from space_robot_impedance.params.resources import default_urdf, "
+            "share_directory; import space_robot_impedance; print(share_directory()); "
+            "print(space_robot_impedance.__file__)",
+        ],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
     assert found.returncode == 0, found.stderr
     share_dir, module = found.stdout.split()
     assert share_dir == str(share) and module.startswith(str(site))
-    report = subprocess.run([str(prefix / "lib" / "space_robot_impedance" / "stability_report"),
-                             "--scenario", "recommended/case1"], cwd=tmp_path, env=env, capture_output=True,
-                            text=True, timeout=120)
+    report = subprocess.run(
+        [
+            str(prefix / "lib" / "space_robot_impedance" / "stability_report"),
+            "--scenario",
+            "recommended/case1",
+        ],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert report.returncode == 0 and "STABLE" in report.stdout, report.stdout + report.stderr
-    for node in ("free_floating_sim", "impedance_controller"):  # they start, read parameters, and say why they stop
-        started = subprocess.run([str(prefix / "lib" / "space_robot_impedance" / node), "--ros-args", "-p",
-                                  "ee_frame:=tool0"], cwd=tmp_path, env=env, capture_output=True, text=True,
-                                 timeout=120)
+    for node in (
+        "free_floating_sim",
+        "impedance_controller",
+    ):  # they start, read parameters, and say why they stop
+        started = subprocess.run(
+            [
+                str(prefix / "lib" / "space_robot_impedance" / node),
+                "--ros-args",
+                "-p",
+                "ee_frame:=tool0",
+            ],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
         assert started.returncode == 2 and "no frame 'tool0'" in started.stderr, started.stderr

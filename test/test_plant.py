@@ -6,18 +6,22 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-
 from helpers import assert_rel_close
+
 from sim_node import FreeFloatingPlant, SensorModel
-from space_robot_impedance.core.grasp import GraspConditions, contact_state
-from space_robot_impedance.core.model import TargetParams
-from space_robot_impedance.core.integration import rkmk4_step
 from space_robot_impedance.core.dynamics import forward_chain, inverted_chain
+from space_robot_impedance.core.grasp import GraspConditions, contact_state
+from space_robot_impedance.core.integration import rkmk4_step
+from space_robot_impedance.core.model import TargetParams
 
 TARGET = TargetParams(mass=140.0, inertia=(18.0, 20.0, 22.0), grasp_offset=(0.0, 0.0, 0.5))
-GRASP = GraspConditions(base_position=(0.1, -0.2, 0.3), base_orientation=(0.0, 0.0, 0.0, 1.0),
-                        joint_positions=(0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 0.1),
-                        tumble_rate=0.05, tumble_axis=(0.0, 0.6, 0.8))
+GRASP = GraspConditions(
+    base_position=(0.1, -0.2, 0.3),
+    base_orientation=(0.0, 0.0, 0.0, 1.0),
+    joint_positions=(0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 0.1),
+    tumble_rate=0.05,
+    tumble_axis=(0.0, 0.6, 0.8),
+)
 
 
 @pytest.fixture
@@ -50,16 +54,18 @@ def _single_body(inertia: np.ndarray) -> tuple[pin.Model, pin.Data]:
     model = pin.Model()
     model.gravity = pin.Motion.Zero()
     joint = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "body")
-    model.appendBodyToJoint(joint, pin.Inertia(5.0, np.zeros(3), np.diag(inertia)), pin.SE3.Identity())
+    model.appendBodyToJoint(
+        joint, pin.Inertia(5.0, np.zeros(3), np.diag(inertia)), pin.SE3.Identity()
+    )
     return model, model.createData()
 
 
 def test_torque_free_symmetric_body_follows_eulers_closed_form():
-    """I1 = I2 = I: omega_3 stays, (omega_1, omega_2) turns at lambda = (I3 - I) / I omega_3
+    """I1 = I2: omega_3 stays, (omega_1, omega_2) turns at lambda = (I3 - I1) / I1 omega_3
     (omega_1_dot = -lambda omega_2, omega_2_dot = lambda omega_1),
     the centre of mass moves uniformly."""
-    I, I3 = 2.0, 3.0
-    model, data = _single_body(np.array([I, I, I3]))
+    I1, I3 = 2.0, 3.0
+    model, data = _single_body(np.array([I1, I1, I3]))
     w0 = np.array([0.3, -0.1, 0.8])
     v_com = np.array([0.2, 0.0, -0.1])
     q = pin.neutral(model)
@@ -68,7 +74,7 @@ def test_torque_free_symmetric_body_follows_eulers_closed_form():
     for _ in range(steps):
         q, v = rkmk4_step(model, q, v, lambda q, v, _: pin.aba(model, data, q, v, np.zeros(6)), h)
     t = h * steps
-    lam = (I3 - I) / I * w0[2]
+    lam = (I3 - I1) / I1 * w0[2]
     c, s = np.cos(lam * t), np.sin(lam * t)
     w_expected = np.array([c * w0[0] - s * w0[1], s * w0[0] + c * w0[1], w0[2]])
     assert_rel_close(v[3:], w_expected, 1e-10, "body angular velocity")
@@ -76,7 +82,9 @@ def test_torque_free_symmetric_body_follows_eulers_closed_form():
     assert_rel_close(R @ v[:3], v_com, 1e-10, "centre-of-mass velocity")
     assert_rel_close(q[:3], v_com * t, 1e-10, "centre-of-mass position")
     # the world angular momentum is constant
-    assert_rel_close(R @ (np.diag([I, I, I3]) @ v[3:]), np.diag([I, I, I3]) @ w0, 1e-10, "L_world")
+    assert_rel_close(
+        R @ (np.diag([I1, I1, I3]) @ v[3:]), np.diag([I1, I1, I3]) @ w0, 1e-10, "L_world"
+    )
 
 
 def test_torque_free_asymmetric_body_conserves_energy_and_momentum():
@@ -85,7 +93,9 @@ def test_torque_free_asymmetric_body_conserves_energy_and_momentum():
     q, v = pin.neutral(model), np.r_[0.0, 0.0, 0.0, 0.1, 1.5, 0.05]  # near the unstable axis
     energy0, L0 = 0.5 * v[3:] @ (inertia * v[3:]), inertia * v[3:]
     for _ in range(20_000):
-        q, v = rkmk4_step(model, q, v, lambda q, v, _: pin.aba(model, data, q, v, np.zeros(6)), 1e-3)
+        q, v = rkmk4_step(
+            model, q, v, lambda q, v, _: pin.aba(model, data, q, v, np.zeros(6)), 1e-3
+        )
     R = pin.Quaternion(q[3:7]).toRotationMatrix()
     assert abs(0.5 * v[3:] @ (inertia * v[3:]) - energy0) <= 1e-9 * energy0
     assert_rel_close(R @ (inertia * v[3:]), L0, 1e-9, "world angular momentum")
@@ -120,7 +130,9 @@ def test_internal_wrench_is_the_targets_rate_of_momentum_change(robot):
         com = 0.5 * (cm + cp)
         on_target = -F_e
         torque_about_com = on_target[3:] + np.cross(p_e - com, on_target[:3])
-        assert_rel_close(np.r_[on_target[:3], torque_about_com], rate, 1e-6, "wrench vs momentum rate")
+        assert_rel_close(
+            np.r_[on_target[:3], torque_about_com], rate, 1e-6, "wrench vs momentum rate"
+        )
 
 
 def test_robot_dynamics_with_the_wrench_reproduce_the_compound(plant, robot):
@@ -162,8 +174,11 @@ def test_contact_state_meets_its_constraints(robot, rate_error):
     # the momentum of the compound is the target's alone
     inertia_world = plant.ee_pose().rotation @ np.diag(TARGET.inertia) @ plant.ee_pose().rotation.T
     com = plant.target_pose_twist()[0].translation
-    np.testing.assert_allclose(plant.momentum(), np.r_[np.zeros(3), inertia_world @ twist[3:]
-                                                       + np.cross(com, np.zeros(3))], atol=1e-12)
+    np.testing.assert_allclose(
+        plant.momentum(),
+        np.r_[np.zeros(3), inertia_world @ twist[3:] + np.cross(com, np.zeros(3))],
+        atol=1e-12,
+    )
 
 
 def test_integration_error_is_fourth_order(robot):

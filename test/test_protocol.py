@@ -7,8 +7,13 @@ import numpy as np
 import pytest
 
 from sim_node.lockstep import CommandPairing
-from space_robot_impedance.protocol import (ExactStampSync, command_label, parse_command_tag,
-                                            split_ns, stamp_ns)
+from space_robot_impedance.protocol import (
+    ExactStampSync,
+    command_label,
+    parse_command_tag,
+    split_ns,
+    stamp_ns,
+)
 
 LIMIT = np.full(3, 10.0)
 
@@ -39,6 +44,7 @@ def test_tag_round_trip_and_stamps():
 
     class Stamp:
         pass
+
     stamp = Stamp()
     stamp.sec, stamp.nanosec = sec, nanosec
     assert stamp_ns(stamp) == 3_000_000_007
@@ -51,13 +57,20 @@ def test_a_command_answers_only_its_state(pairing):
     tau, warning = pairing.on_command(np.ones(3), 6_000_000, waiting_ns=6_000_000)
     np.testing.assert_array_equal(tau, np.ones(3))
     assert warning is None and pairing.first_command_seen
-    tau, _ = pairing.on_command(2 * np.ones(3), None, waiting_ns=7_000_000)  # untagged: the pending state
+    tau, _ = pairing.on_command(
+        2 * np.ones(3), None, waiting_ns=7_000_000
+    )  # untagged: the pending state
     np.testing.assert_array_equal(tau, 2 * np.ones(3))
 
 
-@pytest.mark.parametrize("bad, why", [(np.ones(4), "4 values for 3 joints"),
-                                      (np.array([1.0, np.nan, 0.0]), "NaN or inf"),
-                                      (np.array([np.inf, 0.0, 0.0]), "NaN or inf")])
+@pytest.mark.parametrize(
+    "bad, why",
+    [
+        (np.ones(4), "4 values for 3 joints"),
+        (np.array([1.0, np.nan, 0.0]), "NaN or inf"),
+        (np.array([np.inf, 0.0, 0.0]), "NaN or inf"),
+    ],
+)
 def test_a_bad_command_holds_the_last_valid_torque(pairing, bad, why):
     pairing.on_command(np.array([1.0, 2.0, 3.0]), 0, 0)
     tau, warning = pairing.on_command(bad, 1, 1)

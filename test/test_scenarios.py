@@ -6,9 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.core.planner import expected_contact_state
 from space_robot_impedance.params.scenarios import scenario_files
+from space_robot_impedance.study.closed_loop import Scenario
 
 pytestmark = pytest.mark.slow
 
@@ -70,7 +70,10 @@ def test_paper_force_feedback_with_a_causal_sensor_is_unstable():
     assert not report.stable and report.spectral_radius > 1.0001
     _, result, _ = run("paper", "case1", 30.0, force_feedback=True)
     error = np.linalg.norm(result.velocity_error, axis=1)
-    assert error[result.time >= 29.0].max() > 10 * error[(result.time > 4.0) & (result.time < 5.0)].max()
+    assert (
+        error[result.time >= 29.0].max()
+        > 10 * error[(result.time > 4.0) & (result.time < 5.0)].max()
+    )
     remedy = Scenario.from_files(scenario_files("recommended", "case1")).stability()
     assert np.max(np.abs(remedy.sensor_loop_eigenvalues)) < 0.6
 

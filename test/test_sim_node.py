@@ -12,12 +12,12 @@ import rclpy
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from ros_harness import REPO, node_process, params, spin_until
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
-from ros_harness import REPO, node_process, params, spin_until
 from sim_node import FreeFloatingPlant
 from space_robot_impedance.core.model import TargetParams
 from space_robot_impedance.ros import conversions as conv
@@ -41,14 +41,24 @@ class Controller:
     def __init__(self, policy=None, tag=True):
         self.node = rclpy.create_node("test_controller")
         self.policy, self.tag = policy, tag
-        self.msgs: dict[str, list] = {name: [] for name in ("joints", "wrench", "base", "target", "clock")}
+        self.msgs: dict[str, list] = {
+            name: [] for name in ("joints", "wrench", "base", "target", "clock")
+        }
         self.status: dict = {}
         self.history: list[dict] = []
-        self.pub = self.node.create_publisher(Float64MultiArray, "/effort_controller/commands", QOS)
+        self.pub = self.node.create_publisher(
+            Float64MultiArray, "/effort_controller/commands", QOS
+        )
         self.node.create_subscription(JointState, "/joint_states", self._on_joints, QOS)
-        for name, kind, topic in (("wrench", WrenchStamped, "/ft_sensor/wrench"), ("base", Odometry, "/base/odom"),
-                                  ("target", Odometry, "/target/odom"), ("clock", Clock, "/clock")):
-            self.node.create_subscription(kind, topic, lambda m, n=name: self.msgs[n].append(m), QOS)
+        for name, kind, topic in (
+            ("wrench", WrenchStamped, "/ft_sensor/wrench"),
+            ("base", Odometry, "/base/odom"),
+            ("target", Odometry, "/target/odom"),
+            ("clock", Clock, "/clock"),
+        ):
+            self.node.create_subscription(
+                kind, topic, lambda m, n=name: self.msgs[n].append(m), QOS
+            )
         self.node.create_subscription(String, "/free_floating_sim/status", self._on_status, QOS)
 
     def _on_status(self, msg):
@@ -76,7 +86,12 @@ class Controller:
         return future.result()
 
     def stamps(self, name="joints"):
-        return np.array([conv.nanoseconds(m.header.stamp if name != "clock" else m.clock) for m in self.msgs[name]])
+        return np.array(
+            [
+                conv.nanoseconds(m.header.stamp if name != "clock" else m.clock)
+                for m in self.msgs[name]
+            ]
+        )
 
     def close(self):
         self.node.destroy_node()
@@ -89,6 +104,7 @@ def controller():
     def make(policy=None, tag=True):
         made.append(Controller(policy, tag))
         return made[-1]
+
     yield make
     for c in made:
         c.close()
@@ -121,12 +137,17 @@ def test_lockstep_topics_frames_stamps_and_causal_wrench(controller):
     np.testing.assert_array_equal(joints[0].effort, np.zeros(7))
     # the wrench of state k is the target's reaction at that state under the held torque
     from space_robot_impedance.core.model import FreeFloatingRobot
+
     robot = FreeFloatingRobot.from_urdf(f"{REPO}/config/chaser.urdf")
     plant = FreeFloatingPlant(robot, TargetParams(140.0, (18.0, 20.0, 22.0), (0.0, 0.0, 0.5)))
     for k in (0, 150, 300):
-        plant.set_state(conv.robot_state_from_messages(joints[k], ctl.msgs["base"][k], robot.joint_names))
+        plant.set_state(
+            conv.robot_state_from_messages(joints[k], ctl.msgs["base"][k], robot.joint_names)
+        )
         expected = plant.internal_wrench(np.asarray(joints[k].effort), frame="ee")
-        np.testing.assert_allclose(conv.wrench_from_message(ctl.msgs["wrench"][k].wrench), expected, atol=1e-9)
+        np.testing.assert_allclose(
+            conv.wrench_from_message(ctl.msgs["wrench"][k].wrench), expected, atol=1e-9
+        )
     # base odometry twist is in the child frame (REP 105)
     state = conv.robot_state_from_messages(joints[10], ctl.msgs["base"][10], robot.joint_names)
     R = state.R_world_base
@@ -138,7 +159,9 @@ def test_waits_for_a_late_controller_then_pairs_every_step(controller):
     """State 0 is held until a controller answers it, offered again to a reader that joins."""
     ctl = controller()
     with node_process(SIM, *params(max_sim_time=0.05, command_timeout=0.3)) as sim:
-        assert ctl.spin_until(lambda: len(ctl.msgs["joints"]) >= 1 and ctl.status, 20.0), sim.output()
+        assert ctl.spin_until(lambda: len(ctl.msgs["joints"]) >= 1 and ctl.status, 20.0), (
+            sim.output()
+        )
         ctl.spin_until(lambda: False, 1.0)
         assert ctl.status.get("waiting_for_first_command") and ctl.status["step"] == 0
         assert set(ctl.stamps()) == {0}  # nothing integrated without a controller
@@ -174,12 +197,17 @@ def test_late_and_stale_commands_never_shift_the_pairing(controller):
     assert not any(np.any(e == 9.0) for e in by_stamp.values())
 
 
-@pytest.mark.parametrize("bad, counter, expected_effort", [
-    (np.zeros(6), "rejected_commands", np.full(7, 0.2)),
-    (np.r_[np.nan, np.zeros(6)], "rejected_commands", np.full(7, 0.2)),
-    (np.full(7, 1e4), "saturated_commands", None),
-])
-def test_bad_commands_are_rejected_or_saturated_and_counted(controller, bad, counter, expected_effort):
+@pytest.mark.parametrize(
+    "bad, counter, expected_effort",
+    [
+        (np.zeros(6), "rejected_commands", np.full(7, 0.2)),
+        (np.r_[np.nan, np.zeros(6)], "rejected_commands", np.full(7, 0.2)),
+        (np.full(7, 1e4), "saturated_commands", None),
+    ],
+)
+def test_bad_commands_are_rejected_or_saturated_and_counted(
+    controller, bad, counter, expected_effort
+):
     def policy(k, msg):
         return bad if conv.nanoseconds(msg.header.stamp) == 3_000_000 else np.full(7, 0.2)
 
@@ -189,7 +217,9 @@ def test_bad_commands_are_rejected_or_saturated_and_counted(controller, bad, cou
         assert ctl.spin_until(lambda: ctl.status.get(counter, 0) == 1, 5.0), ctl.status
         if counter == "rejected_commands":
             assert "command rejected" in sim.output()
-    effort = np.array(next(m.effort for m in ctl.msgs["joints"] if conv.nanoseconds(m.header.stamp) == 4_000_000))
+    effort = np.array(
+        next(m.effort for m in ctl.msgs["joints"] if conv.nanoseconds(m.header.stamp) == 4_000_000)
+    )
     if expected_effort is None:  # saturated at the URDF effort limits
         np.testing.assert_allclose(effort, [170.0, 170.0, 100.0, 100.0, 50.0, 50.0, 50.0])
     else:
@@ -197,7 +227,9 @@ def test_bad_commands_are_rejected_or_saturated_and_counted(controller, bad, cou
 
 
 def test_missing_commands_mean_zero_torque_after_the_timeout(controller):
-    ctl = controller(lambda k, m: np.full(7, 0.3) if conv.nanoseconds(m.header.stamp) < 2_000_000 else None)
+    ctl = controller(
+        lambda k, m: np.full(7, 0.3) if conv.nanoseconds(m.header.stamp) < 2_000_000 else None
+    )
     with node_process(SIM, *params(max_sim_time=0.004, command_timeout=0.1)) as sim:
         assert ctl.spin_until(lambda: ctl.status.get("finished"), 20.0), sim.output()
         assert "zero torque" in sim.output()
@@ -220,7 +252,9 @@ def test_pause_resume_reset(controller):
         before = len(ctl.msgs["joints"])
         assert ctl.call("reset").success
         assert ctl.spin_until(lambda: 0 in ctl.stamps()[before:], 10.0)
-        again = [m for m in ctl.msgs["joints"][before:] if conv.nanoseconds(m.header.stamp) == 0][0]
+        again = [m for m in ctl.msgs["joints"][before:] if conv.nanoseconds(m.header.stamp) == 0][
+            0
+        ]
         np.testing.assert_array_equal(again.position, first.position)
         np.testing.assert_array_equal(again.velocity, first.velocity)
 
@@ -238,7 +272,9 @@ def test_free_running_paces_in_real_time(controller):
 
 def test_divergence_stops_stepping_and_keeps_services(controller):
     """Huge steps with torques at the limits blow the integrator up on purpose."""
-    ctl = controller(lambda k, m: (-1.0) ** k * np.array([170.0, 170.0, 100.0, 100.0, 50.0, 50.0, 50.0]))
+    ctl = controller(
+        lambda k, m: (-1.0) ** k * np.array([170.0, 170.0, 100.0, 100.0, 50.0, 50.0, 50.0])
+    )
     with node_process(SIM, *params(control_period=2.0, physics_dt=2.0)) as sim:
         assert ctl.spin_until(lambda: ctl.status.get("diverged"), 30.0), (ctl.status, sim.output())
         assert "the plant diverged" in sim.output()
@@ -247,7 +283,9 @@ def test_divergence_stops_stepping_and_keeps_services(controller):
         assert ctl.status["step"] == step
         before = len(ctl.history)
         assert ctl.call("reset").success
-        assert ctl.spin_until(lambda: any(not h["diverged"] and h["step"] == 0 for h in ctl.history[before:]), 5.0)
+        assert ctl.spin_until(
+            lambda: any(not h["diverged"] and h["step"] == 0 for h in ctl.history[before:]), 5.0
+        )
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -259,15 +297,18 @@ def test_clean_exit_on_signals(controller, sig):
         assert "Traceback" not in sim.output()
 
 
-@pytest.mark.parametrize("args, message", [
-    (params(target__mass=-1.0), "parameter 'target.mass' = -1.0: must be > 0"),
-    (params(target__mass=140), "parameter 'target.mass' has the wrong type"),
-    (params(mode="turbo"), "parameter 'mode' = 'turbo'"),
-    (params(control_period=0.0015), "whole multiple of physics_dt"),
-    (params(urdf_path="missing.urdf"), "URDF not found"),
-    (params(bogus=1.0), "unknown parameter 'bogus'"),
-    (params(**{"grasp__joint_positions": "[0.1, 0.2]"}), "must have 7 elements"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (params(target__mass=-1.0), "parameter 'target.mass' = -1.0: must be > 0"),
+        (params(target__mass=140), "parameter 'target.mass' has the wrong type"),
+        (params(mode="turbo"), "parameter 'mode' = 'turbo'"),
+        (params(control_period=0.0015), "whole multiple of physics_dt"),
+        (params(urdf_path="missing.urdf"), "URDF not found"),
+        (params(bogus=1.0), "unknown parameter 'bogus'"),
+        (params(**{"grasp__joint_positions": "[0.1, 0.2]"}), "must have 7 elements"),
+    ],
+)
 def test_bad_parameters_exit_2_naming_the_parameter(args, message):
     with node_process(SIM, *args) as sim:
         sim.process.wait(30)
@@ -279,7 +320,9 @@ def test_bad_parameters_exit_2_naming_the_parameter(args, message):
 def test_parameter_file_with_a_wrong_key(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("free_floating_sim:\n  ros__parameters:\n    target:\n      mas: 140.0\n")
-    with node_process(SIM, "--params-file", f"{REPO}/config/common.yaml", "--params-file", str(bad)) as sim:
+    with node_process(
+        SIM, "--params-file", f"{REPO}/config/common.yaml", "--params-file", str(bad)
+    ) as sim:
         sim.process.wait(30)
         assert sim.process.returncode == 2
         assert "unknown parameter 'target.mas'" in sim.output()

@@ -86,7 +86,9 @@ class ImpedanceGains:
         if np.any(self.D_d < 0):
             raise ValueError(f"D_d = {self.D_d.tolist()}: must be >= 0")
 
-    def impedance_residual(self, e: np.ndarray, e_dot: np.ndarray, e_ddot: np.ndarray) -> np.ndarray:
+    def impedance_residual(
+        self, e: np.ndarray, e_dot: np.ndarray, e_ddot: np.ndarray
+    ) -> np.ndarray:
         return self.Lambda_d * e_ddot + self.D_d * e_dot + self.K_d * e
 
 
@@ -101,8 +103,9 @@ class TaskReference:
 
 def pose_error(pose: pin.SE3, desired: pin.SE3) -> np.ndarray:
     """x_tilde = (p - p_d, log3(R R_d^T))."""
-    return np.concatenate([pose.translation - desired.translation,
-                           pin.log3(pose.rotation @ desired.rotation.T)])
+    return np.concatenate(
+        [pose.translation - desired.translation, pin.log3(pose.rotation @ desired.rotation.T)]
+    )
 
 
 def damped_pinv(A: np.ndarray, threshold: float) -> tuple[np.ndarray, bool]:
@@ -116,8 +119,8 @@ def damped_pinv(A: np.ndarray, threshold: float) -> tuple[np.ndarray, bool]:
     floor = threshold * sigma[0]
     if sigma[-1] >= floor:
         return (Vt.T / sigma) @ U.T, False
-    damping = floor ** 2 - sigma[-1] ** 2
-    return (Vt.T * (sigma / (sigma ** 2 + damping))) @ U.T, True
+    damping = floor**2 - sigma[-1] ** 2
+    return (Vt.T * (sigma / (sigma**2 + damping))) @ U.T, True
 
 
 @dataclass(frozen=True)
@@ -146,9 +149,15 @@ class ImpedanceLaw:
     inverted: InvertedChain
 
 
-def impedance_law(robot: FreeFloatingRobot, state: RobotState, reference: TaskReference,
-                  gains: ImpedanceGains, task_frame: str = "base", nullspace_damping: float = 0.0,
-                  singularity_threshold: float = 1e-3) -> ImpedanceLaw:
+def impedance_law(
+    robot: FreeFloatingRobot,
+    state: RobotState,
+    reference: TaskReference,
+    gains: ImpedanceGains,
+    task_frame: str = "base",
+    nullspace_damping: float = 0.0,
+    singularity_threshold: float = 1e-3,
+) -> ImpedanceLaw:
     """Eqs (16)–(18) and (21)–(23) at ``state`` in affine form (see the module docstring)."""
     if task_frame not in TASK_FRAMES:
         raise ValueError(f"task_frame = {task_frame!r}: must be one of {list(TASK_FRAMES)}")
@@ -168,17 +177,27 @@ def impedance_law(robot: FreeFloatingRobot, state: RobotState, reference: TaskRe
     A_pinv, damped = damped_pinv(A, singularity_threshold)
     nullspace = -nullspace_damping * (np.eye(n) - A_pinv @ A) @ state.joint_velocities
     if task_frame == "inertial":
-        F_i0 = inv.H_e @ y + inv.c_e                     # (16); (21) subtracts F_used
+        F_i0 = inv.H_e @ y + inv.c_e  # (16); (21) subtracts F_used
         phi_ddot0 = -A_pinv @ F_i0 + nullspace
-        B = inv.Hm_hat @ A_pinv + He_inv_Hem_T           # (23) - (18)
+        B = inv.Hm_hat @ A_pinv + He_inv_Hem_T  # (23) - (18)
         G = inv.G
     else:
         phi_ddot0 = A_pinv @ (y - drift) + nullspace
         B = He_inv_Hem_T
         G = A @ np.linalg.solve(inv.Hm_hat, inv.generalized_jacobian.T)
-    tau0 = inv.Hm_hat @ phi_ddot0 + inv.cm_hat           # (18)
-    return ImpedanceLaw(tau0=tau0, B=B, G=G, pose=pose, twist=twist, x_tilde=x_tilde,
-                        x_tilde_dot=x_tilde_dot, y=y, damped=damped, inverted=inv)
+    tau0 = inv.Hm_hat @ phi_ddot0 + inv.cm_hat  # (18)
+    return ImpedanceLaw(
+        tau0=tau0,
+        B=B,
+        G=G,
+        pose=pose,
+        twist=twist,
+        x_tilde=x_tilde,
+        x_tilde_dot=x_tilde_dot,
+        y=y,
+        damped=damped,
+        inverted=inv,
+    )
 
 
 @dataclass(frozen=True)
@@ -209,13 +228,21 @@ class ControllerSettings:
 
     def __post_init__(self) -> None:
         if self.task_frame not in TASK_FRAMES:
-            raise ValueError(f"task_frame = {self.task_frame!r}: must be one of {list(TASK_FRAMES)}")
+            raise ValueError(
+                f"task_frame = {self.task_frame!r}: must be one of {list(TASK_FRAMES)}"
+            )
         if not (np.isfinite(self.nullspace_damping) and self.nullspace_damping >= 0):
-            raise ValueError(f"nullspace_damping = {self.nullspace_damping!r}: must be finite and >= 0")
+            raise ValueError(
+                f"nullspace_damping = {self.nullspace_damping!r}: must be finite and >= 0"
+            )
         if not (np.isfinite(self.force_feedback_gain) and 0 < self.force_feedback_gain <= 1):
-            raise ValueError(f"force_feedback_gain = {self.force_feedback_gain!r}: must be in (0, 1]")
+            raise ValueError(
+                f"force_feedback_gain = {self.force_feedback_gain!r}: must be in (0, 1]"
+            )
         if not (np.isfinite(self.singularity_threshold) and 0 <= self.singularity_threshold < 1):
-            raise ValueError(f"singularity_threshold = {self.singularity_threshold!r}: must be in [0, 1)")
+            raise ValueError(
+                f"singularity_threshold = {self.singularity_threshold!r}: must be in [0, 1)"
+            )
 
 
 @dataclass
@@ -254,8 +281,15 @@ class ImpedanceController:
 
     def law(self, state: RobotState, reference: TaskReference) -> ImpedanceLaw:
         s = self.settings
-        return impedance_law(self.robot, state, reference, s.gains, s.task_frame,
-                             s.nullspace_damping, s.singularity_threshold)
+        return impedance_law(
+            self.robot,
+            state,
+            reference,
+            s.gains,
+            s.task_frame,
+            s.nullspace_damping,
+            s.singularity_threshold,
+        )
 
     def predicted_wrench_jacobian(self, law: ImpedanceLaw, R_world_ee: np.ndarray) -> np.ndarray:
         """W_hat = dF_e/dtau at this state for the estimated grasped body.
@@ -268,19 +302,26 @@ class ImpedanceController:
         A = inv.generalized_jacobian @ np.linalg.inv(inv.Hm_hat)
         return -np.linalg.solve(np.eye(6) + M @ inv.G, M @ A)
 
-    def solve_with_wrench_model(self, law: ImpedanceLaw, F_at_zero: np.ndarray,
-                                W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def solve_with_wrench_model(
+        self, law: ImpedanceLaw, F_at_zero: np.ndarray, W: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         """(tau, F_used) when the used wrench is affine in the torque, F = F_at_zero + W tau:
         tau = tau0 + beta B F(tau), solved exactly."""
         beta_B = self.settings.force_feedback_gain * law.B
-        tau = np.linalg.solve(np.eye(self.robot.n_joints) - beta_B @ W, law.tau0 + beta_B @ F_at_zero)
+        tau = np.linalg.solve(
+            np.eye(self.robot.n_joints) - beta_B @ W, law.tau0 + beta_B @ F_at_zero
+        )
         return tau, self.settings.force_feedback_gain * (F_at_zero + W @ tau)
 
-    def step(self, state: RobotState, reference: TaskReference,
-             wrench_measured: np.ndarray | None = None,
-             tau_measured_under: np.ndarray | None = None,
-             wrench_model: tuple[np.ndarray, np.ndarray] | None = None,
-             adapt: bool = True) -> ControlStep:
+    def step(
+        self,
+        state: RobotState,
+        reference: TaskReference,
+        wrench_measured: np.ndarray | None = None,
+        tau_measured_under: np.ndarray | None = None,
+        wrench_model: tuple[np.ndarray, np.ndarray] | None = None,
+        adapt: bool = True,
+    ) -> ControlStep:
         """One control period.
 
         Args:
@@ -305,12 +346,17 @@ class ImpedanceController:
             raise ValueError("force_feedback needs wrench_measured")
         elif s.wrench_prediction:
             F_meas = np.asarray(wrench_measured, dtype=float)
-            tau_prev = (np.zeros(self.robot.n_joints) if tau_measured_under is None
-                        else np.asarray(tau_measured_under, dtype=float))
+            tau_prev = (
+                np.zeros(self.robot.n_joints)
+                if tau_measured_under is None
+                else np.asarray(tau_measured_under, dtype=float)
+            )
             inv = law.inverted
             R = inv.ee_pose.rotation
             if adapt:
-                self.estimator.update(R, inv.x_e_dot, inv.ee_acceleration(tau_prev, F_meas), F_meas)
+                self.estimator.update(
+                    R, inv.x_e_dot, inv.ee_acceleration(tau_prev, F_meas), F_meas
+                )
             W = self.predicted_wrench_jacobian(law, R)
             tau, F_used = self.solve_with_wrench_model(law, F_meas - W @ tau_prev, W)
         else:

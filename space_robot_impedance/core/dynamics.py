@@ -25,13 +25,18 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .frames import (root_bias_acceleration, root_coordinates_transform, twist_transform,
-                     world_twist_from_local)
+from .frames import (
+    root_bias_acceleration,
+    root_coordinates_transform,
+    twist_transform,
+    world_twist_from_local,
+)
 from .model import FreeFloatingRobot, RobotState
 
 
-def world_mass_matrix_and_bias(model: pin.Model, data: pin.Data, q: np.ndarray,
-                               v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def world_mass_matrix_and_bias(
+    model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Joint-space mass matrix and bias in world-frame root coordinates.
 
     Pinocchio's free-flyer velocity is local: ``v = T v_ours``. The kinetic energy gives
@@ -137,10 +142,20 @@ def inverted_chain(robot: FreeFloatingRobot, state: RobotState) -> InvertedChain
     J_m = J_base[:, 6:][:, ::-1]
     J_e = twist_transform(data.oMf[robot.base_frame_id].translation - q[:3])
     Jm_hat = J_m - J_e @ He_inv_Hem
-    return InvertedChain(H_e=H_e, H_em=H_em, H_m=H_m, c_e=c_e, c_m=c_m, Hm_hat=Hm_hat,
-                         cm_hat=cm_hat, Jm_hat=Jm_hat, d=d,
-                         x_e_dot=world_twist_from_local(q, v),
-                         phi_dot=np.array(state.joint_velocities), ee_pose=pin.XYZQUATToSE3(q[:7]))
+    return InvertedChain(
+        H_e=H_e,
+        H_em=H_em,
+        H_m=H_m,
+        c_e=c_e,
+        c_m=c_m,
+        Hm_hat=Hm_hat,
+        cm_hat=cm_hat,
+        Jm_hat=Jm_hat,
+        d=d,
+        x_e_dot=world_twist_from_local(q, v),
+        phi_dot=np.array(state.joint_velocities),
+        ee_pose=pin.XYZQUATToSE3(q[:7]),
+    )
 
 
 @dataclass(frozen=True)
@@ -206,8 +221,11 @@ class ForwardChain:
 
     def ee_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
         """Eq (11): x_e_ddot from joint torques and the wrench on the end-effector."""
-        return (self.Jm_star @ np.linalg.solve(self.Hm_star, tau)
-                + (np.linalg.inv(self.Lambda) + np.linalg.inv(self.Lambda_b)) @ F_e + self.mu)
+        return (
+            self.Jm_star @ np.linalg.solve(self.Hm_star, tau)
+            + (np.linalg.inv(self.Lambda) + np.linalg.inv(self.Lambda_b)) @ F_e
+            + self.mu
+        )
 
     def joint_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
         """Eq (5) solved for phi_ddot."""
@@ -230,8 +248,9 @@ def forward_chain(robot: FreeFloatingRobot, state: RobotState) -> ForwardChain:
     pin.forwardKinematics(model, data, q, v, a_bias)
     pin.updateFramePlacements(model, data)
     J_m = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 6:]
-    ee_drift = pin.getFrameClassicalAcceleration(model, data, robot.ee_frame_id,
-                                                 pin.LOCAL_WORLD_ALIGNED).vector
+    ee_drift = pin.getFrameClassicalAcceleration(
+        model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+    ).vector
     J_b = twist_transform(data.oMf[robot.ee_frame_id].translation - q[:3])
     Jm_star = J_m - J_b @ H_b_inv @ H_bm
     Lambda_b = np.linalg.inv(J_b @ H_b_inv @ J_b.T)
@@ -242,7 +261,20 @@ def forward_chain(robot: FreeFloatingRobot, state: RobotState) -> ForwardChain:
     # under its own bias, x_b_ddot = -H_b^-1 c_b.
     drift = ee_drift - J_b @ H_b_inv @ c_b
     mu = -Jm_star @ Hm_star_inv @ cm_star + drift
-    return ForwardChain(H_b=H_b, H_bm=H_bm, H_m=H_m, c_b=c_b, c_m=c_m, Hm_star=Hm_star,
-                        cm_star=cm_star, J_m=J_m, Jm_star=Jm_star, J_b=J_b, Lambda_b=Lambda_b,
-                        Lambda=Lambda, mu=mu, x_b_dot=np.array(state.base_twist),
-                        phi_dot=np.array(state.joint_velocities))
+    return ForwardChain(
+        H_b=H_b,
+        H_bm=H_bm,
+        H_m=H_m,
+        c_b=c_b,
+        c_m=c_m,
+        Hm_star=Hm_star,
+        cm_star=cm_star,
+        J_m=J_m,
+        Jm_star=Jm_star,
+        J_b=J_b,
+        Lambda_b=Lambda_b,
+        Lambda=Lambda,
+        mu=mu,
+        x_b_dot=np.array(state.base_twist),
+        phi_dot=np.array(state.joint_velocities),
+    )

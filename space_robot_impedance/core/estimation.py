@@ -19,8 +19,9 @@ import pinocchio as pin
 from .frames import rotate6
 
 
-def _spatial_in_ee(R_world_ee: np.ndarray, twist: np.ndarray,
-                   twist_rate: np.ndarray) -> tuple[pin.Motion, pin.Motion]:
+def _spatial_in_ee(
+    R_world_ee: np.ndarray, twist: np.ndarray, twist_rate: np.ndarray
+) -> tuple[pin.Motion, pin.Motion]:
     """(spatial velocity, spatial acceleration) of the ee frame in ee axes from world-frame
     twist (origin velocity, angular velocity) and its time derivative."""
     twist_ee, rate_ee = rotate6(R_world_ee.T, twist), rotate6(R_world_ee.T, twist_rate)
@@ -50,8 +51,13 @@ class GraspedInertiaEstimator:
         self.parameters = self.prior.copy()
         self.samples = 0
 
-    def update(self, R_world_ee: np.ndarray, twist: np.ndarray, twist_rate: np.ndarray,
-               wrench_on_ee: np.ndarray) -> None:
+    def update(
+        self,
+        R_world_ee: np.ndarray,
+        twist: np.ndarray,
+        twist_rate: np.ndarray,
+        wrench_on_ee: np.ndarray,
+    ) -> None:
         """Add one sample: ee twist and its rate (world) and the wrench the body exerts on
         the ee (world axes, about the ee origin), all at the same instant."""
         v, a = _spatial_in_ee(R_world_ee, twist, twist_rate)
@@ -66,8 +72,9 @@ class GraspedInertiaEstimator:
         """(6, 6) M with ``wrench_on_body = M twist_rate + (velocity terms)``, world axes,
         about the ee origin: the map a change of ee acceleration makes in the wrench."""
         zero = pin.Motion.Zero()
-        M_ee = np.column_stack([pin.bodyRegressor(zero, pin.Motion(unit)) @ self.parameters
-                                for unit in np.eye(6)])
+        M_ee = np.column_stack(
+            [pin.bodyRegressor(zero, pin.Motion(unit)) @ self.parameters for unit in np.eye(6)]
+        )
         return rotate6(R_world_ee, rotate6(R_world_ee, M_ee).T).T  # X M_ee X^T, X = diag(R, R)
 
     @property

@@ -34,20 +34,23 @@ def root_coordinates_transform(R_world_root: np.ndarray, nv: int) -> np.ndarray:
     return T
 
 
-def root_velocity_to_pinocchio(R_world_root: np.ndarray, twist_world: np.ndarray,
-                               joint_velocities: np.ndarray) -> np.ndarray:
+def root_velocity_to_pinocchio(
+    R_world_root: np.ndarray, twist_world: np.ndarray, joint_velocities: np.ndarray
+) -> np.ndarray:
     """Pinocchio's velocity vector (local free-flyer twist, joint rates)."""
     return np.concatenate([rotate6(R_world_root.T, twist_world), joint_velocities])
 
 
-def root_velocity_from_pinocchio(R_world_root: np.ndarray,
-                                 v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def root_velocity_from_pinocchio(
+    R_world_root: np.ndarray, v: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(root twist in world, joint rates) from a Pinocchio velocity vector."""
     return rotate6(R_world_root, v[:6]), np.array(v[6:])
 
 
-def root_acceleration_from_pinocchio(R_world_root: np.ndarray, v: np.ndarray,
-                                     a: np.ndarray) -> np.ndarray:
+def root_acceleration_from_pinocchio(
+    R_world_root: np.ndarray, v: np.ndarray, a: np.ndarray
+) -> np.ndarray:
     """World-frame time derivative of the root twist from Pinocchio's (v, a).
 
     Pinocchio's free-flyer acceleration is the derivative of the *local* velocity; the

@@ -38,14 +38,23 @@ class GraspConditions:
     def __post_init__(self) -> None:
         axis = np.asarray(self.tumble_axis, dtype=float)
         if axis.shape != (3,) or not np.all(np.isfinite(axis)) or np.linalg.norm(axis) < 1e-9:
-            raise ValueError(f"GraspConditions.tumble_axis must be a non-zero 3-vector, got {self.tumble_axis!r}")
+            raise ValueError(
+                "GraspConditions.tumble_axis must be a non-zero 3-vector, got "
+                f"{self.tumble_axis!r}"
+            )
         for name in ("tumble_rate", "tumble_rate_error"):
             if not np.isfinite(getattr(self, name)):
-                raise ValueError(f"GraspConditions.{name} must be finite, got {getattr(self, name)!r}")
+                raise ValueError(
+                    f"GraspConditions.{name} must be finite, got {getattr(self, name)!r}"
+                )
 
 
-def contact_state(robot: FreeFloatingRobot, target: TargetParams, grasp: GraspConditions,
-                  rate_error: float | None = None) -> RobotState:
+def contact_state(
+    robot: FreeFloatingRobot,
+    target: TargetParams,
+    grasp: GraspConditions,
+    rate_error: float | None = None,
+) -> RobotState:
     """The chaser's state at contact: zero chaser momentum, no impact.
 
     The target tumbles at ``tumble_rate (+ tumble_rate_error)`` about ``tumble_axis`` with

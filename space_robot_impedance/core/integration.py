@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -10,8 +10,9 @@ import pinocchio as pin
 Acceleration = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 
 
-def rkmk4_step(model: pin.Model, q0: np.ndarray, v0: np.ndarray, acceleration: Acceleration,
-               h: float) -> tuple[np.ndarray, np.ndarray]:
+def rkmk4_step(
+    model: pin.Model, q0: np.ndarray, v0: np.ndarray, acceleration: Acceleration, h: float
+) -> tuple[np.ndarray, np.ndarray]:
     """One classical RK4 step on the Lie group (Runge–Kutta–Munthe-Kaas).
 
     The configuration is written ``q = integrate(q0, theta)``; ``theta`` and ``v`` live in
@@ -26,6 +27,7 @@ def rkmk4_step(model: pin.Model, q0: np.ndarray, v0: np.ndarray, acceleration: A
             start (0, h/2, h/2, h), e.g. ABA under constant torques (offset unused).
         h: step [s]; negative steps integrate backwards.
     """
+
     def rates(theta: np.ndarray, v: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
         q = pin.integrate(model, q0, theta)
         J = pin.dIntegrate(model, q0, theta, pin.ArgumentPosition.ARG1)

@@ -32,8 +32,9 @@ class RelativeKinematics:
     drift: np.ndarray
 
 
-def relative_kinematics(robot: FreeFloatingRobot, phi: np.ndarray,
-                        phi_dot: np.ndarray) -> RelativeKinematics:
+def relative_kinematics(
+    robot: FreeFloatingRobot, phi: np.ndarray, phi_dot: np.ndarray
+) -> RelativeKinematics:
     model, data = robot.model, robot.data
     q = np.concatenate([np.zeros(3), [0.0, 0.0, 0.0, 1.0], phi])  # base frame as the world
     v = np.concatenate([np.zeros(6), phi_dot])
@@ -41,7 +42,9 @@ def relative_kinematics(robot: FreeFloatingRobot, phi: np.ndarray,
     pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
     pin.updateFramePlacements(model, data)
     J = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 6:]
-    drift = pin.getFrameClassicalAcceleration(model, data, robot.ee_frame_id,
-                                              pin.LOCAL_WORLD_ALIGNED).vector
-    return RelativeKinematics(pose=data.oMf[robot.ee_frame_id].copy(), twist=J @ phi_dot,
-                              J=J, drift=drift.copy())
+    drift = pin.getFrameClassicalAcceleration(
+        model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+    ).vector
+    return RelativeKinematics(
+        pose=data.oMf[robot.ee_frame_id].copy(), twist=J @ phi_dot, J=J, drift=drift.copy()
+    )

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .frames import rotate6, root_velocity_from_pinocchio, root_velocity_to_pinocchio
+from .frames import root_velocity_from_pinocchio, root_velocity_to_pinocchio, rotate6
 
 
 class RobotModelError(ValueError):
@@ -64,7 +64,7 @@ class SerialChain:
     tip_name: str
     tip_placement: pin.SE3
 
-    def reversed(self) -> "SerialChain":
+    def reversed(self) -> SerialChain:
         """The same bodies rooted at the tip: the inverted chain of the paper's §IV-A.
 
         Joint ``k`` with placement ``M_k`` and axis ``a_k`` gives the child pose
@@ -79,12 +79,14 @@ class SerialChain:
         for k in range(n - 1, -1, -1):
             placement = (self.tip_placement if k == n - 1 else joints[k + 1].placement).inverse()
             carried = joints[k - 1].body_inertia if k > 0 else self.root_inertia
-            reversed_joints.append(ChainJoint(
-                name=joints[k].name,
-                placement=placement,
-                axis=-joints[k].axis,
-                body_inertia=joints[k].placement.inverse().act(carried),
-            ))
+            reversed_joints.append(
+                ChainJoint(
+                    name=joints[k].name,
+                    placement=placement,
+                    axis=-joints[k].axis,
+                    body_inertia=joints[k].placement.inverse().act(carried),
+                )
+            )
         return SerialChain(
             root_name=self.tip_name,
             root_inertia=self.tip_placement.inverse().act(joints[-1].body_inertia),
@@ -102,12 +104,17 @@ class SerialChain:
         model.gravity = pin.Motion.Zero()
         parent = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "root_joint")
         model.appendBodyToJoint(parent, self.root_inertia, pin.SE3.Identity())
-        model.addFrame(pin.Frame(self.root_name, parent, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+        model.addFrame(
+            pin.Frame(self.root_name, parent, pin.SE3.Identity(), pin.FrameType.OP_FRAME)
+        )
         for joint in self.joints:
-            parent = model.addJoint(parent, pin.JointModelRevoluteUnaligned(joint.axis),
-                                    joint.placement, joint.name)
+            parent = model.addJoint(
+                parent, pin.JointModelRevoluteUnaligned(joint.axis), joint.placement, joint.name
+            )
             model.appendBodyToJoint(parent, joint.body_inertia, pin.SE3.Identity())
-        model.addFrame(pin.Frame(self.tip_name, parent, self.tip_placement, pin.FrameType.OP_FRAME))
+        model.addFrame(
+            pin.Frame(self.tip_name, parent, self.tip_placement, pin.FrameType.OP_FRAME)
+        )
         return model
 
 
@@ -131,26 +138,47 @@ class RobotState:
     joint_velocities: np.ndarray
 
     def __post_init__(self) -> None:
-        for name in ("base_position", "base_orientation", "base_twist",
-                     "joint_positions", "joint_velocities"):
+        for name in (
+            "base_position",
+            "base_orientation",
+            "base_twist",
+            "joint_positions",
+            "joint_velocities",
+        ):
             setattr(self, name, np.asarray(getattr(self, name), dtype=float).copy())
         for name, size in (("base_position", 3), ("base_orientation", 4), ("base_twist", 6)):
             if getattr(self, name).shape != (size,):
-                raise ValueError(f"RobotState.{name} must have {size} elements, got shape "
-                                 f"{getattr(self, name).shape}")
-        if self.joint_positions.shape != self.joint_velocities.shape or self.joint_positions.ndim != 1:
-            raise ValueError("RobotState.joint_positions and joint_velocities must be 1-D of equal "
-                             f"length, got {self.joint_positions.shape} and "
-                             f"{self.joint_velocities.shape}")
+                raise ValueError(
+                    f"RobotState.{name} must have {size} elements, got shape "
+                    f"{getattr(self, name).shape}"
+                )
+        if (
+            self.joint_positions.shape != self.joint_velocities.shape
+            or self.joint_positions.ndim != 1
+        ):
+            raise ValueError(
+                "RobotState.joint_positions and joint_velocities must be 1-D of equal "
+                f"length, got {self.joint_positions.shape} and "
+                f"{self.joint_velocities.shape}"
+            )
         norm = np.linalg.norm(self.base_orientation)
         if not np.isfinite(norm) or norm < 1e-9:
-            raise ValueError(f"RobotState.base_orientation is not a rotation: {self.base_orientation}")
+            raise ValueError(
+                f"RobotState.base_orientation is not a rotation: {self.base_orientation}"
+            )
         self.base_orientation /= norm
 
     def is_finite(self) -> bool:
-        return all(np.all(np.isfinite(a)) for a in (
-            self.base_position, self.base_orientation, self.base_twist,
-            self.joint_positions, self.joint_velocities))
+        return all(
+            np.all(np.isfinite(a))
+            for a in (
+                self.base_position,
+                self.base_orientation,
+                self.base_twist,
+                self.joint_positions,
+                self.joint_velocities,
+            )
+        )
 
     @property
     def R_world_base(self) -> np.ndarray:
@@ -178,39 +206,54 @@ class TargetParams:
             raise ValueError(f"TargetParams.mass must be finite and > 0, got {self.mass!r}")
         inertia = np.asarray(self.inertia, dtype=float)
         if inertia.shape != (3,) or not np.all(np.isfinite(inertia)) or np.any(inertia <= 0):
-            raise ValueError(f"TargetParams.inertia must be 3 positive moments, got {self.inertia!r}")
+            raise ValueError(
+                f"TargetParams.inertia must be 3 positive moments, got {self.inertia!r}"
+            )
         a, b, c = np.sort(inertia)
         if a + b < c * (1 - 1e-12):
-            raise ValueError(f"TargetParams.inertia violates the triangle inequality: {self.inertia!r}")
+            raise ValueError(
+                f"TargetParams.inertia violates the triangle inequality: {self.inertia!r}"
+            )
         offset = np.asarray(self.grasp_offset, dtype=float)
         if offset.shape != (3,) or not np.all(np.isfinite(offset)):
-            raise ValueError(f"TargetParams.grasp_offset must be 3 finite values, got {self.grasp_offset!r}")
+            raise ValueError(
+                f"TargetParams.grasp_offset must be 3 finite values, got {self.grasp_offset!r}"
+            )
         quat = np.asarray(self.grasp_orientation, dtype=float)
         if quat.shape != (4,) or not np.all(np.isfinite(quat)) or np.linalg.norm(quat) < 1e-9:
-            raise ValueError("TargetParams.grasp_orientation must be a quaternion (x, y, z, w), "
-                             f"got {self.grasp_orientation!r}")
+            raise ValueError(
+                "TargetParams.grasp_orientation must be a quaternion (x, y, z, w), "
+                f"got {self.grasp_orientation!r}"
+            )
 
     def inertia_in_ee(self) -> pin.Inertia:
         """Spatial inertia of the target in the ``ee`` frame."""
         quat = pin.Quaternion(np.asarray(self.grasp_orientation, dtype=float))
         quat.normalize()
         ee_target = pin.SE3(quat.toRotationMatrix(), np.asarray(self.grasp_offset, dtype=float))
-        principal = pin.Inertia(self.mass, np.zeros(3), np.diag(np.asarray(self.inertia, dtype=float)))
+        principal = pin.Inertia(
+            self.mass, np.zeros(3), np.diag(np.asarray(self.inertia, dtype=float))
+        )
         return ee_target.act(principal)
 
 
 # --- URDF --------------------------------------------------------------------------
 
+
 def _revolute_axis(joint_model: pin.JointModel, name: str) -> np.ndarray:
     if joint_model.nv != 1:
-        raise RobotModelError(f"joint '{name}' ({joint_model.shortname()}) is not revolute: "
-                              f"it has {joint_model.nv} degrees of freedom")
+        raise RobotModelError(
+            f"joint '{name}' ({joint_model.shortname()}) is not revolute: "
+            f"it has {joint_model.nv} degrees of freedom"
+        )
     joint_data = joint_model.createData()
     joint_model.calc(joint_data, pin.neutral(_single_joint_model(joint_model)))
     subspace = np.asarray(joint_data.S).reshape(6)
     if np.linalg.norm(subspace[:3]) > 1e-12 or abs(np.linalg.norm(subspace[3:]) - 1.0) > 1e-9:
-        raise RobotModelError(f"joint '{name}' ({joint_model.shortname()}) is not revolute "
-                              f"(motion subspace {subspace})")
+        raise RobotModelError(
+            f"joint '{name}' ({joint_model.shortname()}) is not revolute "
+            f"(motion subspace {subspace})"
+        )
     return subspace[3:].copy()
 
 
@@ -272,7 +315,7 @@ class FreeFloatingRobot:
         return float(sum(inertia.mass for inertia in self.model.inertias))
 
     @classmethod
-    def from_urdf(cls, path: str | os.PathLike, ee_frame: str = "ee") -> "FreeFloatingRobot":
+    def from_urdf(cls, path: str | os.PathLike, ee_frame: str = "ee") -> FreeFloatingRobot:
         """Load a URDF with one floating root and a serial revolute chain to ``ee_frame``.
 
         Links fixed to a moving body (such as a massless ``ee`` link) are merged into that
@@ -288,47 +331,65 @@ class FreeFloatingRobot:
         except (RuntimeError, ValueError) as error:
             raise RobotModelError(f"cannot parse URDF {path}: {error}") from error
         if not urdf_model.existFrame(ee_frame):
-            raise RobotModelError(f"URDF {path} has no frame '{ee_frame}' (ee_frame); frames: "
-                                  f"{[f.name for f in urdf_model.frames][1:]}")
+            raise RobotModelError(
+                f"URDF {path} has no frame '{ee_frame}' (ee_frame); frames: "
+                f"{[f.name for f in urdf_model.frames][1:]}"
+            )
         ee = urdf_model.frames[urdf_model.getFrameId(ee_frame)]
         n_bodies = urdf_model.njoints - 1
         for joint_id in range(2, urdf_model.njoints):
             if urdf_model.parents[joint_id] != joint_id - 1:
                 raise RobotModelError(
                     f"URDF {path} is not a serial chain: joint '{urdf_model.names[joint_id]}' "
-                    f"branches from '{urdf_model.names[urdf_model.parents[joint_id]]}'")
+                    f"branches from '{urdf_model.names[urdf_model.parents[joint_id]]}'"
+                )
         if ee.parentJoint != urdf_model.njoints - 1:
             raise RobotModelError(
                 f"frame '{ee_frame}' is on joint '{urdf_model.names[ee.parentJoint]}', not at "
-                f"the tip of the chain ('{urdf_model.names[urdf_model.njoints - 1]}')")
+                f"the tip of the chain ('{urdf_model.names[urdf_model.njoints - 1]}')"
+            )
         if n_bodies < 2:
             raise RobotModelError(f"URDF {path} has no joints between the root and '{ee_frame}'")
         for joint_id in range(1, urdf_model.njoints):
             if not urdf_model.inertias[joint_id].mass > 0:
-                raise RobotModelError(f"body moved by '{urdf_model.names[joint_id]}' has zero mass "
-                                      f"in {path}")
-        root_name = next(f.name for f in urdf_model.frames
-                         if f.type == pin.FrameType.BODY and f.parentJoint == 1)
+                raise RobotModelError(
+                    f"body moved by '{urdf_model.names[joint_id]}' has zero mass in {path}"
+                )
+        root_name = next(
+            f.name
+            for f in urdf_model.frames
+            if f.type == pin.FrameType.BODY and f.parentJoint == 1
+        )
         joints = []
         for joint_id in range(2, urdf_model.njoints):
             name = urdf_model.names[joint_id]
-            joints.append(ChainJoint(
-                name=name,
-                placement=urdf_model.jointPlacements[joint_id].copy(),
-                axis=_revolute_axis(urdf_model.joints[joint_id], name),
-                body_inertia=urdf_model.inertias[joint_id].copy(),
-            ))
-        chain = SerialChain(root_name=root_name, root_inertia=urdf_model.inertias[1].copy(),
-                            joints=tuple(joints), tip_name=ee_frame,
-                            tip_placement=ee.placement.copy())
+            joints.append(
+                ChainJoint(
+                    name=name,
+                    placement=urdf_model.jointPlacements[joint_id].copy(),
+                    axis=_revolute_axis(urdf_model.joints[joint_id], name),
+                    body_inertia=urdf_model.inertias[joint_id].copy(),
+                )
+            )
+        chain = SerialChain(
+            root_name=root_name,
+            root_inertia=urdf_model.inertias[1].copy(),
+            joints=tuple(joints),
+            tip_name=ee_frame,
+            tip_placement=ee.placement.copy(),
+        )
         idx_q = [urdf_model.joints[j].idx_q for j in range(2, urdf_model.njoints)]
         idx_v = [urdf_model.joints[j].idx_v for j in range(2, urdf_model.njoints)]
         continuous = [urdf_model.joints[j].nq == 2 for j in range(2, urdf_model.njoints)]
         lower = np.where(continuous, -np.inf, urdf_model.lowerPositionLimit[idx_q])
         upper = np.where(continuous, np.inf, urdf_model.upperPositionLimit[idx_q])
-        return cls(chain=chain, position_lower=lower, position_upper=upper,
-                   velocity_limit=np.array(urdf_model.velocityLimit[idx_v]),
-                   effort_limit=np.array(urdf_model.effortLimit[idx_v]))
+        return cls(
+            chain=chain,
+            position_lower=lower,
+            position_upper=upper,
+            velocity_limit=np.array(urdf_model.velocityLimit[idx_v]),
+            effort_limit=np.array(urdf_model.effortLimit[idx_v]),
+        )
 
     # --- configuration and velocity of both models ---------------------------------
 
@@ -336,7 +397,9 @@ class FreeFloatingRobot:
         return np.concatenate([state.base_position, state.base_orientation, state.joint_positions])
 
     def v_forward(self, state: RobotState) -> np.ndarray:
-        return root_velocity_to_pinocchio(state.R_world_base, state.base_twist, state.joint_velocities)
+        return root_velocity_to_pinocchio(
+            state.R_world_base, state.base_twist, state.joint_velocities
+        )
 
     def state_from_forward(self, q: np.ndarray, v: np.ndarray) -> RobotState:
         R = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
@@ -353,8 +416,9 @@ class FreeFloatingRobot:
         velocity) in ``world``, from one forward-kinematics pass."""
         pin.forwardKinematics(self.model, self.data, self.q_forward(state), self.v_forward(state))
         oMe = pin.updateFramePlacement(self.model, self.data, self.ee_frame_id).copy()
-        return oMe, pin.getFrameVelocity(self.model, self.data, self.ee_frame_id,
-                                         pin.LOCAL_WORLD_ALIGNED).vector.copy()
+        return oMe, pin.getFrameVelocity(
+            self.model, self.data, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+        ).vector.copy()
 
     def ee_twist(self, state: RobotState) -> np.ndarray:
         """End-effector twist x_e_dot (origin velocity, angular velocity) in ``world``."""
@@ -386,15 +450,21 @@ class Compound:
         self.target_inertia = self.joint_ee.act(target.inertia_in_ee())
         self.model.appendBodyToJoint(self.ee_joint, self.target_inertia, pin.SE3.Identity())
         quat = pin.Quaternion(np.asarray(target.grasp_orientation, dtype=float)).normalized()
-        self.target_frame_id = self.model.addFrame(pin.Frame(
-            "target", self.ee_joint,
-            self.joint_ee * pin.SE3(quat.toRotationMatrix(), np.asarray(target.grasp_offset, float)),
-            pin.FrameType.OP_FRAME))
+        self.target_frame_id = self.model.addFrame(
+            pin.Frame(
+                "target",
+                self.ee_joint,
+                self.joint_ee
+                * pin.SE3(quat.toRotationMatrix(), np.asarray(target.grasp_offset, float)),
+                pin.FrameType.OP_FRAME,
+            )
+        )
         self.ee_frame_id = self.model.getFrameId(robot.ee_frame)
         self.data = self.model.createData()
 
-    def target_wrench_on_ee(self, q: np.ndarray, v: np.ndarray, a: np.ndarray,
-                            frame: str = "world") -> np.ndarray:
+    def target_wrench_on_ee(
+        self, q: np.ndarray, v: np.ndarray, a: np.ndarray, frame: str = "world"
+    ) -> np.ndarray:
         """Wrench the target exerts on the end-effector at (q, v, a) (Pinocchio coordinates):
         (force, torque about the ``ee`` origin) in ``world`` axes, or ``ee`` axes.
 
@@ -423,5 +493,7 @@ class Compound:
         velocity, angular velocity) in ``world``."""
         pin.forwardKinematics(self.model, self.data, q, v)
         pin.updateFramePlacement(self.model, self.data, self.target_frame_id)
-        twist = pin.getFrameVelocity(self.model, self.data, self.target_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        twist = pin.getFrameVelocity(
+            self.model, self.data, self.target_frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
         return self.data.oMf[self.target_frame_id].copy(), twist.vector.copy()

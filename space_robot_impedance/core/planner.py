@@ -1,4 +1,5 @@
-"""Stabilization trajectory after the grasp (docs/design.md, "Planner"), and its nominal prediction.
+"""Stabilization trajectory after the grasp, and its nominal prediction (docs/design.md,
+"Planner").
 
 The planner starts from the grasp conditions it *expects* (the expected tumble rate, not
 the measured one: that is what makes the impact case an error) and brings the
@@ -53,27 +54,33 @@ class StabilizationPlan:
         """(1 - s, d/dt (1 - s), sigma = integral of 1 - s) at t."""
         T = self.duration
         u = min(max(t / T, 0.0), 1.0)
-        remaining = 1.0 - (10 * u ** 3 - 15 * u ** 4 + 6 * u ** 5)
-        rate = -(30 * u ** 2 - 60 * u ** 3 + 30 * u ** 4) / T if t < T else 0.0
-        sigma = T * (u - (2.5 * u ** 4 - 3 * u ** 5 + u ** 6))  # integral up to min(t, T)
+        remaining = 1.0 - (10 * u**3 - 15 * u**4 + 6 * u**5)
+        rate = -(30 * u**2 - 60 * u**3 + 30 * u**4) / T if t < T else 0.0
+        sigma = T * (u - (2.5 * u**4 - 3 * u**5 + u**6))  # integral up to min(t, T)
         return remaining, rate, sigma
 
     def reference(self, t: float) -> TaskReference:
         remaining, rate, sigma = self._scaling(t)
         v0, w0 = self.start_twist[:3], self.start_twist[3:]
-        pose = pin.SE3(pin.exp3(w0 * sigma) @ self.start_pose.rotation,
-                       self.start_pose.translation + v0 * sigma)
-        return TaskReference(pose=pose, twist=self.start_twist * remaining,
-                             acceleration=self.start_twist * rate)
+        pose = pin.SE3(
+            pin.exp3(w0 * sigma) @ self.start_pose.rotation,
+            self.start_pose.translation + v0 * sigma,
+        )
+        return TaskReference(
+            pose=pose, twist=self.start_twist * remaining, acceleration=self.start_twist * rate
+        )
 
 
-def expected_contact_state(robot: FreeFloatingRobot, target: TargetParams,
-                           grasp: GraspConditions) -> RobotState:
+def expected_contact_state(
+    robot: FreeFloatingRobot, target: TargetParams, grasp: GraspConditions
+) -> RobotState:
     """The contact state the planner expects: the expected tumble rate, no impact error."""
     return contact_state(robot, target, grasp, rate_error=0.0)
 
 
-def task_pose_twist(robot: FreeFloatingRobot, state: RobotState, task_frame: str) -> tuple[pin.SE3, np.ndarray]:
+def task_pose_twist(
+    robot: FreeFloatingRobot, state: RobotState, task_frame: str
+) -> tuple[pin.SE3, np.ndarray]:
     """End-effector pose and twist in the task frame."""
     if task_frame == "inertial":
         return robot.ee_pose_twist(state)
@@ -81,11 +88,18 @@ def task_pose_twist(robot: FreeFloatingRobot, state: RobotState, task_frame: str
     return kin.pose, kin.twist
 
 
-def plan_stabilization(robot: FreeFloatingRobot, estimated_target: TargetParams,
-                       grasp: GraspConditions, duration: float, task_frame: str = "base") -> StabilizationPlan:
+def plan_stabilization(
+    robot: FreeFloatingRobot,
+    estimated_target: TargetParams,
+    grasp: GraspConditions,
+    duration: float,
+    task_frame: str = "base",
+) -> StabilizationPlan:
     state = expected_contact_state(robot, estimated_target, grasp)
     pose, twist = task_pose_twist(robot, state, task_frame)
-    return StabilizationPlan(task_frame=task_frame, duration=duration, start_pose=pose, start_twist=twist)
+    return StabilizationPlan(
+        task_frame=task_frame, duration=duration, start_pose=pose, start_twist=twist
+    )
 
 
 @dataclass(frozen=True)
@@ -108,8 +122,14 @@ class NominalPrediction:
         return np.array([np.interp(t, self.time, column) for column in self.wrench.T])
 
 
-def predict_nominal(robot: FreeFloatingRobot, estimated_target: TargetParams, grasp: GraspConditions,
-                    plan: StabilizationPlan, horizon: float, dt: float = 1e-2) -> NominalPrediction:
+def predict_nominal(
+    robot: FreeFloatingRobot,
+    estimated_target: TargetParams,
+    grasp: GraspConditions,
+    plan: StabilizationPlan,
+    horizon: float,
+    dt: float = 1e-2,
+) -> NominalPrediction:
     """Integrate the compound with the estimated target while the arm follows the plan.
 
     The joints are prescribed, ``phi_ddot = J^+ (a_d - J_dot phi_dot)`` on the base-frame
@@ -124,8 +144,11 @@ def predict_nominal(robot: FreeFloatingRobot, estimated_target: TargetParams, gr
     compound = Compound(robot, estimated_target)
     model, data = compound.model, compound.data
     state = expected_contact_state(robot, estimated_target, grasp)
-    relative_plan = plan if plan.task_frame == "base" else plan_stabilization(
-        robot, estimated_target, grasp, plan.duration, "base")
+    relative_plan = (
+        plan
+        if plan.task_frame == "base"
+        else plan_stabilization(robot, estimated_target, grasp, plan.duration, "base")
+    )
     q, v = robot.q_forward(state), robot.v_forward(state)
 
     def accelerations(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
@@ -151,7 +174,13 @@ def predict_nominal(robot: FreeFloatingRobot, estimated_target: TargetParams, gr
         rows["twist"].append(now.base_twist)
         rows["wrench"].append(compound.target_wrench_on_ee(q, v, a, frame="ee"))
         if k + 1 < steps:
-            q, v = rkmk4_step(model, q, v, lambda qq, vv, offset, t=t: accelerations(qq, vv, t + offset), dt)
-    return NominalPrediction(time=time, base_position=np.array(rows["p"]),
-                             base_orientation=np.array(rows["quat"]),
-                             base_twist=np.array(rows["twist"]), wrench=np.array(rows["wrench"]))
+            q, v = rkmk4_step(
+                model, q, v, lambda qq, vv, offset, t=t: accelerations(qq, vv, t + offset), dt
+            )
+    return NominalPrediction(
+        time=time,
+        base_position=np.array(rows["p"]),
+        base_orientation=np.array(rows["quat"]),
+        base_twist=np.array(rows["twist"]),
+        wrench=np.array(rows["wrench"]),
+    )

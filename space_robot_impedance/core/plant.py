@@ -49,8 +49,9 @@ class FreeFloatingPlant:
 
     def set_state(self, state: RobotState) -> None:
         if len(state.joint_positions) != self.robot.n_joints:
-            raise ValueError(f"state has {len(state.joint_positions)} joints, the robot "
-                             f"{self.robot.n_joints}")
+            raise ValueError(
+                f"state has {len(state.joint_positions)} joints, the robot {self.robot.n_joints}"
+            )
         self.q = self.robot.q_forward(state)
         self.v = self.robot.v_forward(state)
 
@@ -63,8 +64,13 @@ class FreeFloatingPlant:
     # --- dynamics -----------------------------------------------------------------
 
     def _aba(self, tau: np.ndarray) -> np.ndarray:
-        return pin.aba(self.model, self.data, self.q, self.v,
-                       np.concatenate([np.zeros(6), np.asarray(tau, dtype=float)]))
+        return pin.aba(
+            self.model,
+            self.data,
+            self.q,
+            self.v,
+            np.concatenate([np.zeros(6), np.asarray(tau, dtype=float)]),
+        )
 
     def accelerations(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(base twist rate in ``world``, joint accelerations) under joint torques ``tau``."""
@@ -76,8 +82,9 @@ class FreeFloatingPlant:
         """Rate of the end-effector twist (origin acceleration, angular acceleration) in
         ``world`` under ``tau``."""
         pin.forwardKinematics(self.model, self.data, self.q, self.v, self._aba(tau))
-        return pin.getFrameClassicalAcceleration(self.model, self.data, self.compound.ee_frame_id,
-                                                 pin.LOCAL_WORLD_ALIGNED).vector.copy()
+        return pin.getFrameClassicalAcceleration(
+            self.model, self.data, self.compound.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+        ).vector.copy()
 
     def internal_wrench(self, tau: np.ndarray, frame: str = "world") -> np.ndarray:
         """Wrench the target exerts on the end-effector under ``tau``: (force, torque about
@@ -108,13 +115,22 @@ class FreeFloatingPlant:
         """
         tau_full = np.concatenate([np.zeros(6), np.asarray(tau, dtype=float)])
         try:
-            q, v = rkmk4_step(self.model, self.q, self.v,
-                              lambda q, v, _: pin.aba(self.model, self.data, q, v, tau_full), self.dt)
+            q, v = rkmk4_step(
+                self.model,
+                self.q,
+                self.v,
+                lambda q, v, _: pin.aba(self.model, self.data, q, v, tau_full),
+                self.dt,
+            )
         except (np.linalg.LinAlgError, ArithmeticError, RuntimeError, ValueError) as error:
-            raise PlantDiverged(f"the integrator failed at t = {self.time:.6f} s under torque "
-                                f"{tau_full[6:].tolist()}: {type(error).__name__}: {error}") from error
+            raise PlantDiverged(
+                f"the integrator failed at t = {self.time:.6f} s under torque "
+                f"{tau_full[6:].tolist()}: {type(error).__name__}: {error}"
+            ) from error
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
-            raise PlantDiverged(f"the state became non-finite at t = {self.time:.6f} s under "
-                                f"torque {tau_full[6:].tolist()}")
+            raise PlantDiverged(
+                f"the state became non-finite at t = {self.time:.6f} s under "
+                f"torque {tau_full[6:].tolist()}"
+            )
         self.q, self.v = q, v
         self.time += self.dt

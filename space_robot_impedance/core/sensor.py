@@ -30,24 +30,36 @@ class SensorModel:
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in ("force_noise_std", "torque_noise_std", "joint_position_noise_std",
-                     "joint_velocity_noise_std"):
+        for name in (
+            "force_noise_std",
+            "torque_noise_std",
+            "joint_position_noise_std",
+            "joint_velocity_noise_std",
+        ):
             value = getattr(self, name)
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"SensorModel.{name} must be finite and >= 0, got {value!r}")
         if len(self.wrench_bias) != 6 or not np.all(np.isfinite(self.wrench_bias)):
-            raise ValueError(f"SensorModel.wrench_bias must be 6 finite values, got {self.wrench_bias!r}")
+            raise ValueError(
+                f"SensorModel.wrench_bias must be 6 finite values, got {self.wrench_bias!r}"
+            )
         self.reset()
 
     def reset(self) -> None:
         self._rng = np.random.default_rng(self.seed)
 
     def wrench(self, wrench: np.ndarray) -> np.ndarray:
-        noise = np.r_[self.force_noise_std * self._rng.standard_normal(3),
-                      self.torque_noise_std * self._rng.standard_normal(3)]
+        noise = np.r_[
+            self.force_noise_std * self._rng.standard_normal(3),
+            self.torque_noise_std * self._rng.standard_normal(3),
+        ]
         return wrench + np.asarray(self.wrench_bias) + noise
 
-    def joints(self, positions: np.ndarray, velocities: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def joints(
+        self, positions: np.ndarray, velocities: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
         n = len(positions)
-        return (positions + self.joint_position_noise_std * self._rng.standard_normal(n),
-                velocities + self.joint_velocity_noise_std * self._rng.standard_normal(n))
+        return (
+            positions + self.joint_position_noise_std * self._rng.standard_normal(n),
+            velocities + self.joint_velocity_noise_std * self._rng.standard_normal(n),
+        )

@@ -14,31 +14,71 @@ from .schema import ParameterError, ParamSpec, each, finite, length, nonzero_vec
 _positive_each = each(lambda x: x > 0, "must be > 0")
 
 COMMON_PARAMETERS = (
-    ParamSpec("urdf_path", "", "URDF of the chaser; '' = the package's config/chaser.urdf; a "
-              "relative name is looked up in the package's config/"),
+    ParamSpec(
+        "urdf_path",
+        "",
+        "URDF of the chaser; '' = the package's config/chaser.urdf; a "
+        "relative name is looked up in the package's config/",
+    ),
     ParamSpec("ee_frame", "ee", "end-effector frame of the URDF, also the wrist sensor frame"),
-    ParamSpec("grasp.base_position", [0.0, 0.0, 0.0], "base origin at contact, world [m]",
-              (length(3), finite)),
-    ParamSpec("grasp.base_orientation", [0.0, 0.0, 0.0, 1.0], "base quaternion (x, y, z, w) at contact",
-              (length(4), finite, nonzero_vector)),
-    ParamSpec("grasp.joint_positions", [0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 0.1],
-              "joint angles at contact [rad], URDF order", (finite,)),
-    ParamSpec("grasp.tumble_rate", 0.05, "target angular speed at contact that the planner expects "
-              "[rad/s]", (finite,)),
-    ParamSpec("grasp.tumble_axis", [0.0, 1.0, 0.0], "tumble axis, world", (length(3), finite, nonzero_vector)),
+    ParamSpec(
+        "grasp.base_position",
+        [0.0, 0.0, 0.0],
+        "base origin at contact, world [m]",
+        (length(3), finite),
+    ),
+    ParamSpec(
+        "grasp.base_orientation",
+        [0.0, 0.0, 0.0, 1.0],
+        "base quaternion (x, y, z, w) at contact",
+        (length(4), finite, nonzero_vector),
+    ),
+    ParamSpec(
+        "grasp.joint_positions",
+        [0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 0.1],
+        "joint angles at contact [rad], URDF order",
+        (finite,),
+    ),
+    ParamSpec(
+        "grasp.tumble_rate",
+        0.05,
+        "target angular speed at contact that the planner expects [rad/s]",
+        (finite,),
+    ),
+    ParamSpec(
+        "grasp.tumble_axis",
+        [0.0, 1.0, 0.0],
+        "tumble axis, world",
+        (length(3), finite, nonzero_vector),
+    ),
 )
 
 
-def target_parameters(prefix: str, what: str, mass: float, inertia: list[float]) -> tuple[ParamSpec, ...]:
-    """Rows of a grasped body: ``<prefix>.mass``, ``.inertia``, ``.grasp_offset``, ``.grasp_orientation``."""
+def target_parameters(
+    prefix: str, what: str, mass: float, inertia: list[float]
+) -> tuple[ParamSpec, ...]:
+    """Rows of a grasped body: ``<prefix>.mass``, ``.inertia``, ``.grasp_offset``, "
+    "``.grasp_orientation``."""
     return (
         ParamSpec(f"{prefix}.mass", mass, f"{what} mass [kg]", (finite, positive)),
-        ParamSpec(f"{prefix}.inertia", inertia, f"{what} principal inertia [kg m^2]",
-                  (length(3), finite, _positive_each)),
-        ParamSpec(f"{prefix}.grasp_offset", [0.0, 0.0, 0.5], f"{what} centre of mass in the ee frame [m]",
-                  (length(3), finite)),
-        ParamSpec(f"{prefix}.grasp_orientation", [0.0, 0.0, 0.0, 1.0], f"{what} principal axes in the "
-                  "ee frame, quaternion (x, y, z, w)", (length(4), finite, nonzero_vector)),
+        ParamSpec(
+            f"{prefix}.inertia",
+            inertia,
+            f"{what} principal inertia [kg m^2]",
+            (length(3), finite, _positive_each),
+        ),
+        ParamSpec(
+            f"{prefix}.grasp_offset",
+            [0.0, 0.0, 0.5],
+            f"{what} centre of mass in the ee frame [m]",
+            (length(3), finite),
+        ),
+        ParamSpec(
+            f"{prefix}.grasp_orientation",
+            [0.0, 0.0, 0.0, 1.0],
+            f"{what} principal axes in the ee frame, quaternion (x, y, z, w)",
+            (length(4), finite, nonzero_vector),
+        ),
     )
 
 
@@ -47,23 +87,36 @@ def robot_from_params(values: dict[str, Any]) -> FreeFloatingRobot:
     try:
         robot = FreeFloatingRobot.from_urdf(path, ee_frame=values["ee_frame"])
     except (FileNotFoundError, ValueError) as error:
-        raise ParameterError(f"parameters 'urdf_path' = {values['urdf_path']!r}, 'ee_frame' = "
-                             f"{values['ee_frame']!r}: {error}") from None
+        raise ParameterError(
+            f"parameters 'urdf_path' = {values['urdf_path']!r}, 'ee_frame' = "
+            f"{values['ee_frame']!r}: {error}"
+        ) from None
     if len(values["grasp.joint_positions"]) != robot.n_joints:
-        raise ParameterError(f"parameter 'grasp.joint_positions' = {values['grasp.joint_positions']!r}: "
-                             f"must have {robot.n_joints} elements (the joints of {path})")
+        raise ParameterError(
+            f"parameter 'grasp.joint_positions' = {values['grasp.joint_positions']!r}: "
+            f"must have {robot.n_joints} elements (the joints of {path})"
+        )
     return robot
 
 
 def grasp_from_params(values: dict[str, Any], rate_error: float = 0.0) -> GraspConditions:
-    return GraspConditions(tuple(values["grasp.base_position"]), tuple(values["grasp.base_orientation"]),
-                           tuple(values["grasp.joint_positions"]), values["grasp.tumble_rate"],
-                           tuple(values["grasp.tumble_axis"]), rate_error)
+    return GraspConditions(
+        tuple(values["grasp.base_position"]),
+        tuple(values["grasp.base_orientation"]),
+        tuple(values["grasp.joint_positions"]),
+        values["grasp.tumble_rate"],
+        tuple(values["grasp.tumble_axis"]),
+        rate_error,
+    )
 
 
 def target_from_params(values: dict[str, Any], prefix: str) -> TargetParams:
     try:
-        return TargetParams(values[f"{prefix}.mass"], tuple(values[f"{prefix}.inertia"]),
-                            tuple(values[f"{prefix}.grasp_offset"]), tuple(values[f"{prefix}.grasp_orientation"]))
+        return TargetParams(
+            values[f"{prefix}.mass"],
+            tuple(values[f"{prefix}.inertia"]),
+            tuple(values[f"{prefix}.grasp_offset"]),
+            tuple(values[f"{prefix}.grasp_orientation"]),
+        )
     except ValueError as error:
         raise ParameterError(f"parameters '{prefix}.*': {error}") from None

@@ -13,6 +13,7 @@ def share_directory() -> str:
     (colcon, a ROS install); the source checkout otherwise (a venv with ``pip install -e``)."""
     try:
         from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
         try:
             return get_package_share_directory(PACKAGE)
         except (PackageNotFoundError, OSError):  # not in an ament prefix

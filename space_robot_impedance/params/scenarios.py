@@ -7,7 +7,11 @@ from __future__ import annotations
 from .resources import config_path
 
 FAMILIES = ("paper", "recommended")
-CASES = {"case1": ("case1.yaml",), "case2": ("case2.yaml",), "impact": ("case1.yaml", "impact.yaml")}
+CASES = {
+    "case1": ("case1.yaml",),
+    "case2": ("case2.yaml",),
+    "impact": ("case1.yaml", "impact.yaml"),
+}
 
 
 def scenario_files(family: str, case: str) -> list[str]:

@@ -10,8 +10,9 @@ validation (an error that names the parameter and its value), the check of a liv
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any
 
 import yaml
 
@@ -53,8 +54,8 @@ class ParamSpec:
         return found
 
 
-
 # --- rules -------------------------------------------------------------------------
+
 
 def finite(value: Any) -> str | None:
     values = value if isinstance(value, (list, tuple)) else [value]
@@ -110,15 +111,19 @@ def validate(specs: Iterable[ParamSpec], values: dict[str, Any], node: str = "")
     known = {spec.name for spec in specs}
     unknown = sorted(set(values) - known - {"use_sim_time"})
     if unknown:
-        raise ParameterError(f"unknown parameter '{unknown[0]}'{f' for node {node!r}' if node else ''} "
-                             f"(known: {', '.join(sorted(known))})")
+        raise ParameterError(
+            f"unknown parameter '{unknown[0]}'{f' for node {node!r}' if node else ''} "
+            f"(known: {', '.join(sorted(known))})"
+        )
     result = {}
     for spec in specs:
         value = values.get(spec.name, spec.default)
         if not _same_type(spec, value):
-            raise ParameterError(f"parameter '{spec.name}' has the wrong type: expected "
-                                 f"{type(spec.default).__name__} like {spec.default!r} (write floats "
-                                 f"as 1.0), got {value!r}")
+            raise ParameterError(
+                f"parameter '{spec.name}' has the wrong type: expected "
+                f"{type(spec.default).__name__} like {spec.default!r} (write floats "
+                f"as 1.0), got {value!r}"
+            )
         problems = spec.errors(value)
         if problems:
             raise fail(spec.name, value, problems)
@@ -151,6 +156,8 @@ def load_parameter_files(paths: Sequence[str], node: str) -> dict[str, Any]:
             if body is None:
                 continue
             if not isinstance(body, dict) or "ros__parameters" not in body:
-                raise ParameterError(f"parameter file {path}: section '{section}' has no ros__parameters")
+                raise ParameterError(
+                    f"parameter file {path}: section '{section}' has no ros__parameters"
+                )
             values.update(_flatten(body["ros__parameters"] or {}))
     return values

@@ -9,32 +9,84 @@ from ..core.grasp import GraspConditions, contact_state
 from ..core.model import FreeFloatingRobot, RobotState, TargetParams
 from ..core.plant import FreeFloatingPlant
 from ..core.sensor import SensorModel
-from .common import (COMMON_PARAMETERS, grasp_from_params, robot_from_params, target_from_params,
-                     target_parameters)
+from .common import (
+    COMMON_PARAMETERS,
+    grasp_from_params,
+    robot_from_params,
+    target_from_params,
+    target_parameters,
+)
 from .schema import ParameterError, ParamSpec, finite, length, non_negative, one_of, positive
 
-SIM_PARAMETERS = COMMON_PARAMETERS + target_parameters(
-    "target", "true target (Table I)", 140.0, [18.0, 20.0, 22.0]) + (
-    ParamSpec("world_frame", "world", "inertial frame id of the odometry"),
-    ParamSpec("mode", "lockstep", "'lockstep' (wait for each command) or 'free_running' (real-time "
-              "pace, zero-order hold)", (one_of("lockstep", "free_running"),)),
-    ParamSpec("physics_dt", 0.001, "RK4 integration step [s]", (finite, positive)),
-    ParamSpec("control_period", 0.001, "period of the published states and of the commands [s]; a "
-              "whole multiple of physics_dt", (finite, positive)),
-    ParamSpec("command_timeout", 0.5, "lock-step: wall-clock wait for a command before one "
-              "zero-torque period [s]", (finite, positive)),
-    ParamSpec("wait_for_subscribers", 1, "offer state 0 once /joint_states has this many matched "
-              "subscriptions and every other state topic one fewer (2 with a recorder)", (non_negative,)),
-    ParamSpec("max_sim_time", 0.0, "stop stepping at this simulation time [s]; 0 = never",
-              (finite, non_negative)),
-    ParamSpec("grasp.tumble_rate_error", 0.0, "actual minus expected tumble rate [rad/s] (0.05 for "
-              "the impact case, Fig. 7)", (finite,)),
-    ParamSpec("sensor.force_noise_std", 0.0, "wrist force noise [N]", (finite, non_negative)),
-    ParamSpec("sensor.torque_noise_std", 0.0, "wrist torque noise [N m]", (finite, non_negative)),
-    ParamSpec("sensor.wrench_bias", [0.0] * 6, "wrist wrench bias, ee frame [N, N m]", (length(6), finite)),
-    ParamSpec("sensor.joint_position_noise_std", 0.0, "joint angle noise [rad]", (finite, non_negative)),
-    ParamSpec("sensor.joint_velocity_noise_std", 0.0, "joint rate noise [rad/s]", (finite, non_negative)),
-    ParamSpec("sensor.seed", 0, "seed of the sensor noise", (non_negative,)),
+SIM_PARAMETERS = (
+    COMMON_PARAMETERS
+    + target_parameters("target", "true target (Table I)", 140.0, [18.0, 20.0, 22.0])
+    + (
+        ParamSpec("world_frame", "world", "inertial frame id of the odometry"),
+        ParamSpec(
+            "mode",
+            "lockstep",
+            "'lockstep' (wait for each command) or 'free_running' (real-time "
+            "pace, zero-order hold)",
+            (one_of("lockstep", "free_running"),),
+        ),
+        ParamSpec("physics_dt", 0.001, "RK4 integration step [s]", (finite, positive)),
+        ParamSpec(
+            "control_period",
+            0.001,
+            "period of the published states and of the commands [s]; a "
+            "whole multiple of physics_dt",
+            (finite, positive),
+        ),
+        ParamSpec(
+            "command_timeout",
+            0.5,
+            "lock-step: wall-clock wait for a command before one zero-torque period [s]",
+            (finite, positive),
+        ),
+        ParamSpec(
+            "wait_for_subscribers",
+            1,
+            "offer state 0 once /joint_states has this many matched "
+            "subscriptions and every other state topic one fewer (2 with a recorder)",
+            (non_negative,),
+        ),
+        ParamSpec(
+            "max_sim_time",
+            0.0,
+            "stop stepping at this simulation time [s]; 0 = never",
+            (finite, non_negative),
+        ),
+        ParamSpec(
+            "grasp.tumble_rate_error",
+            0.0,
+            "actual minus expected tumble rate [rad/s] (0.05 for the impact case, Fig. 7)",
+            (finite,),
+        ),
+        ParamSpec("sensor.force_noise_std", 0.0, "wrist force noise [N]", (finite, non_negative)),
+        ParamSpec(
+            "sensor.torque_noise_std", 0.0, "wrist torque noise [N m]", (finite, non_negative)
+        ),
+        ParamSpec(
+            "sensor.wrench_bias",
+            [0.0] * 6,
+            "wrist wrench bias, ee frame [N, N m]",
+            (length(6), finite),
+        ),
+        ParamSpec(
+            "sensor.joint_position_noise_std",
+            0.0,
+            "joint angle noise [rad]",
+            (finite, non_negative),
+        ),
+        ParamSpec(
+            "sensor.joint_velocity_noise_std",
+            0.0,
+            "joint rate noise [rad/s]",
+            (finite, non_negative),
+        ),
+        ParamSpec("sensor.seed", 0, "seed of the sensor noise", (non_negative,)),
+    )
 )
 
 
@@ -51,18 +103,31 @@ class SimConfig:
     control_period_ns: int
 
     @classmethod
-    def from_params(cls, values: dict[str, Any]) -> "SimConfig":
+    def from_params(cls, values: dict[str, Any]) -> SimConfig:
         robot = robot_from_params(values)
         ratio = values["control_period"] / values["physics_dt"]
         if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ParameterError(f"parameter 'control_period' = {values['control_period']!r}: must be a "
-                                 f"whole multiple of physics_dt = {values['physics_dt']!r}")
-        sensor = SensorModel(values["sensor.force_noise_std"], values["sensor.torque_noise_std"],
-                             tuple(values["sensor.wrench_bias"]), values["sensor.joint_position_noise_std"],
-                             values["sensor.joint_velocity_noise_std"], values["sensor.seed"])
-        return cls(values=values, robot=robot, target=target_from_params(values, "target"),
-                   grasp=grasp_from_params(values, values["grasp.tumble_rate_error"]), sensor=sensor,
-                   substeps=int(round(ratio)), control_period_ns=int(round(values["control_period"] * 1e9)))
+            raise ParameterError(
+                f"parameter 'control_period' = {values['control_period']!r}: must be a "
+                f"whole multiple of physics_dt = {values['physics_dt']!r}"
+            )
+        sensor = SensorModel(
+            values["sensor.force_noise_std"],
+            values["sensor.torque_noise_std"],
+            tuple(values["sensor.wrench_bias"]),
+            values["sensor.joint_position_noise_std"],
+            values["sensor.joint_velocity_noise_std"],
+            values["sensor.seed"],
+        )
+        return cls(
+            values=values,
+            robot=robot,
+            target=target_from_params(values, "target"),
+            grasp=grasp_from_params(values, values["grasp.tumble_rate_error"]),
+            sensor=sensor,
+            substeps=int(round(ratio)),
+            control_period_ns=int(round(values["control_period"] * 1e9)),
+        )
 
     def make_plant(self) -> FreeFloatingPlant:
         plant = FreeFloatingPlant(self.robot, self.target, dt=self.values["physics_dt"])

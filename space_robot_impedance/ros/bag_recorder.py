@@ -22,7 +22,14 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -36,18 +43,33 @@ from .qos import message_class
 DEFAULT_TOPICS = [topic.name for topic in topics.PACKAGE_TOPICS]
 
 PARAMETERS = (
-    ParamSpec("output", "", "rosbag2 directory to create (must not exist)",
-              (lambda value: None if value else "must be set",)),
+    ParamSpec(
+        "output",
+        "",
+        "rosbag2 directory to create (must not exist)",
+        (lambda value: None if value else "must be set",),
+    ),
     ParamSpec("topics", DEFAULT_TOPICS, "topics to record"),
 )
 
 
 def _bag_qos(reliability: ReliabilityPolicy, durability: DurabilityPolicy) -> Qos:
     zero = QosTime(0, 0)
-    return Qos(QosHistory.KEEP_LAST, QUEUE_DEPTH,
-               QosReliability.RELIABLE if reliability == ReliabilityPolicy.RELIABLE else QosReliability.BEST_EFFORT,
-               QosDurability.TRANSIENT_LOCAL if durability == DurabilityPolicy.TRANSIENT_LOCAL
-               else QosDurability.VOLATILE, zero, zero, QosLiveliness.AUTOMATIC, zero, False)
+    return Qos(
+        QosHistory.KEEP_LAST,
+        QUEUE_DEPTH,
+        QosReliability.RELIABLE
+        if reliability == ReliabilityPolicy.RELIABLE
+        else QosReliability.BEST_EFFORT,
+        QosDurability.TRANSIENT_LOCAL
+        if durability == DurabilityPolicy.TRANSIENT_LOCAL
+        else QosDurability.VOLATILE,
+        zero,
+        zero,
+        QosLiveliness.AUTOMATIC,
+        zero,
+        False,
+    )
 
 
 class BagRecorderNode(Node):
@@ -66,7 +88,9 @@ class BagRecorderNode(Node):
         self.counts: dict[str, int] = {}
         for topic in self.topics:  # the package's own at once: nothing is missed during discovery
             if (type_name := topics.topic_type(topic)) is not None:
-                self._subscribe(topic, type_name, ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE)
+                self._subscribe(
+                    topic, type_name, ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
+                )
         self._discover()
         # a steady clock: discovery must run while simulation time stands still
         self.create_timer(0.05, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
@@ -83,15 +107,33 @@ class BagRecorderNode(Node):
                 offered = publishers[0].qos_profile
                 self._subscribe(topic, types[topic][0], offered.reliability, offered.durability)
 
-    def _subscribe(self, topic: str, type_name: str, reliability: ReliabilityPolicy,
-                   durability: DurabilityPolicy) -> None:
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=QUEUE_DEPTH, reliability=reliability,
-                         durability=durability)
+    def _subscribe(
+        self,
+        topic: str,
+        type_name: str,
+        reliability: ReliabilityPolicy,
+        durability: DurabilityPolicy,
+    ) -> None:
+        qos = QoSProfile(
+            history=HistoryPolicy.KEEP_LAST,
+            depth=QUEUE_DEPTH,
+            reliability=reliability,
+            durability=durability,
+        )
         self.connections[topic] = self.writer.add_connection(
-            topic, type_name, typestore=self.typestore, offered_qos_profiles=[_bag_qos(reliability, durability)])
+            topic,
+            type_name,
+            typestore=self.typestore,
+            offered_qos_profiles=[_bag_qos(reliability, durability)],
+        )
         self.counts[topic] = 0
-        self.create_subscription(message_class(type_name), topic,
-                                 lambda data, t=topic: self._write(t, data), qos, raw=True)
+        self.create_subscription(
+            message_class(type_name),
+            topic,
+            lambda data, t=topic: self._write(t, data),
+            qos,
+            raw=True,
+        )
 
     def _write(self, topic: str, data: bytes) -> None:
         self.writer.write(self.connections[topic], self.get_clock().now().nanoseconds, data)
@@ -100,8 +142,12 @@ class BagRecorderNode(Node):
     def destroy_node(self) -> None:
         self.writer.close()
         # after SIGINT the context is gone, and with it /rosout: plain stderr
-        print(f"[bag_recorder] bag closed: {sum(self.counts.values())} messages on {len(self.counts)} "
-              f"topics in {self.output}", file=sys.stderr)
+        print(
+            f"[bag_recorder] bag closed: {sum(self.counts.values())} messages on "
+            f"{len(self.counts)} "
+            f"topics in {self.output}",
+            file=sys.stderr,
+        )
         super().destroy_node()
 
 

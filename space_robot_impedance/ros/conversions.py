@@ -37,28 +37,37 @@ nanoseconds = stamp_ns
 
 # --- commands ----------------------------------------------------------------------
 
+
 def command_message(tau: np.ndarray, answers_ns: int | None = None) -> Float64MultiArray:
     msg = Float64MultiArray()
     msg.data = [float(x) for x in tau]
     if answers_ns is not None:
-        msg.layout.dim = [MultiArrayDimension(label=command_label(answers_ns),
-                                              size=len(tau), stride=len(tau))]
+        msg.layout.dim = [
+            MultiArrayDimension(label=command_label(answers_ns), size=len(tau), stride=len(tau))
+        ]
     return msg
 
 
 def parse_command(msg: Float64MultiArray) -> tuple[np.ndarray, int | None]:
     """(torques, stamp in ns of the state answered or None if untagged)."""
-    return np.asarray(msg.data, dtype=float), parse_command_tag(dim.label for dim in msg.layout.dim)
+    return np.asarray(msg.data, dtype=float), parse_command_tag(
+        dim.label for dim in msg.layout.dim
+    )
 
 
 # --- poses, twists, wrenches -------------------------------------------------------
+
 
 def pose_message(placement: pin.SE3) -> Pose:
     pose = Pose()
     pose.position.x, pose.position.y, pose.position.z = (float(x) for x in placement.translation)
     x, y, z, w = pin.Quaternion(placement.rotation).coeffs()
     pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (
-        float(x), float(y), float(z), float(w))
+        float(x),
+        float(y),
+        float(z),
+        float(w),
+    )
     return pose
 
 
@@ -120,8 +129,9 @@ def pose_stamped_message(ns: int, frame: str, placement: pin.SE3) -> PoseStamped
     return msg
 
 
-def odometry_message(ns: int, frame: str, child: str, placement: pin.SE3,
-                     twist_world: np.ndarray) -> Odometry:
+def odometry_message(
+    ns: int, frame: str, child: str, placement: pin.SE3, twist_world: np.ndarray
+) -> Odometry:
     """Odometry of ``child`` with its world twist rotated into the child frame (REP 105)."""
     msg = _header(Odometry(), ns, frame)
     msg.child_frame_id = child
@@ -132,8 +142,10 @@ def odometry_message(ns: int, frame: str, child: str, placement: pin.SE3,
 
 # --- the robot state ---------------------------------------------------------------
 
-def joint_state_message(ns: int, names: list[str], positions: np.ndarray,
-                        velocities: np.ndarray, efforts: np.ndarray) -> JointState:
+
+def joint_state_message(
+    ns: int, names: list[str], positions: np.ndarray, velocities: np.ndarray, efforts: np.ndarray
+) -> JointState:
     msg = JointState()
     msg.header.stamp = stamp(ns)
     msg.name = list(names)
@@ -149,10 +161,14 @@ def joints_from_message(msg: JointState, names: list[str]) -> tuple[np.ndarray, 
         raise MessageError(f"JointState.name is {list(msg.name)}, expected the joints {names}")
     for field in ("position", "velocity"):
         if len(getattr(msg, field)) != len(msg.name):
-            raise MessageError(f"JointState.{field} has {len(getattr(msg, field))} values for "
-                               f"{len(msg.name)} joints")
+            raise MessageError(
+                f"JointState.{field} has {len(getattr(msg, field))} values for "
+                f"{len(msg.name)} joints"
+            )
     order = [list(msg.name).index(name) for name in names]
-    return np.asarray(msg.position, dtype=float)[order], np.asarray(msg.velocity, dtype=float)[order]
+    return np.asarray(msg.position, dtype=float)[order], np.asarray(msg.velocity, dtype=float)[
+        order
+    ]
 
 
 def robot_state_from_messages(joints: JointState, base: Odometry, names: list[str]) -> RobotState:
@@ -160,6 +176,13 @@ def robot_state_from_messages(joints: JointState, base: Odometry, names: list[st
     base_position, base_orientation = pose_from_message(base.pose.pose)
     if not np.linalg.norm(base_orientation) > 0:
         raise MessageError("Odometry.pose.pose.orientation is not a quaternion (all zeros)")
-    R_world_base = pin.Quaternion(base_orientation / np.linalg.norm(base_orientation)).toRotationMatrix()
-    return RobotState(base_position, base_orientation,
-                      rotate6(R_world_base, twist_from_message(base.twist.twist)), positions, velocities)
+    R_world_base = pin.Quaternion(
+        base_orientation / np.linalg.norm(base_orientation)
+    ).toRotationMatrix()
+    return RobotState(
+        base_position,
+        base_orientation,
+        rotate6(R_world_base, twist_from_message(base.twist.twist)),
+        positions,
+        velocities,
+    )

@@ -57,10 +57,18 @@ class ImpedanceControllerNode(Node):
         self.robot = self.config.robot
         self.controller = self.config.make_controller()
         self.plan = self.config.make_plan()
-        self.nominal = predict_nominal(self.robot, self.config.estimated_target, self.config.grasp,
-                                       self.plan, NOMINAL_HORIZON, NOMINAL_DT)
+        self.nominal = predict_nominal(
+            self.robot,
+            self.config.estimated_target,
+            self.config.grasp,
+            self.plan,
+            NOMINAL_HORIZON,
+            NOMINAL_DT,
+        )
         self.ee_frame = self.values["ee_frame"]
-        self.task_frame_id = self.robot.base_link if self.config.settings.task_frame == "base" else "world"
+        self.task_frame_id = (
+            self.robot.base_link if self.config.settings.task_frame == "base" else "world"
+        )
         self.sync = ExactStampSync(int(self.values["state_timeout"] * 1e9))
         self.telemetry_ns = int(round(self.values["telemetry_period"] * 1e9))
         self._tau_prev = np.zeros(self.robot.n_joints)
@@ -72,15 +80,23 @@ class ImpedanceControllerNode(Node):
         self._command_pub = publisher(self, topics.COMMANDS)
         self._matched = False
         self.create_timer(0.01, self._try_answer, clock=Clock(clock_type=ClockType.STEADY_TIME))
-        self.add_on_set_parameters_callback(live_update_validator(
-            CONTROLLER_PARAMETERS, cross_check=self._check_settings, current=lambda: self.values))
+        self.add_on_set_parameters_callback(
+            live_update_validator(
+                CONTROLLER_PARAMETERS,
+                cross_check=self._check_settings,
+                current=lambda: self.values,
+            )
+        )
         self.add_post_set_parameters_callback(self._apply_parameters)
         s = self.config.settings
         self.get_logger().info(
             f"task frame {s.task_frame}, force feedback {s.force_feedback}, wrench prediction "
             f"{s.wrench_prediction}, null-space damping {s.nullspace_damping:g}, Lambda_d "
-            f"{s.gains.Lambda_d.tolist()}, D_d {s.gains.D_d.tolist()}, K_d {s.gains.K_d.tolist()}, "
-            f"plan {self.plan.duration:g} s, estimated target {self.config.estimated_target.mass:g} kg")
+            f"{s.gains.Lambda_d.tolist()}, D_d {s.gains.D_d.tolist()}, K_d "
+            f"{s.gains.K_d.tolist()}, "
+            f"plan {self.plan.duration:g} s, estimated target "
+            f"{self.config.estimated_target.mass:g} kg"
+        )
 
     # --- live parameters ----------------------------------------------------------
 
@@ -95,10 +111,13 @@ class ImpedanceControllerNode(Node):
     def _apply_parameters(self, parameters) -> None:
         for parameter in parameters:
             value = parameter.value
-            self.values[parameter.name] = list(value) if not isinstance(value, (bool, int, float, str)) else value
+            self.values[parameter.name] = (
+                list(value) if not isinstance(value, (bool, int, float, str)) else value
+            )
         self.controller.settings = settings_from_params(self.values)
-        self.get_logger().info("parameters set: " + ", ".join(f"{p.name} = {self.values[p.name]}"
-                                                               for p in parameters))
+        self.get_logger().info(
+            "parameters set: " + ", ".join(f"{p.name} = {self.values[p.name]}" for p in parameters)
+        )
 
     # --- inputs -------------------------------------------------------------------
 
@@ -115,7 +134,10 @@ class ImpedanceControllerNode(Node):
 
     def _on_wrench(self, msg) -> None:
         if msg.header.frame_id != self.ee_frame:
-            self._warn(f"wrench in frame '{msg.header.frame_id}' rejected: the sensor frame is '{self.ee_frame}'")
+            self._warn(
+                f"wrench in frame '{msg.header.frame_id}' rejected: the sensor frame is "
+                f"'{self.ee_frame}'"
+            )
             return
         if not np.all(np.isfinite(conv.wrench_from_message(msg.wrench))):
             self._warn("non-finite wrench dropped")
@@ -127,8 +149,9 @@ class ImpedanceControllerNode(Node):
         """The simulator and everyone who records the telemetry are matched (checked once)."""
         if not self._matched:
             wanted = self.values["wait_for_subscribers"]
-            self._matched = (self._command_pub.get_subscription_count() >= 1
-                             and all(p.get_subscription_count() >= wanted for p in self._telemetry.values()))
+            self._matched = self._command_pub.get_subscription_count() >= 1 and all(
+                p.get_subscription_count() >= wanted for p in self._telemetry.values()
+            )
         return self._matched
 
     def _try_answer(self) -> None:
@@ -136,13 +159,17 @@ class ImpedanceControllerNode(Node):
             return
         t_ns, lagging = self.sync.ready(self.controller.settings.force_feedback)
         if lagging:
-            self._warn(f"inputs stale at t = {self.sync.latest['joints'][0] * 1e-9:.3f} s "
-                       f"(stamps {[s * 1e-9 for s in lagging]})")
+            self._warn(
+                f"inputs stale at t = {self.sync.latest['joints'][0] * 1e-9:.3f} s "
+                f"(stamps {[s * 1e-9 for s in lagging]})"
+            )
         if t_ns is None:
             return
         joints = self.sync.message("joints")
         try:
-            state = conv.robot_state_from_messages(joints, self.sync.message("base"), self.robot.joint_names)
+            state = conv.robot_state_from_messages(
+                joints, self.sync.message("base"), self.robot.joint_names
+            )
         except ValueError as error:
             self._warn(f"state dropped: {error}")
             return
@@ -160,7 +187,9 @@ class ImpedanceControllerNode(Node):
         wrench_world = None
         if self.controller.settings.force_feedback:
             R_world_ee = self.robot.ee_placement(state).rotation
-            wrench_world = rotate6(R_world_ee, conv.wrench_from_message(self.sync.message("wrench").wrench))
+            wrench_world = rotate6(
+                R_world_ee, conv.wrench_from_message(self.sync.message("wrench").wrench)
+            )
         tau_prev = efforts if efforts.shape == (self.robot.n_joints,) else self._tau_prev
         out = self.controller.step(state, reference, wrench_world, tau_prev)
         if not np.all(np.isfinite(out.tau)):
@@ -170,7 +199,10 @@ class ImpedanceControllerNode(Node):
         self.sync.answered(t_ns)
         self._tau_prev = out.tau
         if out.saturated:
-            self._warn(f"torque saturated at the URDF effort limits ({self.controller.saturation_count} so far)")
+            self._warn(
+                "torque saturated at the URDF effort limits "
+                f"({self.controller.saturation_count} so far)"
+            )
         if out.law.damped:
             self._warn(f"near a singularity at t = {t:.3f} s: damped least squares")
         if self.telemetry_ns == 0 or t_ns % self.telemetry_ns == 0:
@@ -179,15 +211,24 @@ class ImpedanceControllerNode(Node):
     def _publish_telemetry(self, t_ns: int, out: ControlStep, reference: TaskReference) -> None:
         pubs, frame = self._telemetry, self.task_frame_id
         pubs[topics.POSE.name].publish(conv.pose_stamped_message(t_ns, frame, out.law.pose))
-        pubs[topics.POSE_DESIRED.name].publish(conv.pose_stamped_message(t_ns, frame, reference.pose))
+        pubs[topics.POSE_DESIRED.name].publish(
+            conv.pose_stamped_message(t_ns, frame, reference.pose)
+        )
         pubs[topics.TWIST.name].publish(conv.twist_stamped_message(t_ns, frame, out.law.twist))
-        pubs[topics.TWIST_DESIRED.name].publish(conv.twist_stamped_message(t_ns, frame, reference.twist))
-        pubs[topics.WRENCH_USED.name].publish(conv.wrench_stamped_message(t_ns, "world", out.F_used))
+        pubs[topics.TWIST_DESIRED.name].publish(
+            conv.twist_stamped_message(t_ns, frame, reference.twist)
+        )
+        pubs[topics.WRENCH_USED.name].publish(
+            conv.wrench_stamped_message(t_ns, "world", out.F_used)
+        )
         t = min(t_ns * 1e-9, self.nominal.time[-1])
         pubs[topics.NOMINAL_WRENCH.name].publish(
-            conv.wrench_stamped_message(t_ns, self.ee_frame, self.nominal.wrench_at(t)))
+            conv.wrench_stamped_message(t_ns, self.ee_frame, self.nominal.wrench_at(t))
+        )
         k = int(round(t / NOMINAL_DT))
-        base = pin.XYZQUATToSE3(np.concatenate([self.nominal.base_position[k], self.nominal.base_orientation[k]]))
+        base = pin.XYZQUATToSE3(
+            np.concatenate([self.nominal.base_position[k], self.nominal.base_orientation[k]])
+        )
         pubs[topics.BASE_POSE_NOMINAL.name].publish(conv.pose_stamped_message(t_ns, "world", base))
 
 

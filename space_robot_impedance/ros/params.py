@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import array
-from typing import Any, Callable, Iterable
+from collections.abc import Callable, Iterable
+from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
 from rclpy.exceptions import InvalidParameterTypeException
@@ -16,13 +17,18 @@ from ..params.schema import ParameterError, ParamSpec, fail, validate
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     result = ParameterDescriptor(description=spec.description, read_only=not spec.live)
     if spec.low is not None and spec.high is not None and isinstance(spec.default, float):
-        result.floating_point_range = [FloatingPointRange(
-            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+        result.floating_point_range = [
+            FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)
+        ]
     return result
 
 
 def _plain(value: Any) -> Any:
-    return list(value) if isinstance(value, (list, tuple, array.array)) or type(value).__name__ == "ndarray" else value
+    return (
+        list(value)
+        if isinstance(value, (list, tuple, array.array)) or type(value).__name__ == "ndarray"
+        else value
+    )
 
 
 def declare_and_read(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
@@ -39,19 +45,26 @@ def declare_and_read(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
         except InvalidParameterTypeException:
             given = getattr(node, "_parameter_overrides", {}).get(spec.name)
             raise ParameterError(
-                f"parameter '{spec.name}' has the wrong type: expected {type(spec.default).__name__} "
+                f"parameter '{spec.name}' has the wrong type: expected "
+                f"{type(spec.default).__name__} "
                 f"like {spec.default!r} (write floats as 1.0), got "
-                f"{_plain(given.value) if given is not None else '?'!r}") from None
+                f"{_plain(given.value) if given is not None else '?'!r}"
+            ) from None
         values[spec.name] = _plain(node.get_parameter(spec.name).value)
     # what the parameter files set, declared or not (rclpy keeps undeclared ones aside)
-    overrides = {name: _plain(p.value) for name, p in getattr(node, "_parameter_overrides", {}).items()
-                 if not name.startswith("qos_overrides.")}
+    overrides = {
+        name: _plain(p.value)
+        for name, p in getattr(node, "_parameter_overrides", {}).items()
+        if not name.startswith("qos_overrides.")
+    }
     return validate(specs, {**values, **overrides}, node.get_name())
 
 
-def live_update_validator(specs: Iterable[ParamSpec],
-                          cross_check: Callable[[dict[str, Any]], str | None] | None = None,
-                          current: Callable[[], dict[str, Any]] | None = None):
+def live_update_validator(
+    specs: Iterable[ParamSpec],
+    cross_check: Callable[[dict[str, Any]], str | None] | None = None,
+    current: Callable[[], dict[str, Any]] | None = None,
+):
     """An ``on_set_parameters`` callback that refuses bad values of live parameters.
 
     ``cross_check`` sees the values after the update (``current()`` merged with the
@@ -68,7 +81,9 @@ def live_update_validator(specs: Iterable[ParamSpec],
             value = _plain(parameter.value)
             problems = spec.errors(value)
             if problems:
-                return SetParametersResult(successful=False, reason=str(fail(spec.name, value, problems)))
+                return SetParametersResult(
+                    successful=False, reason=str(fail(spec.name, value, problems))
+                )
             merged[spec.name] = value
         if cross_check:
             problem = cross_check(merged)

@@ -23,12 +23,18 @@ def message_class(type_name: str) -> type:
     return getattr(importlib.import_module(f"{package}.{kind}"), name)
 
 
-def publisher(node: Node, topic: Topic, qos: QoSProfile = STATE_QOS, name: str | None = None) -> Publisher:
+def publisher(
+    node: Node, topic: Topic, qos: QoSProfile = STATE_QOS, name: str | None = None
+) -> Publisher:
     """A publisher without rclpy's default QoS-event handlers: each one is a waitable that
     the executor rebuilds into its wait set on every wake-up, which at 1 kHz costs more than
     the control law. The subscriptions keep theirs, so incompatible QoS is still reported."""
-    return node.create_publisher(message_class(topic.type), name or topic.name, qos,
-                                 event_callbacks=PublisherEventCallbacks(use_default_callbacks=False))
+    return node.create_publisher(
+        message_class(topic.type),
+        name or topic.name,
+        qos,
+        event_callbacks=PublisherEventCallbacks(use_default_callbacks=False),
+    )
 
 
 def subscription(node: Node, topic: Topic, callback, qos: QoSProfile = STATE_QOS):

@@ -20,10 +20,15 @@ from ..protocol import parse_command_tag
 from ..protocol import stamp_ns as _ns
 
 SERIES = {
-    topics.JOINT_STATES.name: "joints", topics.BASE_ODOM.name: "base", topics.TARGET_ODOM.name: "target",
-    topics.WRIST_WRENCH.name: "wrench", topics.COMMANDS.name: "command",
-    topics.TWIST.name: "twist", topics.TWIST_DESIRED.name: "twist_desired",
-    topics.NOMINAL_WRENCH.name: "nominal_wrench", topics.BASE_POSE_NOMINAL.name: "base_nominal",
+    topics.JOINT_STATES.name: "joints",
+    topics.BASE_ODOM.name: "base",
+    topics.TARGET_ODOM.name: "target",
+    topics.WRIST_WRENCH.name: "wrench",
+    topics.COMMANDS.name: "command",
+    topics.TWIST.name: "twist",
+    topics.TWIST_DESIRED.name: "twist_desired",
+    topics.NOMINAL_WRENCH.name: "nominal_wrench",
+    topics.BASE_POSE_NOMINAL.name: "base_nominal",
     topics.WRENCH_USED.name: "wrench_used",
 }
 
@@ -38,7 +43,17 @@ def _row(kind: str, msg) -> tuple[int | None, list[float]]:
     if kind in ("base", "target"):
         p, o = msg.pose.pose.position, msg.pose.pose.orientation
         t = msg.twist.twist
-        return _ns(msg.header.stamp), [p.x, p.y, p.z, o.x, o.y, o.z, o.w, *_vector3(t.linear), *_vector3(t.angular)]
+        return _ns(msg.header.stamp), [
+            p.x,
+            p.y,
+            p.z,
+            o.x,
+            o.y,
+            o.z,
+            o.w,
+            *_vector3(t.linear),
+            *_vector3(t.angular),
+        ]
     if kind in ("wrench", "nominal_wrench", "wrench_used"):
         return _ns(msg.header.stamp), [*_vector3(msg.wrench.force), *_vector3(msg.wrench.torque)]
     if kind in ("twist", "twist_desired"):
@@ -96,14 +111,18 @@ def momentum_series(run: RunData, robot, target: TargetParams, every: int = 100)
     from the recorded joint states and base odometry and the true target."""
     compound = Compound(robot, target)
     n = robot.n_joints
-    base_by_time = {round(t * 1e9): row for t, row in zip(run.time["base"], run.data["base"])}
+    base_by_time = {
+        round(t * 1e9): row for t, row in zip(run.time["base"], run.data["base"], strict=True)
+    }
     out = []
-    for t, row in list(zip(run.time["joints"], run.data["joints"]))[::every]:
+    for t, row in list(zip(run.time["joints"], run.data["joints"], strict=True))[::every]:
         base = base_by_time.get(round(t * 1e9))
         if base is None:
             continue
         R_world_base = pin.Quaternion(base[3:7]).normalized().toRotationMatrix()
-        state = RobotState(base[:3], base[3:7], rotate6(R_world_base, base[7:13]), row[:n], row[n:2 * n])
+        state = RobotState(
+            base[:3], base[3:7], rotate6(R_world_base, base[7:13]), row[:n], row[n : 2 * n]
+        )
         out.append(compound.momentum(robot.q_forward(state), robot.v_forward(state)))
     return np.array(out)
 
@@ -122,11 +141,17 @@ def summarize(run: RunData, robot=None, target: TargetParams | None = None) -> d
     if run.has("wrench"):
         force = np.linalg.norm(run.data["wrench"][:, :3], axis=1)
         torque = np.linalg.norm(run.data["wrench"][:, 3:], axis=1)
-        summary.update(peak_force=float(force.max()), final_force=float(force[-1]),
-                       peak_torque=float(torque.max()), final_torque=float(torque[-1]))
+        summary.update(
+            peak_force=float(force.max()),
+            final_force=float(force[-1]),
+            peak_torque=float(torque.max()),
+            final_torque=float(torque[-1]),
+        )
     if run.has("command"):
         summary["peak_joint_torque"] = float(np.abs(run.data["command"]).max())
     if robot is not None and target is not None and run.has("joints") and run.has("base"):
         h = momentum_series(run, robot, target)
-        summary["momentum_drift"] = float(np.max(np.linalg.norm(h - h[0], axis=1)) / np.linalg.norm(h[0]))
+        summary["momentum_drift"] = float(
+            np.max(np.linalg.norm(h - h[0], axis=1)) / np.linalg.norm(h[0])
+        )
     return summary

@@ -17,8 +17,8 @@ import numpy as np
 
 from ..core.control import ImpedanceController, TaskReference
 from ..core.kinematics import relative_kinematics
-from ..core.plant import FreeFloatingPlant, PlantDiverged
 from ..core.planner import StabilizationPlan
+from ..core.plant import FreeFloatingPlant, PlantDiverged
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig
 from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
@@ -81,20 +81,30 @@ class ClosedLoopResult:
         return self.task_twist - self.task_twist_desired
 
 
-def run_closed_loop(plant: FreeFloatingPlant, controller: ImpedanceController, plan: StabilizationPlan,
-                    duration: float, control_period: float = 1e-3, sensor: str = "causal") -> ClosedLoopResult:
+def run_closed_loop(
+    plant: FreeFloatingPlant,
+    controller: ImpedanceController,
+    plan: StabilizationPlan,
+    duration: float,
+    control_period: float = 1e-3,
+    sensor: str = "causal",
+) -> ClosedLoopResult:
     """Run ``duration`` seconds from the plant's current state. The plant's step must divide
     the control period. Stops early (``diverged``) when the plant diverges."""
     if sensor not in SENSORS:
         raise ValueError(f"sensor = {sensor!r}: must be one of {list(SENSORS)}")
     substeps = control_period / plant.dt
     if abs(substeps - round(substeps)) > 1e-9 * substeps:
-        raise ValueError(f"control_period = {control_period!r} is not a multiple of the plant step {plant.dt!r}")
+        raise ValueError(
+            f"control_period = {control_period!r} is not a multiple of the plant step {plant.dt!r}"
+        )
     substeps = int(round(substeps))
     gains = controller.settings.gains
     n = plant.robot.n_joints
     tau_prev = np.zeros(n)
-    rows: dict[str, list] = {name: [] for name in ClosedLoopResult.__dataclass_fields__ if name != "diverged"}
+    rows: dict[str, list] = {
+        name: [] for name in ClosedLoopResult.__dataclass_fields__ if name != "diverged"
+    }
     diverged = False
     for k in range(int(round(duration / control_period))):
         t = k * control_period
@@ -106,7 +116,10 @@ def run_closed_loop(plant: FreeFloatingPlant, controller: ImpedanceController, p
         else:
             out = controller.step(state, reference, F_measured, tau_prev)
         F_true = plant.internal_wrench(out.tau)
-        e_ddot = task_twist_rate(plant, out.tau, controller.settings.task_frame) - reference.acceleration
+        e_ddot = (
+            task_twist_rate(plant, out.tau, controller.settings.task_frame)
+            - reference.acceleration
+        )
         law = out.law
         rows["time"].append(t)
         rows["task_twist"].append(law.twist)
@@ -125,7 +138,9 @@ def run_closed_loop(plant: FreeFloatingPlant, controller: ImpedanceController, p
         rows["residual_predicted"].append(gains.Lambda_d * (law.G @ (F_true - out.F_used)))
         rows["damped"].append(law.damped)
         rows["saturated"].append(out.saturated)
-        rows["estimated_mass"].append(controller.estimator.mass if controller.estimator else np.nan)
+        rows["estimated_mass"].append(
+            controller.estimator.mass if controller.estimator else np.nan
+        )
         tau_prev = out.tau
         try:
             for _ in range(substeps):
@@ -133,10 +148,13 @@ def run_closed_loop(plant: FreeFloatingPlant, controller: ImpedanceController, p
         except PlantDiverged:
             diverged = True
             break
-    return ClosedLoopResult(**{name: np.array(values) for name, values in rows.items()}, diverged=diverged)
+    return ClosedLoopResult(
+        **{name: np.array(values) for name, values in rows.items()}, diverged=diverged
+    )
 
 
 # --- scenarios from parameter files ----------------------------------------------
+
 
 @dataclass
 class Scenario:
@@ -149,16 +167,31 @@ class Scenario:
     plan: StabilizationPlan
 
     @classmethod
-    def from_files(cls, files: list[str], controller_overrides: dict | None = None) -> "Scenario":
-        sim = SimConfig.from_params(validate(SIM_PARAMETERS, load_parameter_files(files, SIM_NODE), SIM_NODE))
+    def from_files(cls, files: list[str], controller_overrides: dict | None = None) -> Scenario:
+        sim = SimConfig.from_params(
+            validate(SIM_PARAMETERS, load_parameter_files(files, SIM_NODE), SIM_NODE)
+        )
         values = {**load_parameter_files(files, CONTROLLER_NODE), **(controller_overrides or {})}
-        config = ControllerConfig.from_params(validate(CONTROLLER_PARAMETERS, values, CONTROLLER_NODE))
-        return cls(sim=sim, controller_config=config, plant=sim.make_plant(),
-                   controller=config.make_controller(), plan=config.make_plan())
+        config = ControllerConfig.from_params(
+            validate(CONTROLLER_PARAMETERS, values, CONTROLLER_NODE)
+        )
+        return cls(
+            sim=sim,
+            controller_config=config,
+            plant=sim.make_plant(),
+            controller=config.make_controller(),
+            plan=config.make_plan(),
+        )
 
     def run(self, duration: float, sensor: str = "causal") -> ClosedLoopResult:
-        return run_closed_loop(self.plant, self.controller, self.plan, duration,
-                               self.sim.values["control_period"], sensor)
+        return run_closed_loop(
+            self.plant,
+            self.controller,
+            self.plan,
+            duration,
+            self.sim.values["control_period"],
+            sensor,
+        )
 
     def stability(self) -> StabilityReport:
         return stability_report(self.plant, self.controller, self.sim.values["control_period"])

@@ -30,8 +30,12 @@ AXES = ("x", "y", "z")
 
 
 def _rpy(quaternions: np.ndarray) -> np.ndarray:
-    return np.array([pin.rpy.matrixToRpy(pin.Quaternion(q).normalized().toRotationMatrix())
-                     for q in quaternions])
+    return np.array(
+        [
+            pin.rpy.matrixToRpy(pin.Quaternion(q).normalized().toRotationMatrix())
+            for q in quaternions
+        ]
+    )
 
 
 def _grid(title: str, rows: tuple[str, str]):
@@ -59,16 +63,32 @@ def _save(fig, axes, path: str) -> str:
     return path
 
 
-def figure_velocity(runs: dict[str, RunData], cases: tuple[str, ...], path: str, title: str) -> str | None:
+def figure_velocity(
+    runs: dict[str, RunData], cases: tuple[str, ...], path: str, title: str
+) -> str | None:
     present = [c for c in cases if c in runs and runs[c].has("twist")]
     if not present:
         return None
     fig, axes = _grid(title, ("linear velocity [m/s]", "angular velocity [rad/s]"))
     names = [f"v_{a}" for a in AXES] + [f"omega_{a}" for a in AXES]
     first = runs[present[0]]
-    _plot6(axes, first.time["twist_desired"], first.data["twist_desired"], STYLES["desired"], LABELS["desired"], names)
+    _plot6(
+        axes,
+        first.time["twist_desired"],
+        first.data["twist_desired"],
+        STYLES["desired"],
+        LABELS["desired"],
+        names,
+    )
     for case in present:
-        _plot6(axes, runs[case].time["twist"], runs[case].data["twist"], STYLES[case], LABELS[case], names)
+        _plot6(
+            axes,
+            runs[case].time["twist"],
+            runs[case].data["twist"],
+            STYLES[case],
+            LABELS[case],
+            names,
+        )
     return _save(fig, axes, path)
 
 
@@ -77,8 +97,16 @@ def _base_rows(rows: np.ndarray) -> np.ndarray:
     return np.hstack([rows[:, :3], _rpy(rows[:, 3:7])])
 
 
-def figure_with_nominal(runs: dict[str, RunData], series: str, nominal: str, rows: tuple[str, str],
-                        names: list[str], path: str, title: str, transform=lambda x: x) -> str | None:
+def figure_with_nominal(
+    runs: dict[str, RunData],
+    series: str,
+    nominal: str,
+    rows: tuple[str, str],
+    names: list[str],
+    path: str,
+    title: str,
+    transform=lambda x: x,
+) -> str | None:
     """Cases 1 and 2 of ``series`` with the planner's ``nominal`` (from the first case's bag)."""
     present = [c for c in ("case1", "case2") if c in runs and runs[c].has(series)]
     if not present:
@@ -86,11 +114,23 @@ def figure_with_nominal(runs: dict[str, RunData], series: str, nominal: str, row
     fig, axes = _grid(title, rows)
     first = runs[present[0]]
     if first.has(nominal):
-        _plot6(axes, first.time[nominal], transform(first.data[nominal]), STYLES["desired"],
-               "nominal (planner)", names)
+        _plot6(
+            axes,
+            first.time[nominal],
+            transform(first.data[nominal]),
+            STYLES["desired"],
+            "nominal (planner)",
+            names,
+        )
     for case in present:
-        _plot6(axes, runs[case].time[series], transform(runs[case].data[series]), STYLES[case],
-               LABELS[case], names)
+        _plot6(
+            axes,
+            runs[case].time[series],
+            transform(runs[case].data[series]),
+            STYLES[case],
+            LABELS[case],
+            names,
+        )
     return _save(fig, axes, path)
 
 
@@ -99,17 +139,36 @@ def plot_figures(runs: dict[str, RunData], out_dir: str, title: str = "") -> lis
     os.makedirs(out_dir, exist_ok=True)
     prefix = f"{title}: " if title else ""
     made = [
-        figure_velocity(runs, ("case1", "case2"), os.path.join(out_dir, "fig4_ee_velocity.png"),
-                        f"{prefix}Fig. 4 end-effector velocity relative to the base"),
-        figure_with_nominal(runs, "base", "base_nominal", ("position [m]", "orientation [rad]"),
-                            [f"x_b,{a}" for a in AXES] + ["roll", "pitch", "yaw"],
-                            os.path.join(out_dir, "fig5_base_motion.png"),
-                            f"{prefix}Fig. 5 position and orientation of the base", _base_rows),
-        figure_with_nominal(runs, "wrench", "nominal_wrench", ("force [N]", "torque [N m]"),
-                            [f"f_{a}" for a in AXES] + [f"n_{a}" for a in AXES],
-                            os.path.join(out_dir, "fig6_internal_wrench.png"),
-                            f"{prefix}Fig. 6 internal force and torque (wrist, ee frame)"),
-        figure_velocity(runs, ("impact",), os.path.join(out_dir, "fig7_impact_velocity.png"),
-                        f"{prefix}Fig. 7 end-effector velocity, initial impact case"),
+        figure_velocity(
+            runs,
+            ("case1", "case2"),
+            os.path.join(out_dir, "fig4_ee_velocity.png"),
+            f"{prefix}Fig. 4 end-effector velocity relative to the base",
+        ),
+        figure_with_nominal(
+            runs,
+            "base",
+            "base_nominal",
+            ("position [m]", "orientation [rad]"),
+            [f"x_b,{a}" for a in AXES] + ["roll", "pitch", "yaw"],
+            os.path.join(out_dir, "fig5_base_motion.png"),
+            f"{prefix}Fig. 5 position and orientation of the base",
+            _base_rows,
+        ),
+        figure_with_nominal(
+            runs,
+            "wrench",
+            "nominal_wrench",
+            ("force [N]", "torque [N m]"),
+            [f"f_{a}" for a in AXES] + [f"n_{a}" for a in AXES],
+            os.path.join(out_dir, "fig6_internal_wrench.png"),
+            f"{prefix}Fig. 6 internal force and torque (wrist, ee frame)",
+        ),
+        figure_velocity(
+            runs,
+            ("impact",),
+            os.path.join(out_dir, "fig7_impact_velocity.png"),
+            f"{prefix}Fig. 7 end-effector velocity, initial impact case",
+        ),
     ]
     return [path for path in made if path]

@@ -12,8 +12,8 @@ import pinocchio as pin
 from ..core.control import ImpedanceController
 from ..core.kinematics import relative_kinematics
 from ..core.model import RobotState
-from ..core.plant import FreeFloatingPlant
 from ..core.planner import StabilizationPlan
+from ..core.plant import FreeFloatingPlant
 
 
 @dataclass
@@ -60,20 +60,33 @@ class StabilityReport:
         return float(-self.control_period / np.log(np.max(decaying)))
 
     def table(self) -> str:
-        lines = ["| # | |lambda| | arg(lambda) [rad] | time constant [s] |", "|---:|---:|---:|---:|"]
+        lines = [
+            "| # | |lambda| | arg(lambda) [rad] | time constant [s] |",
+            "|---:|---:|---:|---:|",
+        ]
         order = np.argsort(-np.abs(self.eigenvalues))
         for i, lam in enumerate(self.eigenvalues[order]):
             modulus = abs(lam)
-            tc = ("neutral" if abs(lam - 1.0) < self.neutral_tolerance else
-                  "0" if modulus < 1e-300 else
-                  f"{-self.control_period / np.log(modulus):.4g}" if modulus < 1 else
-                  f"grows ({self.control_period / np.log(modulus):.4g})")
+            tc = (
+                "neutral"
+                if abs(lam - 1.0) < self.neutral_tolerance
+                else "0"
+                if modulus < 1e-300
+                else f"{-self.control_period / np.log(modulus):.4g}"
+                if modulus < 1
+                else f"grows ({self.control_period / np.log(modulus):.4g})"
+            )
             lines.append(f"| {i} | {modulus:.9f} | {np.angle(lam):+.4f} | {tc} |")
         return "\n".join(lines)
 
 
-def _rest_state(plant: FreeFloatingPlant, base_offset: np.ndarray, phi: np.ndarray,
-                phi_dot: np.ndarray, base_placement: pin.SE3) -> RobotState:
+def _rest_state(
+    plant: FreeFloatingPlant,
+    base_offset: np.ndarray,
+    phi: np.ndarray,
+    phi_dot: np.ndarray,
+    base_placement: pin.SE3,
+) -> RobotState:
     """A state with zero total momentum of the compound: the base velocity is solved from
     the centroidal momentum matrix for the given joint rates."""
     moved = base_placement * pin.exp6(base_offset)
@@ -83,8 +96,12 @@ def _rest_state(plant: FreeFloatingPlant, base_offset: np.ndarray, phi: np.ndarr
     return plant.robot.state_from_forward(q, np.concatenate([v_base, phi_dot]))
 
 
-def stability_report(plant: FreeFloatingPlant, controller: ImpedanceController,
-                     control_period: float = 1e-3, epsilon: float = 1e-7) -> StabilityReport:
+def stability_report(
+    plant: FreeFloatingPlant,
+    controller: ImpedanceController,
+    control_period: float = 1e-3,
+    epsilon: float = 1e-7,
+) -> StabilityReport:
     """Linearize plant + controller over one control period at the plant's configuration
     at rest, holding the end-effector where it is (central differences).
 
@@ -103,18 +120,25 @@ def stability_report(plant: FreeFloatingPlant, controller: ImpedanceController,
         pose = plant.robot.ee_placement(plant.state())
     else:
         pose = relative_kinematics(plant.robot, phi0, np.zeros(n)).pose
-    hold = StabilizationPlan(task_frame=frame, duration=1.0, start_pose=pose, start_twist=np.zeros(6))
+    hold = StabilizationPlan(
+        task_frame=frame, duration=1.0, start_pose=pose, start_twist=np.zeros(6)
+    )
     n_base = 6 if frame == "inertial" else 0
     substeps = int(round(control_period / plant.dt))
 
     def controller_torque(state: RobotState, tau_prev: np.ndarray) -> np.ndarray:
         plant.set_state(state)
-        return controller.step(state, hold.reference(0.0), plant.internal_wrench(tau_prev), tau_prev,
-                               adapt=False).tau
+        return controller.step(
+            state, hold.reference(0.0), plant.internal_wrench(tau_prev), tau_prev, adapt=False
+        ).tau
 
     def one_period(z: np.ndarray) -> np.ndarray:
         base_offset = np.concatenate([z[:n_base], np.zeros(6 - n_base)])
-        phi, phi_dot, tau_prev = z[n_base:n_base + n], z[n_base + n:n_base + 2 * n], z[n_base + 2 * n:]
+        phi, phi_dot, tau_prev = (
+            z[n_base : n_base + n],
+            z[n_base + n : n_base + 2 * n],
+            z[n_base + 2 * n :],
+        )
         state = _rest_state(plant, base_offset, phi0 + phi, phi_dot, base0)
         tau = controller_torque(state, tau_prev)
         plant.set_state(state)
@@ -123,7 +147,9 @@ def stability_report(plant: FreeFloatingPlant, controller: ImpedanceController,
         after = plant.state()
         placement = pin.XYZQUATToSE3(np.concatenate([after.base_position, after.base_orientation]))
         base_after = pin.log6(base0.actInv(placement)).vector[:n_base]
-        return np.concatenate([base_after, after.joint_positions - phi0, after.joint_velocities, tau])
+        return np.concatenate(
+            [base_after, after.joint_positions - phi0, after.joint_velocities, tau]
+        )
 
     size = n_base + 3 * n
     jacobian = np.empty((size, size))
@@ -134,8 +160,19 @@ def stability_report(plant: FreeFloatingPlant, controller: ImpedanceController,
     sensor_loop = np.empty(0)
     if controller.settings.force_feedback:
         rest = _rest_state(plant, np.zeros(6), phi0, np.zeros(n), base0)
-        loop = np.column_stack([(controller_torque(rest, epsilon * unit) - controller_torque(rest, -epsilon * unit))
-                                / (2 * epsilon) for unit in np.eye(n)])
+        loop = np.column_stack(
+            [
+                (
+                    controller_torque(rest, epsilon * unit)
+                    - controller_torque(rest, -epsilon * unit)
+                )
+                / (2 * epsilon)
+                for unit in np.eye(n)
+            ]
+        )
         sensor_loop = np.linalg.eigvals(loop)
-    return StabilityReport(eigenvalues=np.linalg.eigvals(jacobian), sensor_loop_eigenvalues=sensor_loop,
-                           control_period=control_period)
+    return StabilityReport(
+        eigenvalues=np.linalg.eigvals(jacobian),
+        sensor_loop_eigenvalues=sensor_loop,
+        control_period=control_period,
+    )

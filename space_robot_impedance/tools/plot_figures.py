@@ -1,6 +1,6 @@
 """``plot_figures``: the paper's Figs. 4–7 from recorded bags, as PNG files.
 
-    plot_figures --case1 BAG --case2 BAG --impact BAG --out DIR [--title TEXT]
+plot_figures --case1 BAG --case2 BAG --impact BAG --out DIR [--title TEXT]
 """
 
 from __future__ import annotations
@@ -19,7 +19,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--out", required=True, help="folder for the PNG files")
     parser.add_argument("--title", default="", help="prefix of the figure titles")
     args = parser.parse_args(argv)
-    runs = {case: read_run(getattr(args, case)) for case in ("case1", "case2", "impact") if getattr(args, case)}
+    runs = {
+        case: read_run(getattr(args, case))
+        for case in ("case1", "case2", "impact")
+        if getattr(args, case)
+    }
     if not runs:
         parser.error("give at least one of --case1, --case2, --impact")
     for path in plot_figures(runs, args.out, args.title):

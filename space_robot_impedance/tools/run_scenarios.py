@@ -40,9 +40,11 @@ from ..params.sim import SIM_PARAMETERS, SimConfig
 from ..study.bag_analysis import RunData, read_run, summarize
 from ..study.figures import plot_figures
 
-EXECUTABLES = {topics.SIM_NODE: "sim_node.free_floating_sim",
-               topics.CONTROLLER_NODE: "space_robot_impedance.ros.impedance_controller",
-               topics.RECORDER_NODE: "space_robot_impedance.ros.bag_recorder"}
+EXECUTABLES = {
+    topics.SIM_NODE: "sim_node.free_floating_sim",
+    topics.CONTROLLER_NODE: "space_robot_impedance.ros.impedance_controller",
+    topics.RECORDER_NODE: "space_robot_impedance.ros.bag_recorder",
+}
 ALL_SCENARIOS = [f"{family}/{case}" for family in FAMILIES for case in CASES]
 
 
@@ -64,12 +66,19 @@ class Child:
     def __init__(self, name: str, args: list[str], log_path: str, env: dict) -> None:
         self.name, self.log_path = name, log_path
         self._log = open(log_path, "w")
-        self.process = subprocess.Popen(executable(name) + ["--ros-args", *args], stdout=self._log,
-                                        stderr=subprocess.STDOUT, env=env, start_new_session=True)
+        self.process = subprocess.Popen(
+            executable(name) + ["--ros-args", *args],
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            env=env,
+            start_new_session=True,
+        )
 
     def check(self) -> None:
         if self.process.poll() is not None:
-            raise RunFailed(f"{self.name} exited with status {self.process.returncode}:\n{self.output()}")
+            raise RunFailed(
+                f"{self.name} exited with status {self.process.returncode}:\n{self.output()}"
+            )
 
     def output(self) -> str:
         self._log.flush()
@@ -95,13 +104,21 @@ def runner_overrides(duration: float, force_feedback: bool | None, record: bool)
     controller: dict = {"wait_for_subscribers": 1 if record else 0, "use_sim_time": True}
     if force_feedback is not None:
         controller["force_feedback"] = bool(force_feedback)
-    return {topics.SIM_NODE: {"ros__parameters": sim},
-            topics.CONTROLLER_NODE: {"ros__parameters": controller}}
+    return {
+        topics.SIM_NODE: {"ros__parameters": sim},
+        topics.CONTROLLER_NODE: {"ros__parameters": controller},
+    }
 
 
-def run_one(scenario: str, out: str, duration: float, force_feedback: bool | None = None,
-            record: bool = True, status_node=None,
-            timeout_factor: float = 20.0) -> tuple[dict, "RunData | None"]:
+def run_one(
+    scenario: str,
+    out: str,
+    duration: float,
+    force_feedback: bool | None = None,
+    record: bool = True,
+    status_node=None,
+    timeout_factor: float = 20.0,
+) -> tuple[dict, RunData | None]:
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
@@ -110,8 +127,11 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool | Non
     with open(overrides, "w") as handle:
         handle.write("# written by run_scenarios, layered last\n")
         yaml.safe_dump(runner_overrides(duration, force_feedback, record), handle, sort_keys=False)
-    controller_values = validate(CONTROLLER_PARAMETERS, load_parameter_files(
-        [*files, overrides], topics.CONTROLLER_NODE), topics.CONTROLLER_NODE)
+    controller_values = validate(
+        CONTROLLER_PARAMETERS,
+        load_parameter_files([*files, overrides], topics.CONTROLLER_NODE),
+        topics.CONTROLLER_NODE,
+    )
     for path in files:
         shutil.copy(path, folder)
     params = [arg for path in [*files, overrides] for arg in ("--params-file", path)]
@@ -121,17 +141,28 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool | Non
     env = dict(os.environ)
     status: dict = {}
     subscription = status_node.create_subscription(
-        String, topics.SIM_STATUS.name, lambda m: status.update(json.loads(m.data)),
-        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        String,
+        topics.SIM_STATUS.name,
+        lambda m: status.update(json.loads(m.data)),
+        QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE),
+    )
     children: list[Child] = []
     start = time.monotonic()
     try:
         if record:
-            children.append(Child(topics.RECORDER_NODE, ["-p", f"output:={bag}"],
-                                  os.path.join(folder, "recorder.log"), env))
+            children.append(
+                Child(
+                    topics.RECORDER_NODE,
+                    ["-p", f"output:={bag}"],
+                    os.path.join(folder, "recorder.log"),
+                    env,
+                )
+            )
             time.sleep(1.0)  # let it load before the first state is published
         children.append(Child(topics.SIM_NODE, params, os.path.join(folder, "sim.log"), env))
-        children.append(Child(topics.CONTROLLER_NODE, params, os.path.join(folder, "controller.log"), env))
+        children.append(
+            Child(topics.CONTROLLER_NODE, params, os.path.join(folder, "controller.log"), env)
+        )
         deadline = start + 60.0 + timeout_factor * duration
         first_step, shown = None, None
         while not status.get("finished"):
@@ -139,17 +170,30 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool | Non
             for child in children:
                 child.check()
             if status.get("diverged"):
-                raise RunFailed(f"{scenario}: the simulation diverged at t = {status.get('sim_time')} s")
+                raise RunFailed(
+                    f"{scenario}: the simulation diverged at t = {status.get('sim_time')} s"
+                )
             if first_step is None and status.get("step", 0) > 0:
                 first_step = time.monotonic()
-            if first_step is not None and status.get("step") != shown and time.monotonic() > first_step + 0.5:
+            if (
+                first_step is not None
+                and status.get("step") != shown
+                and time.monotonic() > first_step + 0.5
+            ):
                 shown = status.get("step")
                 wall = time.monotonic() - first_step
-                print(f"\r[{scenario}] t = {status['sim_time']:6.1f} / {duration:g} s   real-time factor "
-                      f"{status['sim_time'] / max(wall, 1e-9):5.2f}   timeouts {status.get('timeouts', 0)}",
-                      end="", flush=True)
+                print(
+                    f"\r[{scenario}] t = {status['sim_time']:6.1f} / {duration:g} s   "
+                    "real-time factor "
+                    f"{status['sim_time'] / max(wall, 1e-9):5.2f}   timeouts "
+                    f"{status.get('timeouts', 0)}",
+                    end="",
+                    flush=True,
+                )
             if time.monotonic() > deadline:
-                raise RunFailed(f"{scenario}: not finished after {deadline - start:.0f} s of wall time")
+                raise RunFailed(
+                    f"{scenario}: not finished after {deadline - start:.0f} s of wall time"
+                )
         wall = time.monotonic() - (first_step or start)
         print()
         time.sleep(1.0)  # the last messages reach the recorder
@@ -157,13 +201,25 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool | Non
         for child in children:  # recorder first: it closes the bag with everything in it
             child.stop()
         status_node.destroy_subscription(subscription)
-    result = {"scenario": scenario, "family": family, "case": case,
-              "force_feedback": controller_values["force_feedback"],
-              "wall_time": wall, "real_time_factor": duration / wall, "timeouts": status.get("timeouts", 0),
-              "rejected_commands": status.get("rejected_commands", 0), "folder": folder}
+    result = {
+        "scenario": scenario,
+        "family": family,
+        "case": case,
+        "force_feedback": controller_values["force_feedback"],
+        "wall_time": wall,
+        "real_time_factor": duration / wall,
+        "timeouts": status.get("timeouts", 0),
+        "rejected_commands": status.get("rejected_commands", 0),
+        "folder": folder,
+    }
     if record:
-        sim = SimConfig.from_params(validate(SIM_PARAMETERS, load_parameter_files(
-            [*files, overrides], topics.SIM_NODE), topics.SIM_NODE))
+        sim = SimConfig.from_params(
+            validate(
+                SIM_PARAMETERS,
+                load_parameter_files([*files, overrides], topics.SIM_NODE),
+                topics.SIM_NODE,
+            )
+        )
         run = read_run(bag)
         result.update(summarize(run, sim.robot, sim.target))
         result["bag"] = bag
@@ -172,31 +228,50 @@ def run_one(scenario: str, out: str, duration: float, force_feedback: bool | Non
 
 
 def results_table(results: list[dict]) -> str:
-    lines = ["| scenario | force feedback | final v error [m/s] | final ω error [rad/s] | peak / final "
-             "force [N] | peak / final torque [N m] | peak joint torque [N m] | momentum drift | wall [s] | RTF |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+    lines = [
+        "| scenario | force feedback | final v error [m/s] | final ω error [rad/s] | peak / final "
+        "force [N] | peak / final torque [N m] | peak joint torque [N m] | momentum drift | "
+        "wall [s] | RTF |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
     for r in results:
         if "final_velocity_error_linear" not in r:
-            lines.append(f"| {r['scenario']} | {r['force_feedback']} | | | | | | | {r['wall_time']:.0f} | "
-                         f"{r['real_time_factor']:.2f} |")
+            lines.append(
+                f"| {r['scenario']} | {r['force_feedback']} | | | | | | | {r['wall_time']:.0f} | "
+                f"{r['real_time_factor']:.2f} |"
+            )
             continue
         lines.append(
-            f"| {r['scenario']} | {'on' if r['force_feedback'] else 'off'} | {r['final_velocity_error_linear']:.2e} | "
-            f"{r['final_velocity_error_angular']:.2e} | {r['peak_force']:.3f} / {r['final_force']:.3f} | "
+            f"| {r['scenario']} | {'on' if r['force_feedback'] else 'off'} | "
+            f"{r['final_velocity_error_linear']:.2e} | "
+            f"{r['final_velocity_error_angular']:.2e} | {r['peak_force']:.3f} / "
+            f"{r['final_force']:.3f} | "
             f"{r['peak_torque']:.3f} / {r['final_torque']:.3f} | {r['peak_joint_torque']:.2f} | "
-            f"{r['momentum_drift']:.1e} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |")
+            f"{r['momentum_drift']:.1e} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |"
+        )
     return "\n".join(lines)
 
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="run_scenarios", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/study", help="output folder")
-    parser.add_argument("--duration", type=float, default=60.0, help="simulation time per scenario [s]")
-    parser.add_argument("--scenarios", nargs="+", default=ALL_SCENARIOS, metavar="FAMILY/CASE",
-                        help=f"subset of {ALL_SCENARIOS}")
-    parser.add_argument("--force-feedback", choices=("family", "on", "off"), default="family",
-                        help="family: as the family file says (paper off, as in the paper's figures; "
-                        "recommended on)")
+    parser.add_argument(
+        "--duration", type=float, default=60.0, help="simulation time per scenario [s]"
+    )
+    parser.add_argument(
+        "--scenarios",
+        nargs="+",
+        default=ALL_SCENARIOS,
+        metavar="FAMILY/CASE",
+        help=f"subset of {ALL_SCENARIOS}",
+    )
+    parser.add_argument(
+        "--force-feedback",
+        choices=("family", "on", "off"),
+        default="family",
+        help="family: as the family file says (paper off, as in the paper's figures; "
+        "recommended on)",
+    )
     parser.add_argument("--no-record", action="store_true", help="no bag, no figures (benchmarks)")
     args = parser.parse_args(argv)
     try:
@@ -211,7 +286,9 @@ def main(argv: list[str] | None = None) -> int:
     try:
         feedback = {"on": True, "off": False, "family": None}[args.force_feedback]
         for name in args.scenarios:
-            result, runs[name] = run_one(name, args.out, args.duration, feedback, not args.no_record, node)
+            result, runs[name] = run_one(
+                name, args.out, args.duration, feedback, not args.no_record, node
+            )
             results.append(result)
     except RunFailed as error:
         print(f"\nrun_scenarios: FAILED: {error}", file=sys.stderr)
@@ -226,7 +303,9 @@ def main(argv: list[str] | None = None) -> int:
         for family in FAMILIES:
             of_family = {r["case"]: runs[r["scenario"]] for r in results if r["family"] == family}
             if of_family:
-                for path in plot_figures(of_family, os.path.join(args.out, "figures", family), family):
+                for path in plot_figures(
+                    of_family, os.path.join(args.out, "figures", family), family
+                ):
                     print(path)
     with open(os.path.join(args.out, "summary.json"), "w") as handle:
         json.dump(results, handle, indent=2)

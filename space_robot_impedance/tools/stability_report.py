@@ -1,12 +1,12 @@
 """``stability_report``: eigenvalues of the sampled closed loop for a set of parameter files.
 
     stability_report --scenario recommended/case1
-    stability_report --params-file common.yaml recommended.yaml case1.yaml [-p force_feedback:=false]
+    stability_report --params-file common.yaml recommended.yaml case1.yaml [-p NAME:=VALUE]
 
 Linearizes plant + controller over one control period at the contact configuration at
-rest (docs/design.md, "Stability report") and prints every eigenvalue, the spectral radius, the slowest time
-constant and the causal sensor's loop eigenvalues. Exit status 0 if stable, 1 if not,
-2 for a bad parameter.
+rest (docs/design.md, "Stability report") and prints every eigenvalue, the spectral
+radius, the slowest time constant and the causal sensor's loop eigenvalues. Exit status 0
+if stable, 1 if not, 2 for a bad parameter.
 """
 
 from __future__ import annotations
@@ -37,27 +37,43 @@ def main(argv: list[str] | None = None) -> int:
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--scenario", help="family/case, e.g. recommended/case1")
     source.add_argument("--params-file", nargs="+", help="ROS parameter files, layered in order")
-    parser.add_argument("-p", dest="overrides", action="append", default=[],
-                        help="controller parameter override name:=value")
+    parser.add_argument(
+        "-p",
+        dest="overrides",
+        action="append",
+        default=[],
+        help="controller parameter override name:=value",
+    )
     args = parser.parse_args(argv)
     try:
-        files = scenario_files(*parse_scenario(args.scenario)) if args.scenario else args.params_file
+        files = (
+            scenario_files(*parse_scenario(args.scenario)) if args.scenario else args.params_file
+        )
         scenario = Scenario.from_files(files, _overrides(args.overrides))
     except (ParameterError, ValueError, OSError) as error:
         print(f"stability_report: {error}", file=sys.stderr)
         return 2
     report = scenario.stability()
     settings = scenario.controller.settings
-    print(f"sampled closed loop at {report.control_period * 1e3:g} ms, task frame {settings.task_frame}, "
-          f"force feedback {settings.force_feedback}, wrench prediction {settings.wrench_prediction}, "
-          f"null-space damping {settings.nullspace_damping:g}")
+    print(
+        f"sampled closed loop at {report.control_period * 1e3:g} ms, task frame "
+        f"{settings.task_frame}, "
+        f"force feedback {settings.force_feedback}, wrench prediction "
+        f"{settings.wrench_prediction}, "
+        f"null-space damping {settings.nullspace_damping:g}"
+    )
     print(report.table())
-    print(f"\nspectral radius {report.spectral_radius:.9f}; neutral modes {int(report.neutral.sum())}; "
-          f"slowest decaying mode {report.slowest_time_constant:.4g} s; "
-          f"{'STABLE' if report.stable else 'UNSTABLE'}")
+    print(
+        f"\nspectral radius {report.spectral_radius:.9f}; neutral modes "
+        f"{int(report.neutral.sum())}; "
+        f"slowest decaying mode {report.slowest_time_constant:.4g} s; "
+        f"{'STABLE' if report.stable else 'UNSTABLE'}"
+    )
     if report.sensor_loop_eigenvalues.size:
-        print(f"causal-sensor loop d tau_k / d tau_(k-1): spectral radius "
-              f"{np.max(np.abs(report.sensor_loop_eigenvalues)):.6f}")
+        print(
+            f"causal-sensor loop d tau_k / d tau_(k-1): spectral radius "
+            f"{np.max(np.abs(report.sensor_loop_eigenvalues)):.6f}"
+        )
     return 0 if report.stable else 1
 
 
