@@ -42,6 +42,8 @@ import sys
 
 import numpy as np
 import pinocchio as pin
+from rclpy.clock import Clock as RclpyClock
+from rclpy.clock import ClockType
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
@@ -55,17 +57,24 @@ from space_robot_impedance.ros.node_main import run_node
 from space_robot_impedance.ros.params import declare_and_read
 from space_robot_impedance.ros.qos import publisher, subscription
 
-from .lockstep import CommandPairing
+from .lockstep import CommandPairing, Overdue
 
 
 class FreeFloatingSimNode(Node):
     """The plant node. ``**kwargs`` go to ``rclpy.node.Node`` (e.g. parameter_overrides)."""
 
+    NODE_NAME = topics.SIM_NODE
+    PARAMETERS = SIM_PARAMETERS
+
     def __init__(self, **kwargs) -> None:
-        super().__init__(topics.SIM_NODE, **kwargs)
-        self.config = SimConfig.from_params(declare_and_read(self, SIM_PARAMETERS))
+        super().__init__(self.NODE_NAME, **kwargs)
+        self.config = SimConfig.from_params(declare_and_read(self, self.PARAMETERS))
         self._configure(self.config)
-        self.pairing = CommandPairing(self.robot.effort_limit, self.command_timeout)
+        self.pairing = CommandPairing(
+            self.robot.effort_limit,
+            self.command_timeout,
+            int(round(self.config.values["max_command_age"] * 1e9)),
+        )
         self._state_pub = publisher(self, topics.JOINT_STATES)
         self._wrench_pub = publisher(self, topics.WRIST_WRENCH)
         self._base_pub = publisher(self, topics.BASE_ODOM)
@@ -78,11 +87,14 @@ class FreeFloatingSimNode(Node):
         self.create_service(Trigger, "~/resume", lambda req, res: self._set_paused(False, res))
         self.paused = False
         self._reset(offer=False)  # state 0 is offered once a controller is there
+        # wall-clock timers: this node is the source of simulation time (use_sim_time would
+        # make its timers wait on a /clock that only it publishes)
+        steady = RclpyClock(clock_type=ClockType.STEADY_TIME)
         if self.mode == "lockstep":
-            self.create_timer(min(0.01, self.command_timeout / 5), self._watchdog)
+            self.create_timer(min(0.01, self.command_timeout / 5), self._watchdog, clock=steady)
         else:
-            self.create_timer(self.control_period_ns * 1e-9, self._free_running_tick)
-        self.create_timer(1.0, self._publish_status)
+            self.create_timer(self.control_period_ns * 1e-9, self._free_running_tick, clock=steady)
+        self.create_timer(1.0, self._publish_status, clock=steady)
         self.get_logger().info(
             f"{self.mode}, control period {self.control_period_ns * 1e-6:g} ms, "
             f"{self.substeps} RK4 step(s) per period, robot {self.robot.n_joints} joints from "
@@ -132,6 +144,7 @@ class FreeFloatingSimNode(Node):
         return not (self.paused or self.diverged or self.finished)
 
     def _advance(self, tau: np.ndarray) -> None:
+        self.pairing.stepped(self.sim_ns)
         try:
             for _ in range(self.substeps):
                 self.plant.step(tau)
@@ -153,9 +166,18 @@ class FreeFloatingSimNode(Node):
 
     def _on_command(self, msg) -> None:
         tau, answers_ns = conv.parse_command(msg)
+        if self.mode == "free_running":
+            self._warn(self.pairing.on_free_running_command(tau, answers_ns, self.sim_ns))
+            return
+        if self.diverged or self.finished:
+            return
         tau, warning = self.pairing.on_command(tau, answers_ns, self.sim_ns)
         self._warn(warning)
-        if tau is not None and self.mode == "lockstep" and self._can_step():
+        if tau is None:
+            return
+        if self.paused:
+            self.pairing.pending = tau  # applied on resume: a pause costs no step
+        else:
             self._advance(tau)
 
     def _watchdog(self) -> None:
@@ -165,12 +187,25 @@ class FreeFloatingSimNode(Node):
             self._state_pub.get_subscription_count(), self._subscribers_ready()
         ):
             self._publish_state()
-        elif self.pairing.timed_out():
+            return
+        action = self.pairing.overdue(self._controller_matched())
+        t = self.sim_ns * 1e-9
+        if action is Overdue.WARN:
+            waited = self.command_timeout * 2 ** (self.pairing.warnings_sent - 1)
+            self.get_logger().warning(
+                f"still waiting for the answer to t = {t:.3f} s after {waited:g} s "
+                f"({self.counters['late_answers']} late so far): lock-step waits while a "
+                "controller is matched"
+            )
+        elif action is Overdue.ZERO_TORQUE:
             self._warn(
-                f"no command for t = {self.sim_ns * 1e-9:.3f} s within {self.command_timeout:g} s "
-                f"({self.counters['timeouts']} so far): zero torque"
+                f"no controller matched and no command for t = {t:.3f} s within "
+                f"{self.command_timeout:g} s ({self.counters['timeouts']} so far): zero torque"
             )
             self._advance(np.zeros(self.robot.n_joints))
+
+    def _controller_matched(self) -> bool:
+        return self.count_publishers(topics.COMMANDS.name) > 0
 
     def _subscribers_ready(self) -> bool:
         """A controller is there, and everyone who waits for state 0 is matched."""
@@ -184,7 +219,7 @@ class FreeFloatingSimNode(Node):
 
     def _free_running_tick(self) -> None:
         if self._can_step():
-            self._advance(self.pairing.latest_tau)
+            self._advance(self.pairing.free_running_torque(self.sim_ns))
 
     # --- publishing ---------------------------------------------------------------
 
@@ -236,10 +271,14 @@ class FreeFloatingSimNode(Node):
         return response
 
     def _set_paused(self, paused: bool, response: Trigger.Response) -> Trigger.Response:
-        self.paused = paused
+        was_paused, self.paused = self.paused, paused
         self.pairing.state_published()
-        if not paused and self.mode == "lockstep":
-            self._publish_state()  # the answer to the pending state may have been dropped
+        if was_paused and not paused and self.mode == "lockstep" and self._can_step():
+            pending, self.pairing.pending = self.pairing.pending, None
+            if pending is not None:
+                self._advance(pending)  # the answer that came while paused
+            elif self.pairing.first_command_seen:
+                self._publish_state()  # in case the answer was lost; the controller re-sends it
         self._publish_status()
         response.success, response.message = True, "paused" if paused else "resumed"
         return response

@@ -1,18 +1,26 @@
 """The simulator's command protocol as a plain class (ROS-free): which command answers
-which state, what a bad command becomes, when a missing one times out, and the counters.
-
-The node calls it once per message or timer tick and does what it says; the rules are
-documented in docs/design.md, "Commands".
+which state, what a bad command becomes, what happens when an answer is late, and the
+counters. The node calls it once per message or timer tick and does what it says; the
+rules are in docs/design.md, "Commands".
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from enum import Enum
 
 import numpy as np
 
-COUNTERS = ("timeouts", "rejected_commands", "saturated_commands", "stale_commands")
+from space_robot_impedance.topics import SIM_COUNTERS as COUNTERS
+
+
+class Overdue(Enum):
+    """What a lock-step sim does when the answer to its state is not there yet."""
+
+    WAIT = 0  # keep waiting, nothing to say
+    WARN = 1  # keep waiting, and say so (counted ``late_answers``, with back-off)
+    ZERO_TORQUE = 2  # no controller is matched: one period with zero torque (``timeouts``)
 
 
 class CommandPairing:
@@ -20,7 +28,9 @@ class CommandPairing:
 
     Args:
         effort_limit: (n,) URDF effort limits; torques beyond them are saturated.
-        command_timeout: lock-step wait for an answer before a zero-torque period [s].
+        command_timeout: lock-step: wait before the first warning about a late answer, and
+            before a zero-torque period when no controller is matched [s, wall clock].
+        max_command_age_ns: free-running: the oldest command still applied [ns, sim time].
         clock: monotonic wall clock [s] (injectable for tests).
     """
 
@@ -28,10 +38,12 @@ class CommandPairing:
         self,
         effort_limit: np.ndarray,
         command_timeout: float,
+        max_command_age_ns: int = 0,
         clock: Callable[[], float] = time.monotonic,
     ) -> None:
         self.effort_limit = np.asarray(effort_limit, dtype=float)
         self.command_timeout = float(command_timeout)
+        self.max_command_age_ns = int(max_command_age_ns)
         self.clock = clock
         self.counters = dict.fromkeys(COUNTERS, 0)
         self.reset()
@@ -43,6 +55,9 @@ class CommandPairing:
     def reset(self) -> None:
         """Back to the start of a run: no command seen, zero torque held."""
         self.latest_tau = np.zeros(self.n_joints)
+        self.latest_ns: int | None = None  # the stamp the held command answers (free-running)
+        self.answered_ns: int | None = None  # the last state answered (lock-step)
+        self.pending: np.ndarray | None = None  # an answer that came while paused
         self.first_command_seen = False
         self.offered, self.offered_to = False, 0
         self.state_published()
@@ -54,13 +69,11 @@ class CommandPairing:
     def validated(self, tau: np.ndarray) -> tuple[np.ndarray, str | None]:
         """(torque to apply, warning or None) for a received command: a wrong length or a
         non-finite value holds the last valid torque; beyond the limits saturates."""
-        n = self.n_joints
-        if tau.shape != (n,) or not np.all(np.isfinite(tau)):
+        problem = self.rejection(tau)
+        if problem:
             count = self._count("rejected_commands")
-            why = f"{tau.size} values for {n} joints" if tau.shape != (n,) else "NaN or inf"
-            return (
-                self.latest_tau,
-                f"command rejected ({why}; {count} so far): holding the last valid torque",
+            return self.latest_tau, (
+                f"command rejected ({problem}; {count} so far): holding the last valid torque"
             )
         warning = None
         if np.any(np.abs(tau) > self.effort_limit):
@@ -70,41 +83,79 @@ class CommandPairing:
         self.latest_tau = tau
         return tau, warning
 
+    def rejection(self, tau: np.ndarray) -> str | None:
+        n = self.n_joints
+        if tau.shape != (n,):
+            return f"{tau.size} values for {n} joints"
+        return None if np.all(np.isfinite(tau)) else "NaN or inf"
+
+    # --- lock-step ----------------------------------------------------------------
+
     def on_command(
         self, tau: np.ndarray, answers_ns: int | None, waiting_ns: int
     ) -> tuple[np.ndarray | None, str | None]:
-        """(torque that answers the state of stamp ``waiting_ns`` or None, warning or None).
+        """Lock-step: (torque that answers the state of stamp ``waiting_ns`` or None,
+        warning or None).
 
-        A command tagged with another stamp is stale (dropped, counted); an untagged one
+        A command tagged with another stamp is stale (dropped, counted; a second answer to
+        the state just answered also counts as ``duplicate_answers``); an untagged one
         answers the state being waited on.
         """
         if answers_ns is not None and answers_ns != waiting_ns:
             self._count("stale_commands")
+            if answers_ns == self.answered_ns:
+                count = self._count("duplicate_answers")
+                return None, (
+                    f"a second answer to t = {answers_ns * 1e-9:.3f} s ({count} so far): "
+                    "is more than one controller publishing commands?"
+                )
             return None, None
         tau, warning = self.validated(np.asarray(tau, dtype=float))
         self.first_command_seen = True
         return tau, warning
 
+    def stepped(self, answered_ns: int) -> None:
+        """The state of stamp ``answered_ns`` was answered and the plant stepped."""
+        self.answered_ns = answered_ns
+
     def state_published(self) -> None:
         """A state was published: its answer is due within ``command_timeout``."""
-        self.deadline = self.clock() + self.command_timeout
+        self.published_at = self.clock()
+        self.warnings_sent = 0
 
-    def timed_out(self) -> bool:
-        """True (and counted) when the answer to the published state is overdue. Never
-        before the first command: until then the sim waits for a controller to appear."""
-        if not self.first_command_seen or self.clock() < self.deadline:
-            return False
-        self._count("timeouts")
-        self.state_published()
-        return True
+    def overdue(self, controller_matched: bool) -> Overdue:
+        """What to do while the answer to the published state has not come.
+
+        While a controller is matched the sim waits however long it takes, so a run is the
+        same whatever the load: a warning after ``command_timeout``, then after 2x, 4x, ...
+        that (``late_answers``). When none is matched (it died) and a first command was
+        seen, one period with zero torque (``timeouts``). Before the first command the sim
+        waits for a controller to appear.
+        """
+        waited = self.clock() - self.published_at
+        if not controller_matched:
+            if self.first_command_seen and waited >= self.command_timeout:
+                self._count("timeouts")
+                self.state_published()
+                return Overdue.ZERO_TORQUE
+            return Overdue.WAIT
+        if self.first_command_seen and waited >= self.command_timeout * 2**self.warnings_sent:
+            self.warnings_sent += 1
+            self._count("late_answers")
+            return Overdue.WARN
+        return Overdue.WAIT
 
     def should_offer_first_state(self, readers: int, everyone_ready: bool) -> bool:
-        """Before the first command: offer state 0 once everyone awaited is matched, and
-        again only when more readers have matched since (reliable delivery covers the
-        others)."""
-        if self.first_command_seen:
+        """Before the first command: offer state 0 once everyone awaited is matched, again
+        when more readers have matched since, and again every ``command_timeout`` while no
+        answer comes (a controller that missed it, or started after a reset)."""
+        if self.first_command_seen or not everyone_ready:
             return False
-        if (self.offered and readers > self.offered_to) or (not self.offered and everyone_ready):
+        if (
+            not self.offered
+            or readers > self.offered_to
+            or self.clock() - self.published_at >= self.command_timeout
+        ):
             self.offered, self.offered_to = True, readers
             return True
         return False
@@ -112,3 +163,33 @@ class CommandPairing:
     def offered_now(self, readers: int) -> None:
         """State 0 was published outside :meth:`should_offer_first_state` (a reset)."""
         self.offered, self.offered_to = True, readers
+
+    # --- free-running -------------------------------------------------------------
+
+    def on_free_running_command(
+        self, tau: np.ndarray, answers_ns: int | None, sim_ns: int
+    ) -> str | None:
+        """Free-running: hold the newest valid command; a tagged command older than the
+        one held, or older than ``max_command_age`` now, is stale. Returns a warning."""
+        if answers_ns is not None and (
+            answers_ns > sim_ns
+            or sim_ns - answers_ns > self.max_command_age_ns
+            or (self.latest_ns is not None and answers_ns < self.latest_ns)
+        ):
+            self._count("stale_commands")
+            return None
+        tau = np.asarray(tau, dtype=float)
+        rejected = self.rejection(tau) is not None
+        _, warning = self.validated(tau)
+        if not rejected:  # a rejected command does not make the held one fresher
+            self.latest_ns = sim_ns if answers_ns is None else answers_ns
+            self.first_command_seen = True
+        return warning
+
+    def free_running_torque(self, sim_ns: int) -> np.ndarray:
+        """The torque for the step starting at ``sim_ns``: the held command while it is at
+        most ``max_command_age`` old (zero-order hold), else zero (``unanswered_steps``)."""
+        if self.latest_ns is not None and sim_ns - self.latest_ns <= self.max_command_age_ns:
+            return self.latest_tau
+        self._count("unanswered_steps")
+        return np.zeros(self.n_joints)

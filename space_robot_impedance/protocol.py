@@ -45,7 +45,9 @@ def parse_command_tag(labels: Iterable[str]) -> int | None:
 class ExactStampSync:
     """The controller's inputs paired by stamp (lock-step): it answers a state once the
     joint state, the base odometry and, with force feedback, the wrist wrench of that one
-    simulation stamp have all arrived, and answers each stamp once.
+    simulation stamp have all arrived. Each joint-state message is answered once; a state
+    sent again with the stamp last answered (a re-offer after a pause or a reset) is
+    answered again, with the same command (:attr:`repeat`).
 
     Args:
         stale_ns: inputs lagging the newest joint state by more than this are stale.
@@ -57,30 +59,36 @@ class ExactStampSync:
         self.stale_ns = int(stale_ns)
         self.latest: dict[str, tuple[int, Any] | None] = dict.fromkeys(self.KINDS)
         self.answered_ns: int | None = None
+        self.fresh = False  # a joint state has come since the last answer
 
     def put(self, kind: str, stamp: int, message: Any) -> None:
         if kind not in self.KINDS:
             raise ValueError(f"input kind {kind!r}: must be one of {list(self.KINDS)}")
         self.latest[kind] = (int(stamp), message)
+        if kind == "joints":
+            self.fresh = True
 
     def message(self, kind: str) -> Any:
         entry = self.latest[kind]
         return None if entry is None else entry[1]
 
     def ready(self, needs_wrench: bool) -> tuple[int | None, list[int]]:
-        """(stamp of a complete, unanswered input set or None, the lagging stamps if any
-        input is stale). A stamp equal to the last answered is not answered again."""
+        """(stamp of a complete input set to answer or None, the lagging stamps if any input
+        is stale)."""
         wanted = ("joints", "base", "wrench") if needs_wrench else ("joints", "base")
-        if any(self.latest[kind] is None for kind in wanted):
+        if not self.fresh or any(self.latest[kind] is None for kind in wanted):
             return None, []
         t_ns = self.latest["joints"][0]
-        if t_ns == self.answered_ns:
-            return None, []
         stamps = [self.latest[kind][0] for kind in wanted[1:]]
         if any(stamp != t_ns for stamp in stamps):
             lagging = [stamp for stamp in stamps if t_ns - stamp > self.stale_ns]
             return None, lagging  # the matching messages of this stamp may still be on their way
         return t_ns, []
+
+    @property
+    def repeat(self) -> bool:
+        """The complete set is the state answered last, sent again."""
+        return self.latest["joints"] is not None and self.latest["joints"][0] == self.answered_ns
 
     def went_back(self, t_ns: int) -> bool:
         """The state stamp went back in time (the simulator was reset)."""
@@ -88,3 +96,4 @@ class ExactStampSync:
 
     def answered(self, t_ns: int) -> None:
         self.answered_ns = int(t_ns)
+        self.fresh = False

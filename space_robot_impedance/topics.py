@@ -44,6 +44,17 @@ WRENCH_USED = Topic("/impedance/wrench_used", "geometry_msgs/msg/WrenchStamped")
 NOMINAL_WRENCH = Topic("/impedance/nominal_wrench", "geometry_msgs/msg/WrenchStamped")
 BASE_POSE_NOMINAL = Topic("/impedance/base_pose_nominal", "geometry_msgs/msg/PoseStamped")
 
+#: The counters in the simulator's status (JSON on SIM_STATUS), what each one counts.
+SIM_COUNTERS = (
+    "timeouts",  # zero-torque periods: no controller was matched (lock-step)
+    "late_answers",  # lock-step answers still awaited after command_timeout (warned, waited for)
+    "rejected_commands",  # wrong length or non-finite: the last valid torque held
+    "saturated_commands",  # beyond the URDF effort limits: clipped
+    "stale_commands",  # tagged with another state's stamp (lock-step) or too old (free-running)
+    "duplicate_answers",  # a second answer to a state already answered: two controllers?
+    "unanswered_steps",  # free-running steps with no command fresh enough: zero torque
+)
+
 #: What the simulator publishes every control period.
 SIM_STATE_TOPICS = (CLOCK, JOINT_STATES, WRIST_WRENCH, BASE_ODOM, TARGET_ODOM)
 #: The controller's telemetry, every ``telemetry_period`` of simulation time.

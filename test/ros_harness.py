@@ -1,13 +1,17 @@
 """Topic-level test harness: nodes as real processes, a test node in-process, deadlines.
 
-Every test run gets its own ROS_DOMAIN_ID and localhost-only discovery, set before rclpy
-is initialized, so nothing else on the machine interferes. Processes started here are
-stopped (SIGINT, then SIGKILL) even when the test fails.
+Every test session gets a ROS_DOMAIN_ID no other session on the host holds (a lock
+file) and localhost-only discovery, set before rclpy is initialized, so nothing else on
+the machine interferes; the nodes' logs go to a folder removed when the session ends.
+Processes started here are stopped (SIGINT, then SIGKILL) even when the test fails.
 """
 
 from __future__ import annotations
 
+import atexit
+import fcntl
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -17,7 +21,28 @@ from collections.abc import Callable
 from contextlib import contextmanager
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-DOMAIN_ID = str(1 + os.getpid() % 100)
+LOCK_DIR = os.path.join(tempfile.gettempdir(), "space_robot_impedance-test-domains")
+
+
+def _claim_domain_id() -> tuple[str, object]:
+    """A ROS_DOMAIN_ID no other test session on this host holds: the first of 100..199
+    whose lock file this process can lock (released when the process ends). The user's
+    own ROS_DOMAIN_ID is left alone for their graph; SRI_TEST_DOMAIN_ID forces one."""
+    if os.environ.get("SRI_TEST_DOMAIN_ID"):
+        return os.environ["SRI_TEST_DOMAIN_ID"], None
+    os.makedirs(LOCK_DIR, exist_ok=True)
+    for domain in range(100, 200):
+        handle = open(os.path.join(LOCK_DIR, f"{domain}.lock"), "w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            continue
+        return str(domain), handle
+    raise RuntimeError(f"no free test ROS_DOMAIN_ID in 100..199 (locks in {LOCK_DIR})")
+
+
+DOMAIN_ID, _DOMAIN_LOCK = _claim_domain_id()
 ROS_ENV = {
     "ROS_DOMAIN_ID": DOMAIN_ID,
     "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
@@ -25,6 +50,10 @@ ROS_ENV = {
     "PYTHONUNBUFFERED": "1",
 }
 os.environ.update(ROS_ENV)
+# the nodes' logs of this session, removed when it ends
+LOG_DIR = tempfile.mkdtemp(prefix="space_robot_impedance-test-logs-")
+atexit.register(shutil.rmtree, LOG_DIR, True)
+os.environ["ROS_LOG_DIR"] = LOG_DIR
 
 
 class NodeProcess:
@@ -33,7 +62,7 @@ class NodeProcess:
     def __init__(self, module: str, ros_args: list[str], name: str | None = None) -> None:
         self.module, self.name = module, name or module
         self._log = tempfile.NamedTemporaryFile(
-            "w+", prefix=f"{self.name}-", suffix=".log", delete=False
+            "w+", prefix=f"{self.name}-", suffix=".log", delete=False, dir=LOG_DIR
         )
         self.process = subprocess.Popen(
             [sys.executable, "-m", module, "--ros-args", *ros_args],

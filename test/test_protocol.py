@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim_node.lockstep import CommandPairing
+from sim_node.lockstep import CommandPairing, Overdue
 from space_robot_impedance.protocol import (
     ExactStampSync,
     command_label,
@@ -33,7 +33,7 @@ def clock():
 
 @pytest.fixture
 def pairing(clock):
-    return CommandPairing(LIMIT, command_timeout=0.5, clock=clock)
+    return CommandPairing(LIMIT, command_timeout=0.5, max_command_age_ns=10_000_000, clock=clock)
 
 
 def test_tag_round_trip_and_stamps():
@@ -85,30 +85,70 @@ def test_torques_beyond_the_limits_are_saturated_and_counted(pairing):
     np.testing.assert_array_equal(pairing.latest_tau, [10.0, -10.0, 1.0])
 
 
-def test_timeouts_only_after_the_first_command_and_per_published_state(pairing, clock):
+def test_lockstep_waits_for_a_matched_controller_and_steps_without_one_only(pairing, clock):
     clock.now += 10.0
-    assert not pairing.timed_out()  # nobody has answered yet: wait for a controller
+    assert pairing.overdue(controller_matched=False) is Overdue.WAIT  # no command ever: wait
+    assert pairing.overdue(controller_matched=True) is Overdue.WAIT
     pairing.on_command(np.zeros(3), 0, 0)
     pairing.state_published()
+    warned_at = []
+    for _ in range(790):  # 7.9 s of a controller that is alive but does not answer
+        clock.now += 0.01
+        if pairing.overdue(controller_matched=True) is Overdue.WARN:
+            warned_at.append(round(clock.now - 110.0, 2))
+    # warnings after 0.5, 1, 2, 4 s: back-off; never a zero-torque step
+    assert warned_at == [0.5, 1.0, 2.0, 4.0], warned_at
+    assert pairing.counters["late_answers"] == 4 and pairing.counters["timeouts"] == 0
+    pairing.state_published()
     clock.now += 0.49
-    assert not pairing.timed_out()
+    assert pairing.overdue(controller_matched=False) is Overdue.WAIT
     clock.now += 0.02
-    assert pairing.timed_out() and pairing.counters["timeouts"] == 1
-    assert not pairing.timed_out()  # the deadline moved on with the zero-torque step
-    clock.now += 0.51
-    assert pairing.timed_out() and pairing.counters["timeouts"] == 2
+    assert pairing.overdue(controller_matched=False) is Overdue.ZERO_TORQUE  # it died
+    assert pairing.counters["timeouts"] == 1
+    assert pairing.overdue(controller_matched=False) is Overdue.WAIT  # the deadline moved on
 
 
-def test_state_zero_is_offered_once_and_again_to_late_readers(pairing):
+def test_state_zero_is_offered_once_again_to_late_readers_and_while_unanswered(pairing, clock):
     assert not pairing.should_offer_first_state(readers=1, everyone_ready=False)
     assert pairing.should_offer_first_state(readers=1, everyone_ready=True)
+    pairing.state_published()
     assert not pairing.should_offer_first_state(readers=1, everyone_ready=True)
     assert pairing.should_offer_first_state(readers=2, everyone_ready=True)
+    pairing.state_published()
+    clock.now += 0.51  # nobody answered: offer it again (a controller that missed it)
+    assert pairing.should_offer_first_state(readers=2, everyone_ready=True)
     pairing.on_command(np.zeros(3), 0, 0)
+    clock.now += 1.0
     assert not pairing.should_offer_first_state(readers=3, everyone_ready=True)
     pairing.reset()
     assert not pairing.first_command_seen and pairing.counters["stale_commands"] == 0
     np.testing.assert_array_equal(pairing.latest_tau, np.zeros(3))
+
+
+def test_a_second_answer_to_the_same_state_is_flagged(pairing):
+    tau, _ = pairing.on_command(np.ones(3), 0, waiting_ns=0)
+    pairing.stepped(0)
+    tau, warning = pairing.on_command(np.ones(3), 0, waiting_ns=1_000_000)
+    assert tau is None and "more than one controller" in warning
+    assert pairing.counters["duplicate_answers"] == 1 and pairing.counters["stale_commands"] == 1
+
+
+def test_free_running_applies_the_newest_fresh_command(pairing):
+    np.testing.assert_array_equal(pairing.free_running_torque(0), np.zeros(3))
+    assert pairing.counters["unanswered_steps"] == 1
+    pairing.on_free_running_command(np.ones(3), 1_000_000, sim_ns=2_000_000)  # 1 ms old: applied
+    np.testing.assert_array_equal(pairing.free_running_torque(2_000_000), np.ones(3))
+    pairing.on_free_running_command(2 * np.ones(3), 500_000, sim_ns=3_000_000)  # older tag
+    np.testing.assert_array_equal(pairing.free_running_torque(3_000_000), np.ones(3))
+    pairing.on_free_running_command(3 * np.ones(3), 2_000_000, sim_ns=15_000_000)  # 13 ms old
+    assert pairing.counters["stale_commands"] == 2
+    np.testing.assert_array_equal(pairing.free_running_torque(11_000_000), np.ones(3))  # held
+    np.testing.assert_array_equal(pairing.free_running_torque(11_000_001), np.zeros(3))  # too old
+    pairing.on_free_running_command(np.array([np.nan, 0.0, 0.0]), 12_000_000, sim_ns=12_000_000)
+    np.testing.assert_array_equal(pairing.free_running_torque(12_000_000), np.zeros(3))
+    assert pairing.counters["rejected_commands"] == 1  # and it refreshed nothing
+    pairing.on_free_running_command(4 * np.ones(3), None, sim_ns=20_000_000)  # untagged: now
+    np.testing.assert_array_equal(pairing.free_running_torque(20_000_000), 4 * np.ones(3))
 
 
 def test_exact_sync_answers_a_complete_stamp_once():
@@ -122,7 +162,10 @@ def test_exact_sync_answers_a_complete_stamp_once():
     assert sync.ready(needs_wrench=True) == (5_000_000, [])
     assert sync.message("wrench") == "w5"
     sync.answered(5_000_000)
-    assert sync.ready(needs_wrench=True) == (None, [])
+    assert sync.ready(needs_wrench=True) == (None, [])  # answered once
+    sync.put("joints", 5_000_000, "j5 again")  # re-offered after a pause or a reset
+    assert sync.ready(needs_wrench=True) == (5_000_000, []) and sync.repeat
+    sync.answered(5_000_000)
     sync.put("joints", 6_000_000, "j6")
     assert sync.ready(needs_wrench=True) == (None, [])  # base and wrench of 6 ms on their way
     sync.put("joints", 200_000_000, "j200")

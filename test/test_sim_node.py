@@ -5,10 +5,14 @@ from __future__ import annotations
 
 import json
 import signal
+import subprocess
+import sys
+import time
 
 import numpy as np
 import pytest
 import rclpy
+import rclpy.executors
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -174,27 +178,26 @@ def test_waits_for_a_late_controller_then_pairs_every_step(controller):
     assert ctl.status["timeouts"] == 0
 
 
-def test_late_and_stale_commands_never_shift_the_pairing(controller):
-    late = {}
-
+def test_a_late_answer_is_waited_for_and_stale_ones_never_shift_the_pairing(controller):
     def policy(k, msg):
         t = conv.nanoseconds(msg.header.stamp)
-        if t == 5_000_000 and "held" not in late:
-            late["held"] = t  # do not answer step 5 in time
-            return None
-        return np.full(7, t * 1e-9)
+        return None if t == 5_000_000 else np.full(7, t * 1e-9)  # step 5: answered late
 
     ctl = controller(policy)
-    with node_process(SIM, *params(max_sim_time=0.02, command_timeout=0.2)) as sim:
-        assert ctl.spin_until(lambda: ctl.status.get("step", 0) >= 6, 20.0), sim.output()
-        ctl.send(np.full(7, 9.0), late["held"])  # the late answer to step 5
+    with node_process(SIM, *params(max_sim_time=0.02, command_timeout=0.1)) as sim:
+        assert ctl.spin_until(
+            lambda: "still waiting for the answer to t = 0.005" in sim.output(), 20.0
+        ), sim.output()
+        assert ctl.stamps()[-1] == 5_000_000  # it waits while this controller is matched
+        ctl.send(np.full(7, 7.0), 3_000_000)  # stale: answers an older state
+        ctl.send(np.full(7, 9.0), 5_000_000)  # the late answer to step 5
         assert ctl.spin_until(lambda: ctl.status.get("finished"), 20.0), sim.output()
-        assert ctl.spin_until(lambda: ctl.status.get("stale_commands", 0) >= 1, 5.0)
-    assert ctl.status["timeouts"] == 1
+    assert ctl.status["timeouts"] == 0 and ctl.status["late_answers"] >= 1
+    assert ctl.status["stale_commands"] >= 1
     by_stamp = {conv.nanoseconds(m.header.stamp): np.array(m.effort) for m in ctl.msgs["joints"]}
-    np.testing.assert_array_equal(by_stamp[6_000_000], np.zeros(7))  # step 5 ran with zero torque
-    np.testing.assert_allclose(by_stamp[7_000_000], np.full(7, 0.006))  # step 6 got its own answer
-    assert not any(np.any(e == 9.0) for e in by_stamp.values())
+    np.testing.assert_array_equal(by_stamp[6_000_000], np.full(7, 9.0))  # step 5: the late answer
+    np.testing.assert_allclose(by_stamp[7_000_000], np.full(7, 0.006))  # step 6 got its own
+    assert not any(np.any(e == 7.0) for e in by_stamp.values())
 
 
 @pytest.mark.parametrize(
@@ -226,15 +229,51 @@ def test_bad_commands_are_rejected_or_saturated_and_counted(
         np.testing.assert_allclose(effort, expected_effort)
 
 
-def test_missing_commands_mean_zero_torque_after_the_timeout(controller):
+def test_zero_torque_only_once_no_controller_is_matched(controller):
     ctl = controller(
         lambda k, m: np.full(7, 0.3) if conv.nanoseconds(m.header.stamp) < 2_000_000 else None
     )
     with node_process(SIM, *params(max_sim_time=0.004, command_timeout=0.1)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("step") == 2, 20.0), sim.output()
+        ctl.spin_until(lambda: False, 0.5)
+        assert ctl.status["step"] == 2 and ctl.status["timeouts"] == 0  # matched: it waits
+        ctl.node.destroy_publisher(ctl.pub)  # the controller is gone
         assert ctl.spin_until(lambda: ctl.status.get("finished"), 20.0), sim.output()
         assert "zero torque" in sim.output()
     assert ctl.status["timeouts"] == 2
     np.testing.assert_array_equal(ctl.msgs["joints"][-1].effort, np.zeros(7))
+
+
+def test_a_slow_controller_gives_the_same_run_as_a_fast_one(controller):
+    """Lock-step is deterministic whatever the load: answers delayed past 2 x the timeout
+    on some steps change nothing in what the sim publishes."""
+
+    def answer(delayed):
+        def policy(k, msg):
+            t = conv.nanoseconds(msg.header.stamp)
+            if delayed and t in (3_000_000, 7_000_000):
+                time.sleep(0.25)  # command_timeout 0.1 s
+            return 2.0 * np.sin(0.3 * k + np.arange(7))
+
+        return policy
+
+    runs = []
+    for delayed in (False, True):
+        ctl = controller(answer(delayed))
+        with node_process(SIM, *params(max_sim_time=0.012, command_timeout=0.1)) as sim:
+            assert ctl.spin_until(lambda c=ctl: c.status.get("finished"), 30.0), sim.output()
+            ctl.spin_until(lambda c=ctl: len(c.msgs["joints"]) >= 13, 5.0)
+        runs.append(ctl)
+    fast, slow = runs
+    assert slow.status["late_answers"] >= 2 and slow.status["timeouts"] == 0
+    assert len(fast.msgs["joints"]) == len(slow.msgs["joints"]) == 13
+    for a, b in zip(fast.msgs["joints"], slow.msgs["joints"], strict=True):
+        assert a.header.stamp == b.header.stamp
+        np.testing.assert_array_equal(a.position, b.position)
+        np.testing.assert_array_equal(a.velocity, b.velocity)
+        np.testing.assert_array_equal(a.effort, b.effort)
+    for a, b in zip(fast.msgs["wrench"], slow.msgs["wrench"], strict=True):
+        assert a.wrench == b.wrench
 
 
 def test_pause_resume_reset(controller):
@@ -275,7 +314,7 @@ def test_divergence_stops_stepping_and_keeps_services(controller):
     ctl = controller(
         lambda k, m: (-1.0) ** k * np.array([170.0, 170.0, 100.0, 100.0, 50.0, 50.0, 50.0])
     )
-    with node_process(SIM, *params(control_period=2.0, physics_dt=2.0)) as sim:
+    with node_process(SIM, *params(control_period=0.1, physics_dt=0.01)) as sim:
         assert ctl.spin_until(lambda: ctl.status.get("diverged"), 30.0), (ctl.status, sim.output())
         assert "the plant diverged" in sim.output()
         step = ctl.status["step"]
@@ -307,6 +346,18 @@ def test_clean_exit_on_signals(controller, sig):
         (params(urdf_path="missing.urdf"), "URDF not found"),
         (params(bogus=1.0), "unknown parameter 'bogus'"),
         (params(**{"grasp__joint_positions": "[0.1, 0.2]"}), "must have 7 elements"),
+        (params(physics_dt=1e-9), "parameter 'physics_dt' = 1e-09: must be >= 1e-05"),
+        (params(physics_dt=0.001, control_period=1.0), "'control_period' = 1.0: must be <= 0.1"),
+        (params(control_period=1e-10), "'control_period' = 1e-10: must be >= 1e-05"),
+        (params(command_timeout=1e-9), "'command_timeout' = 1e-09: must be >= 0.01"),
+        (
+            params(**{"grasp__joint_positions": "[0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 4.0]"}),
+            "joint 'joint7' at 4.0 rad is outside its URDF limits",
+        ),
+        (
+            params(**{"grasp__base_orientation": "[0.0, 0.0, 0.0, 1e-6]"}),
+            "must be a unit quaternion",
+        ),
     ],
 )
 def test_bad_parameters_exit_2_naming_the_parameter(args, message):
@@ -326,3 +377,81 @@ def test_parameter_file_with_a_wrong_key(tmp_path):
         sim.process.wait(30)
         assert sim.process.returncode == 2
         assert "unknown parameter 'target.mas'" in sim.output()
+
+
+@pytest.mark.parametrize(
+    "later, shown",
+    [
+        ("physics_dt: fast", "'physics_dt' has the wrong type"),
+        ("command_timeout: '0.5'", "'command_timeout' has the wrong type"),
+        ("max_sim_time: true", "'max_sim_time' has the wrong type"),
+        ("sensor:\n      wrench_bias: ['a', 'b', 'c', 'd', 'e', 'f']", "'sensor.wrench_bias' has"),
+    ],
+)
+def test_a_wrong_type_in_a_later_parameter_file_exits_2_naming_it(tmp_path, later, shown):
+    layer = tmp_path / "later.yaml"
+    layer.write_text(f"free_floating_sim:\n  ros__parameters:\n    {later}\n")
+    with node_process(
+        SIM, "--params-file", f"{REPO}/config/common.yaml", "--params-file", str(layer)
+    ) as sim:
+        sim.process.wait(30)
+        assert sim.process.returncode == 2, sim.output()
+        assert f"parameter file {layer}, node 'free_floating_sim'" in sim.output()
+        assert shown in sim.output() and "Traceback" not in sim.output()
+
+
+def test_a_missing_parameter_file_exits_2_naming_the_node(tmp_path):
+    missing = tmp_path / "nope.yaml"
+    with node_process(SIM, "--params-file", str(missing)) as sim:
+        sim.process.wait(30)
+        assert sim.process.returncode == 2
+        expected = (
+            f"[free_floating_sim] configuration error: --params-file {missing}: no such file"
+        )
+        assert expected in sim.output()
+        assert "Traceback" not in sim.output()
+
+
+@pytest.mark.parametrize(
+    "module, node",
+    [
+        (SIM, "free_floating_sim"),
+        ("space_robot_impedance.ros.impedance_controller", "impedance_controller"),
+        ("space_robot_impedance.ros.bag_recorder", "bag_recorder"),
+    ],
+)
+def test_help_prints_the_usage_and_the_parameters(module, node):
+    out = subprocess.run(
+        [sys.executable, "-m", module, "--help"],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 0, out.stderr
+    assert f"usage: ros2 run space_robot_impedance {node}" in out.stdout
+    assert (
+        "parameters (name = default: description):" in out.stdout and "Traceback" not in out.stderr
+    )
+
+
+def test_use_sim_time_on_the_simulator_does_not_deadlock_it(controller):
+    ctl = controller(lambda k, m: np.zeros(7))
+    with node_process(SIM, *params(use_sim_time=True, max_sim_time=0.05)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("finished"), 30.0), sim.output()
+
+
+def test_two_controllers_answering_are_reported(controller):
+    first = controller(lambda k, m: np.zeros(7))
+    second = controller(lambda k, m: np.zeros(7))
+    with node_process(SIM, *params(max_sim_time=0.2)) as sim:
+        executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(first.node)
+        executor.add_node(second.node)
+        deadline = time.monotonic() + 30.0
+        while not first.status.get("finished") and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.05)
+        executor.shutdown()
+        assert first.status.get("finished"), sim.output()
+        assert first.status["duplicate_answers"] > 0
+        assert "is more than one controller publishing commands?" in sim.output()

@@ -335,6 +335,9 @@ class ImpedanceController:
                 paper's ideal measurement, for analysis; replaces the two above.
             adapt: update the inertia estimate with this sample (False freezes it, e.g. to
                 linearize the loop).
+
+        Raises ValueError, with the controller's state (the inertia estimate) unchanged,
+        when the inputs give a non-finite torque.
         """
         s = self.settings
         law = self.law(state, reference)
@@ -353,15 +356,21 @@ class ImpedanceController:
             )
             inv = law.inverted
             R = inv.ee_pose.rotation
+            before = self.estimator.snapshot()
             if adapt:
                 self.estimator.update(
                     R, inv.x_e_dot, inv.ee_acceleration(tau_prev, F_meas), F_meas
                 )
             W = self.predicted_wrench_jacobian(law, R)
             tau, F_used = self.solve_with_wrench_model(law, F_meas - W @ tau_prev, W)
+            if not np.all(np.isfinite(tau)):
+                self.estimator.restore(before)
+                raise ValueError("non-finite torque: the sample is refused, the estimate kept")
         else:
             F_used = s.force_feedback_gain * np.asarray(wrench_measured, dtype=float)
             tau = law.tau0 + law.B @ F_used
+        if not np.all(np.isfinite(tau)):
+            raise ValueError("non-finite torque: check the state and the wrench")
         limit = self.robot.effort_limit
         saturated = bool(np.any(np.abs(tau) > limit))
         if saturated:

@@ -51,6 +51,14 @@ class GraspedInertiaEstimator:
         self.parameters = self.prior.copy()
         self.samples = 0
 
+    def snapshot(self) -> tuple:
+        """The estimate's state, for :meth:`restore`."""
+        return self._normal.copy(), self._rhs.copy(), self.parameters.copy(), self.samples
+
+    def restore(self, snapshot: tuple) -> None:
+        normal, rhs, parameters, self.samples = snapshot
+        self._normal, self._rhs, self.parameters = normal.copy(), rhs.copy(), parameters.copy()
+
     def update(
         self,
         R_world_ee: np.ndarray,
@@ -59,14 +67,22 @@ class GraspedInertiaEstimator:
         wrench_on_ee: np.ndarray,
     ) -> None:
         """Add one sample: ee twist and its rate (world) and the wrench the body exerts on
-        the ee (world axes, about the ee origin), all at the same instant."""
+        the ee (world axes, about the ee origin), all at the same instant.
+
+        Raises ValueError, with the estimate unchanged, for a non-finite sample or one that
+        would make the estimate non-finite: a bad sample never poisons the ones after it.
+        """
         v, a = _spatial_in_ee(R_world_ee, twist, twist_rate)
         Y = pin.bodyRegressor(v, a)
         on_body = -rotate6(R_world_ee.T, wrench_on_ee)
-        self._normal += Y.T @ Y
-        self._rhs += Y.T @ on_body
+        if not (np.all(np.isfinite(Y)) and np.all(np.isfinite(on_body))):
+            raise ValueError("inertia estimator: non-finite sample refused")
+        normal, rhs = self._normal + Y.T @ Y, self._rhs + Y.T @ on_body
+        parameters = np.linalg.solve(normal, rhs)
+        if not np.all(np.isfinite(parameters)):
+            raise ValueError("inertia estimator: sample refused, it makes the estimate non-finite")
+        self._normal, self._rhs, self.parameters = normal, rhs, parameters
         self.samples += 1
-        self.parameters = np.linalg.solve(self._normal, self._rhs)
 
     def spatial_inertia_world(self, R_world_ee: np.ndarray) -> np.ndarray:
         """(6, 6) M with ``wrench_on_body = M twist_rate + (velocity terms)``, world axes,

@@ -9,7 +9,16 @@ from typing import Any
 from ..core.grasp import GraspConditions
 from ..core.model import FreeFloatingRobot, TargetParams
 from .resources import config_path, default_urdf
-from .schema import ParameterError, ParamSpec, each, finite, length, nonzero_vector, positive
+from .schema import (
+    ParameterError,
+    ParamSpec,
+    each,
+    finite,
+    length,
+    nonzero_vector,
+    positive,
+    unit_quaternion,
+)
 
 _positive_each = each(lambda x: x > 0, "must be > 0")
 
@@ -31,7 +40,7 @@ COMMON_PARAMETERS = (
         "grasp.base_orientation",
         [0.0, 0.0, 0.0, 1.0],
         "base quaternion (x, y, z, w) at contact",
-        (length(4), finite, nonzero_vector),
+        (length(4), finite, unit_quaternion),
     ),
     ParamSpec(
         "grasp.joint_positions",
@@ -77,12 +86,14 @@ def target_parameters(
             f"{prefix}.grasp_orientation",
             [0.0, 0.0, 0.0, 1.0],
             f"{what} principal axes in the ee frame, quaternion (x, y, z, w)",
-            (length(4), finite, nonzero_vector),
+            (length(4), finite, unit_quaternion),
         ),
     )
 
 
 def robot_from_params(values: dict[str, Any]) -> FreeFloatingRobot:
+    """The robot of ``urdf_path``, with ``grasp.joint_positions`` checked against it (count
+    and URDF position limits)."""
     path = config_path(values["urdf_path"]) if values["urdf_path"] else default_urdf()
     try:
         robot = FreeFloatingRobot.from_urdf(path, ee_frame=values["ee_frame"])
@@ -91,11 +102,20 @@ def robot_from_params(values: dict[str, Any]) -> FreeFloatingRobot:
             f"parameters 'urdf_path' = {values['urdf_path']!r}, 'ee_frame' = "
             f"{values['ee_frame']!r}: {error}"
         ) from None
-    if len(values["grasp.joint_positions"]) != robot.n_joints:
+    phi = values["grasp.joint_positions"]
+    if len(phi) != robot.n_joints:
         raise ParameterError(
-            f"parameter 'grasp.joint_positions' = {values['grasp.joint_positions']!r}: "
+            f"parameter 'grasp.joint_positions' = {phi!r}: "
             f"must have {robot.n_joints} elements (the joints of {path})"
         )
+    for name, angle, low, high in zip(
+        robot.joint_names, phi, robot.position_lower, robot.position_upper, strict=True
+    ):
+        if not low <= angle <= high:
+            raise ParameterError(
+                f"parameter 'grasp.joint_positions' = {phi!r}: joint '{name}' at {angle!r} rad "
+                f"is outside its URDF limits [{low:g}, {high:g}]"
+            )
     return robot
 
 

@@ -133,6 +133,19 @@ CONTROLLER_PARAMETERS = (
             "joint state, are stale [s]",
             (finite, positive),
         ),
+        ParamSpec(
+            "wrench_limit",
+            10000.0,
+            "a wrist reading with a force or torque component beyond this is dropped as no "
+            "sensor reading [N, N m]",
+            (finite, positive),
+        ),
+        ParamSpec(
+            "input_timeout",
+            2.0,
+            "warn when no joint state has come for this long, wall clock [s]",
+            (finite, positive),
+        ),
     )
 )
 

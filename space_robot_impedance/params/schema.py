@@ -10,6 +10,7 @@ validation (an error that names the parameter and its value), the check of a liv
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -80,6 +81,13 @@ def non_negative(value: Any) -> str | None:
 
 def one_of(*choices: str) -> Rule:
     return lambda value: None if value in choices else f"must be one of {list(choices)}"
+
+
+def unit_quaternion(value: Any) -> str | None:
+    norm = math.sqrt(sum(x * x for x in value))
+    return (
+        None if abs(norm - 1.0) <= 1e-3 else f"must be a unit quaternion (its norm is {norm:.6g})"
+    )
 
 
 def nonzero_vector(value: Any) -> str | None:
@@ -161,3 +169,39 @@ def load_parameter_files(paths: Sequence[str], node: str) -> dict[str, Any]:
                 )
             values.update(_flatten(body["ros__parameters"] or {}))
     return values
+
+
+def parameter_files_in(argv: Sequence[str]) -> list[str]:
+    """The ``--params-file`` arguments of the ``--ros-args`` sections of a command line,
+    in order."""
+    files, in_ros_args = [], False
+    for i, arg in enumerate(argv):
+        if arg == "--ros-args":
+            in_ros_args = True
+        elif arg == "--":
+            in_ros_args = False
+        elif in_ros_args and arg == "--params-file" and i + 1 < len(argv):
+            files.append(argv[i + 1])
+    return files
+
+
+def check_parameter_files(paths: Sequence[str], node: str, specs: Iterable[ParamSpec]) -> None:
+    """Each file on its own, before ROS merges them: it exists, parses, and every value it
+    gives ``node`` has the type of its row, so that a wrong type in a later file is never
+    silently shadowed. Raises ParameterError naming the file, node, parameter and value."""
+    table = {spec.name: spec for spec in specs}
+    for path in paths:
+        if not os.path.isfile(path):
+            raise ParameterError(f"--params-file {path}: no such file")
+        try:
+            values = load_parameter_files([path], node)
+        except yaml.YAMLError as error:
+            raise ParameterError(f"parameter file {path}: not YAML: {error}") from None
+        for name, value in values.items():
+            spec = table.get(name)
+            if spec is not None and not _same_type(spec, value):
+                raise ParameterError(
+                    f"parameter file {path}, node {node!r}: parameter '{name}' has the wrong "
+                    f"type: expected {type(spec.default).__name__} like {spec.default!r} "
+                    f"(write floats as 1.0), got {value!r}"
+                )

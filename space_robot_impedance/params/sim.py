@@ -16,7 +16,7 @@ from .common import (
     target_from_params,
     target_parameters,
 )
-from .schema import ParameterError, ParamSpec, finite, length, non_negative, one_of, positive
+from .schema import ParameterError, ParamSpec, finite, length, non_negative, one_of
 
 SIM_PARAMETERS = (
     COMMON_PARAMETERS
@@ -27,22 +27,37 @@ SIM_PARAMETERS = (
             "mode",
             "lockstep",
             "'lockstep' (wait for each command) or 'free_running' (real-time "
-            "pace, zero-order hold)",
+            "pace, zero-order hold of the newest command)",
             (one_of("lockstep", "free_running"),),
         ),
-        ParamSpec("physics_dt", 0.001, "RK4 integration step [s]", (finite, positive)),
+        ParamSpec("physics_dt", 0.001, "RK4 integration step [s]", (finite,), low=1e-5, high=0.01),
         ParamSpec(
             "control_period",
             0.001,
             "period of the published states and of the commands [s]; a "
-            "whole multiple of physics_dt",
-            (finite, positive),
+            "whole multiple of physics_dt, at most 0.1",
+            (finite,),
+            low=1e-5,
+            high=0.1,
         ),
         ParamSpec(
             "command_timeout",
             0.5,
-            "lock-step: wall-clock wait for a command before one zero-torque period [s]",
-            (finite, positive),
+            "lock-step: wall-clock wait for an answer before a warning (repeated with "
+            "back-off; the sim keeps waiting while a controller is matched) or, with no "
+            "controller matched, one zero-torque period [s]",
+            (finite,),
+            low=0.01,
+            high=3600.0,
+        ),
+        ParamSpec(
+            "max_command_age",
+            0.01,
+            "free-running: the oldest command (by the stamp it answers) still applied, in "
+            "sim time [s]; older means zero torque",
+            (finite,),
+            low=0.0,
+            high=10.0,
         ),
         ParamSpec(
             "wait_for_subscribers",

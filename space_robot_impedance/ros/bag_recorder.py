@@ -8,19 +8,22 @@ serialized CDR bytes as they arrived on the wire are written unchanged, with the
 The package's own topics are subscribed at start-up (reliable, volatile, as the nodes offer
 them); any other topic once a publisher appears, with that publisher's reliability and
 durability. Queues are deep, and the QoS is stored in the bag's metadata.
-Timestamps are the node's clock, simulation time when ``/clock`` is published
-(``use_sim_time`` defaults to true here), as ``ros2 bag record --use-sim-time`` does.
-SIGINT/SIGTERM close the bag with its metadata.
+Log times are the header stamp of each stamped message (simulation time from the
+simulator), and the newest header stamp seen for unstamped ones (commands, ``/clock``,
+status), so a foreign ``/clock`` publisher cannot re-time the bag. SIGINT/SIGTERM close the
+bag with its metadata. Crash safety: a chunk is written to disk every ``chunk_messages``
+messages and every ``flush_period`` seconds, so a SIGKILL loses at most that much;
+``bag_reindex`` makes such a bag readable again.
 """
 
 from __future__ import annotations
 
 import os
+import struct
 import sys
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosbags.interfaces import (
     Qos,
@@ -34,7 +37,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from .. import topics
-from ..params.schema import ParameterError, ParamSpec
+from ..params.schema import ParameterError, ParamSpec, finite, positive
 from ..topics import QUEUE_DEPTH
 from .node_main import run_node
 from .params import declare_and_read
@@ -50,6 +53,18 @@ PARAMETERS = (
         (lambda value: None if value else "must be set",),
     ),
     ParamSpec("topics", DEFAULT_TOPICS, "topics to record"),
+    ParamSpec(
+        "chunk_messages",
+        500,
+        "write a chunk to disk after this many messages (what a SIGKILL can lose at most)",
+        (lambda value: None if value >= 1 else "must be >= 1",),
+    ),
+    ParamSpec(
+        "flush_period",
+        1.0,
+        "and at least this often, wall clock [s]",
+        (finite, positive),
+    ),
 )
 
 
@@ -72,11 +87,22 @@ def _bag_qos(reliability: ReliabilityPolicy, durability: DurabilityPolicy) -> Qo
     )
 
 
+def header_stamp_ns(data: bytes) -> int:
+    """The header stamp of a serialized message whose first field is a std_msgs/Header:
+    after the 4-byte CDR encapsulation, int32 sec and uint32 nanosec."""
+    sec, nanosec = struct.unpack("<iI" if data[1] == 1 else ">iI", data[4:12])
+    return sec * 1_000_000_000 + nanosec
+
+
 class BagRecorderNode(Node):
+    """The recorder node. ``**kwargs`` go to ``rclpy.node.Node``."""
+
+    NODE_NAME = topics.RECORDER_NODE
+    PARAMETERS = PARAMETERS
+
     def __init__(self, **kwargs) -> None:
-        kwargs.setdefault("parameter_overrides", [Parameter("use_sim_time", value=True)])
-        super().__init__(topics.RECORDER_NODE, **kwargs)
-        values = declare_and_read(self, PARAMETERS)
+        super().__init__(self.NODE_NAME, **kwargs)
+        values = declare_and_read(self, self.PARAMETERS)
         self.output = values["output"]
         if os.path.exists(self.output):
             raise ParameterError(f"parameter 'output' = {self.output!r}: already exists")
@@ -85,7 +111,10 @@ class BagRecorderNode(Node):
         self.writer = Writer(self.output, version=8, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.connections: dict[str, object] = {}
+        self.stamped: dict[str, bool] = {}
         self.counts: dict[str, int] = {}
+        self.newest_stamp_ns = 0
+        self.chunk_messages, self.unflushed = values["chunk_messages"], 0
         for topic in self.topics:  # the package's own at once: nothing is missed during discovery
             if (type_name := topics.topic_type(topic)) is not None:
                 self._subscribe(
@@ -93,7 +122,9 @@ class BagRecorderNode(Node):
                 )
         self._discover()
         # a steady clock: discovery must run while simulation time stands still
-        self.create_timer(0.05, self._discover, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.05, self._discover, clock=steady)
+        self.create_timer(values["flush_period"], self._flush, clock=steady)
         self.get_logger().info(f"recording {len(self.topics)} topics to {self.output}")
 
     def _discover(self) -> None:
@@ -127,6 +158,7 @@ class BagRecorderNode(Node):
             offered_qos_profiles=[_bag_qos(reliability, durability)],
         )
         self.counts[topic] = 0
+        self.stamped[topic] = self.typestore.get_msgdef(type_name).fields[0][0] == "header"
         self.create_subscription(
             message_class(type_name),
             topic,
@@ -136,8 +168,22 @@ class BagRecorderNode(Node):
         )
 
     def _write(self, topic: str, data: bytes) -> None:
-        self.writer.write(self.connections[topic], self.get_clock().now().nanoseconds, data)
+        if self.stamped[topic] and len(data) >= 12:
+            self.newest_stamp_ns = header_stamp_ns(data)
+        self.writer.write(self.connections[topic], self.newest_stamp_ns, data)
         self.counts[topic] += 1
+        self.unflushed += 1
+        if self.unflushed >= self.chunk_messages:
+            self._flush()
+
+    def _flush(self) -> None:
+        """Close the pending chunk and push it to the file (rosbags' MCAP writer keeps a chunk
+        in memory up to 1 MiB otherwise)."""
+        storage = self.writer.storage
+        if storage.chunk.bio.tell():
+            storage.close_chunk()
+        storage.bio.flush()
+        self.unflushed = 0
 
     def destroy_node(self) -> None:
         self.writer.close()

@@ -155,30 +155,37 @@ def joint_state_message(
     return msg
 
 
-def joints_from_message(msg: JointState, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    """(positions, velocities) in the order of ``names``; MessageError if a field is missing."""
+def joints_from_message(
+    msg: JointState, names: list[str]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """(positions, velocities, efforts or None) in the order of ``names``, whatever the
+    message's order; MessageError if a name or a position/velocity is missing. ``effort``
+    is optional in a JointState: None when it is empty."""
     if sorted(msg.name) != sorted(names):
         raise MessageError(f"JointState.name is {list(msg.name)}, expected the joints {names}")
-    for field in ("position", "velocity"):
+    fields = ("position", "velocity") + (("effort",) if len(msg.effort) else ())
+    for field in fields:
         if len(getattr(msg, field)) != len(msg.name):
             raise MessageError(
                 f"JointState.{field} has {len(getattr(msg, field))} values for "
                 f"{len(msg.name)} joints"
             )
     order = [list(msg.name).index(name) for name in names]
-    return np.asarray(msg.position, dtype=float)[order], np.asarray(msg.velocity, dtype=float)[
-        order
-    ]
+    positions, velocities = (np.asarray(getattr(msg, f), dtype=float)[order] for f in fields[:2])
+    efforts = np.asarray(msg.effort, dtype=float)[order] if len(fields) == 3 else None
+    return positions, velocities, efforts
 
 
 def robot_state_from_messages(joints: JointState, base: Odometry, names: list[str]) -> RobotState:
-    positions, velocities = joints_from_message(joints, names)
+    positions, velocities, _ = joints_from_message(joints, names)
     base_position, base_orientation = pose_from_message(base.pose.pose)
-    if not np.linalg.norm(base_orientation) > 0:
-        raise MessageError("Odometry.pose.pose.orientation is not a quaternion (all zeros)")
-    R_world_base = pin.Quaternion(
-        base_orientation / np.linalg.norm(base_orientation)
-    ).toRotationMatrix()
+    norm = np.linalg.norm(base_orientation)
+    if not abs(norm - 1.0) <= 1e-3:
+        raise MessageError(
+            f"Odometry.pose.pose.orientation {base_orientation.tolist()} is not a unit "
+            f"quaternion (norm {norm:.6g})"
+        )
+    R_world_base = pin.Quaternion(base_orientation / norm).toRotationMatrix()
     return RobotState(
         base_position,
         base_orientation,

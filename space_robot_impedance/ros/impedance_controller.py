@@ -24,6 +24,7 @@ reset) restarts the plan and the inertia estimate.
 from __future__ import annotations
 
 import sys
+import time
 
 import numpy as np
 import pinocchio as pin
@@ -41,7 +42,7 @@ from ..protocol import ExactStampSync
 from . import conversions as conv
 from .node_main import run_node
 from .params import declare_and_read, live_update_validator
-from .qos import publisher, subscription
+from .qos import INPUT_QOS, publisher, subscription
 
 NOMINAL_HORIZON = 60.0  # s of planner prediction (the paper's figures); held constant after
 NOMINAL_DT = 0.02
@@ -50,9 +51,12 @@ NOMINAL_DT = 0.02
 class ImpedanceControllerNode(Node):
     """The controller node. ``**kwargs`` go to ``rclpy.node.Node``."""
 
+    NODE_NAME = topics.CONTROLLER_NODE
+    PARAMETERS = CONTROLLER_PARAMETERS
+
     def __init__(self, **kwargs) -> None:
-        super().__init__(topics.CONTROLLER_NODE, **kwargs)
-        self.values = declare_and_read(self, CONTROLLER_PARAMETERS)
+        super().__init__(self.NODE_NAME, **kwargs)
+        self.values = declare_and_read(self, self.PARAMETERS)
         self.config = ControllerConfig.from_params(self.values)
         self.robot = self.config.robot
         self.controller = self.config.make_controller()
@@ -72,14 +76,20 @@ class ImpedanceControllerNode(Node):
         self.sync = ExactStampSync(int(self.values["state_timeout"] * 1e9))
         self.telemetry_ns = int(round(self.values["telemetry_period"] * 1e9))
         self._tau_prev = np.zeros(self.robot.n_joints)
-        subscription(self, topics.JOINT_STATES, self._on_joints)
-        subscription(self, topics.BASE_ODOM, self._on_base)
-        subscription(self, topics.WRIST_WRENCH, self._on_wrench)
+        self._last_command = None
+        self._last_state_wall, self._silence_reported = 0.0, False
+        # inputs keep only their newest sample: a controller that falls behind (free-running)
+        # answers the newest state instead of working through a backlog
+        subscription(self, topics.JOINT_STATES, self._on_joints, INPUT_QOS)
+        subscription(self, topics.BASE_ODOM, self._on_base, INPUT_QOS)
+        subscription(self, topics.WRIST_WRENCH, self._on_wrench, INPUT_QOS)
         self._telemetry = {topic.name: publisher(self, topic) for topic in topics.TELEMETRY_TOPICS}
         # the command publisher last: the simulator offers its first state once it sees it
         self._command_pub = publisher(self, topics.COMMANDS)
         self._matched = False
-        self.create_timer(0.01, self._try_answer, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.01, self._try_answer, clock=steady)
+        self.create_timer(0.5, self._watch_inputs, clock=steady)
         self.add_on_set_parameters_callback(
             live_update_validator(
                 CONTROLLER_PARAMETERS,
@@ -125,6 +135,7 @@ class ImpedanceControllerNode(Node):
         self.get_logger().warning(text, throttle_duration_sec=1.0)
 
     def _on_joints(self, msg) -> None:
+        self._last_state_wall = time.monotonic()
         self.sync.put("joints", conv.nanoseconds(msg.header.stamp), msg)
         self._try_answer()
 
@@ -135,12 +146,19 @@ class ImpedanceControllerNode(Node):
     def _on_wrench(self, msg) -> None:
         if msg.header.frame_id != self.ee_frame:
             self._warn(
-                f"wrench in frame '{msg.header.frame_id}' rejected: the sensor frame is "
-                f"'{self.ee_frame}'"
+                f"wrench in frame '{msg.header.frame_id}' rejected: "
+                f"the sensor frame is '{self.ee_frame}'"
             )
             return
-        if not np.all(np.isfinite(conv.wrench_from_message(msg.wrench))):
+        wrench = conv.wrench_from_message(msg.wrench)
+        if not np.all(np.isfinite(wrench)):
             self._warn("non-finite wrench dropped")
+            return
+        if np.any(np.abs(wrench) > self.values["wrench_limit"]):
+            self._warn(
+                f"wrench {wrench.tolist()} beyond wrench_limit = {self.values['wrench_limit']:g} "
+                "dropped (not a sensor reading)"
+            )
             return
         self.sync.put("wrench", conv.nanoseconds(msg.header.stamp), msg)
         self._try_answer()
@@ -154,6 +172,19 @@ class ImpedanceControllerNode(Node):
             )
         return self._matched
 
+    def _watch_inputs(self) -> None:
+        """Say when the joint states stop (a simulator or driver that died), once per outage."""
+        silent = time.monotonic() - self._last_state_wall
+        if self._last_state_wall and silent > self.values["input_timeout"]:
+            if not self._silence_reported:
+                self.get_logger().warning(
+                    f"no joint state for {silent:.1f} s: is the simulator (or the robot driver) "
+                    "running?"
+                )
+                self._silence_reported = True
+        else:
+            self._silence_reported = False
+
     def _try_answer(self) -> None:
         if not self._ready_to_publish():
             return
@@ -165,11 +196,17 @@ class ImpedanceControllerNode(Node):
             )
         if t_ns is None:
             return
+        if self.sync.repeat and self._last_command is not None:
+            # the same state again (a re-offer after a pause or a reset): the same answer
+            self._command_pub.publish(self._last_command)
+            self.sync.answered(t_ns)
+            return
         joints = self.sync.message("joints")
         try:
             state = conv.robot_state_from_messages(
                 joints, self.sync.message("base"), self.robot.joint_names
             )
+            _, _, efforts = conv.joints_from_message(joints, self.robot.joint_names)
         except ValueError as error:
             self._warn(f"state dropped: {error}")
             return
@@ -179,9 +216,24 @@ class ImpedanceControllerNode(Node):
         if self.sync.went_back(t_ns):
             self.get_logger().info("state stamp went back in time: plan and estimate restart")
             self.controller.reset()
-        self._answer(t_ns, state, np.asarray(joints.effort, dtype=float))
+            self._tau_prev = np.zeros(self.robot.n_joints)
+        self._answer(t_ns, state, self._held_torque(efforts, t_ns))
 
-    def _answer(self, t_ns: int, state: RobotState, efforts: np.ndarray) -> None:
+    def _held_torque(self, efforts: np.ndarray | None, t_ns: int) -> np.ndarray:
+        """The torque the wrist wrench was read under: the joint state's effort when it is
+        there and plausible (finite, within twice the URDF limits), else this node's last
+        command."""
+        if efforts is None:
+            return self._tau_prev
+        if np.all(np.isfinite(efforts)) and np.all(np.abs(efforts) <= 2 * self.robot.effort_limit):
+            return efforts
+        self._warn(
+            f"JointState.effort {efforts.tolist()} at t = {t_ns * 1e-9:.3f} s is not a plausible "
+            "torque (non-finite or beyond twice the URDF limits): using the last command instead"
+        )
+        return self._tau_prev
+
+    def _answer(self, t_ns: int, state: RobotState, tau_prev: np.ndarray) -> None:
         t = t_ns * 1e-9
         reference = self.plan.reference(t)
         wrench_world = None
@@ -190,12 +242,13 @@ class ImpedanceControllerNode(Node):
             wrench_world = rotate6(
                 R_world_ee, conv.wrench_from_message(self.sync.message("wrench").wrench)
             )
-        tau_prev = efforts if efforts.shape == (self.robot.n_joints,) else self._tau_prev
-        out = self.controller.step(state, reference, wrench_world, tau_prev)
-        if not np.all(np.isfinite(out.tau)):
-            self._warn(f"non-finite torque at t = {t:.3f} s not sent")
+        try:
+            out = self.controller.step(state, reference, wrench_world, tau_prev)
+        except ValueError as error:  # the controller's state is unchanged: later inputs work
+            self._warn(f"no command for t = {t:.3f} s: {error}")
             return
-        self._command_pub.publish(conv.command_message(out.tau, t_ns))
+        self._last_command = conv.command_message(out.tau, t_ns)
+        self._command_pub.publish(self._last_command)
         self.sync.answered(t_ns)
         self._tau_prev = out.tau
         if out.saturated:

@@ -1,4 +1,4 @@
-"""The Jazzy ``main()`` idiom shared by the package's executables."""
+"""The Jazzy ``main()`` idiom shared by the package's node executables."""
 
 from __future__ import annotations
 
@@ -7,22 +7,54 @@ import sys
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
-from .params import ParameterError
+from ..params.schema import ParameterError, check_parameter_files, parameter_files_in
+
+
+def usage(node_class) -> str:
+    """``--help``: what the node is, how to start it, and its parameter table."""
+    doc = sys.modules[node_class.__module__].__doc__ or ""
+    lines = [
+        f"usage: ros2 run space_robot_impedance {node_class.NODE_NAME} "
+        "[--ros-args [--params-file FILE] [-p NAME:=VALUE] ...]",
+        "",
+        doc.strip(),
+        "",
+        "parameters (name = default: description):",
+    ]
+    lines += [
+        f"  {spec.name} = {spec.default!r}: {spec.description}" for spec in node_class.PARAMETERS
+    ]
+    return "\n".join(lines)
 
 
 def run_node(node_class, args: list[str] | None = None) -> int:
     """Init, spin, clean shutdown on SIGINT/SIGTERM (no traceback).
 
-    A configuration error (a bad parameter, an unloadable URDF) is printed with the
-    parameter and value it concerns, and the process exits with status 2.
+    ``node_class`` names its node (``NODE_NAME``) and parameter table (``PARAMETERS``).
+    ``-h``/``--help`` before ``--ros-args`` prints the usage. Every ``--params-file`` is
+    checked on its own first (exists, YAML, types). A configuration error (a bad
+    parameter, an unloadable URDF) is printed with the node, the parameter and the value it
+    concerns, and the process exits with status 2.
     """
-    rclpy.init(args=args)
+    argv = list(sys.argv[1:] if args is None else args)
+    own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    if "-h" in own or "--help" in own:
+        print(usage(node_class))
+        return 0
+    try:
+        check_parameter_files(
+            parameter_files_in(argv), node_class.NODE_NAME, node_class.PARAMETERS
+        )
+    except ParameterError as error:
+        print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
+        return 2
+    rclpy.init(args=[sys.argv[0], *argv])
     node = None
     try:
         node = node_class()
         rclpy.spin(node)
     except ParameterError as error:
-        print(f"[{node_class.__name__}] configuration error: {error}", file=sys.stderr)
+        print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

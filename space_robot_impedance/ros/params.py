@@ -7,7 +7,7 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -42,6 +42,9 @@ def declare_and_read(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
     for spec in specs:
         try:
             node.declare_parameter(spec.name, spec.default, descriptor(spec))
+        except InvalidParameterValueException:  # outside the descriptor's range
+            given = _plain(node._parameter_overrides[spec.name].value)
+            raise fail(spec.name, given, spec.errors(given)) from None
         except InvalidParameterTypeException:
             given = getattr(node, "_parameter_overrides", {}).get(spec.name)
             raise ParameterError(

@@ -15,6 +15,8 @@ from ..topics import QUEUE_DEPTH, Topic
 # State, command and telemetry topics: reliable (rosbag and late joiners see every
 # message) and deep, so that a recorder that falls behind for a moment loses nothing.
 STATE_QOS = QoSProfile(depth=QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+# A controller's inputs: reliable, newest sample only.
+INPUT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def message_class(type_name: str) -> type:

@@ -111,10 +111,14 @@ def run_closed_loop(
         state = plant.state()
         reference: TaskReference = plan.reference(t)
         F_measured = plant.internal_wrench(tau_prev)
-        if sensor == "ideal":
-            out = controller.step(state, reference, wrench_model=wrench_model(plant))
-        else:
-            out = controller.step(state, reference, F_measured, tau_prev)
+        try:
+            if sensor == "ideal":
+                out = controller.step(state, reference, wrench_model=wrench_model(plant))
+            else:
+                out = controller.step(state, reference, F_measured, tau_prev)
+        except ValueError:  # a non-finite torque: the loop has lost physical validity
+            diverged = True
+            break
         F_true = plant.internal_wrench(out.tau)
         e_ddot = (
             task_twist_rate(plant, out.tau, controller.settings.task_frame)

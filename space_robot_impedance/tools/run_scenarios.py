@@ -19,7 +19,9 @@ its output; nothing waits without a deadline.
 from __future__ import annotations
 
 import argparse
+import ctypes
 import json
+import math
 import os
 import shutil
 import signal
@@ -30,6 +32,7 @@ import time
 import rclpy
 import yaml
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from .. import topics
@@ -39,12 +42,15 @@ from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
 from ..study.bag_analysis import RunData, read_run, summarize
 from ..study.figures import plot_figures
+from ..topics import SIM_COUNTERS as COUNTERS
 
 EXECUTABLES = {
     topics.SIM_NODE: "sim_node.free_floating_sim",
     topics.CONTROLLER_NODE: "space_robot_impedance.ros.impedance_controller",
     topics.RECORDER_NODE: "space_robot_impedance.ros.bag_recorder",
 }
+# a faithful lock-step run has none of these
+UNCLEAN = ("timeouts", "late_answers", "rejected_commands")
 ALL_SCENARIOS = [f"{family}/{case}" for family in FAMILIES for case in CASES]
 
 
@@ -62,6 +68,17 @@ def executable(name: str) -> list[str]:
     return [sys.executable, "-m", EXECUTABLES[name]]
 
 
+def _die_with_parent() -> None:
+    """In the child, before exec: SIGTERM when the runner dies, even by SIGKILL (Linux
+    ``PR_SET_PDEATHSIG``), so no node outlives it; SIGTERM closes a bag whole."""
+    PR_SET_PDEATHSIG = 1
+    ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def _raise_interrupt(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
 class Child:
     def __init__(self, name: str, args: list[str], log_path: str, env: dict) -> None:
         self.name, self.log_path = name, log_path
@@ -72,6 +89,7 @@ class Child:
             stderr=subprocess.STDOUT,
             env=env,
             start_new_session=True,
+            preexec_fn=_die_with_parent,
         )
 
     def check(self) -> None:
@@ -208,8 +226,7 @@ def run_one(
         "force_feedback": controller_values["force_feedback"],
         "wall_time": wall,
         "real_time_factor": duration / wall,
-        "timeouts": status.get("timeouts", 0),
-        "rejected_commands": status.get("rejected_commands", 0),
+        **{name: status.get(name, 0) for name in COUNTERS},
         "folder": folder,
     }
     if record:
@@ -228,26 +245,28 @@ def run_one(
 
 
 def results_table(results: list[dict]) -> str:
+    """The markdown table ``run_scenarios`` prints; the protocol counters are columns, so a
+    run that lost steps never looks clean."""
     lines = [
         "| scenario | force feedback | final v error [m/s] | final ω error [rad/s] | peak / final "
         "force [N] | peak / final torque [N m] | peak joint torque [N m] | momentum drift | "
-        "wall [s] | RTF |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "zero-torque / late / rejected steps | wall [s] | RTF |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for r in results:
+        counters = " / ".join(str(r.get(name, 0)) for name in UNCLEAN)
+        tail = f"{counters} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |"
+        feedback = "on" if r["force_feedback"] else "off"
         if "final_velocity_error_linear" not in r:
-            lines.append(
-                f"| {r['scenario']} | {r['force_feedback']} | | | | | | | {r['wall_time']:.0f} | "
-                f"{r['real_time_factor']:.2f} |"
-            )
+            lines.append(f"| {r['scenario']} | {feedback} | | | | | | | {tail}")
             continue
         lines.append(
-            f"| {r['scenario']} | {'on' if r['force_feedback'] else 'off'} | "
+            f"| {r['scenario']} | {feedback} | "
             f"{r['final_velocity_error_linear']:.2e} | "
             f"{r['final_velocity_error_angular']:.2e} | {r['peak_force']:.3f} / "
             f"{r['final_force']:.3f} | "
             f"{r['peak_torque']:.3f} / {r['final_torque']:.3f} | {r['peak_joint_torque']:.2f} | "
-            f"{r['momentum_drift']:.1e} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |"
+            f"{r['momentum_drift']:.1e} | {tail}"
         )
     return "\n".join(lines)
 
@@ -273,14 +292,28 @@ def main(argv: list[str] | None = None) -> int:
         "recommended on)",
     )
     parser.add_argument("--no-record", action="store_true", help="no bag, no figures (benchmarks)")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="remove an existing --out folder first"
+    )
     args = parser.parse_args(argv)
     try:
         for name in args.scenarios:
             parse_scenario(name)
     except ValueError as error:
         parser.error(str(error))
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        parser.error(f"--duration {args.duration:g}: must be a positive number of seconds")
+    if os.path.isdir(args.out) and os.listdir(args.out):
+        if not args.overwrite:
+            parser.error(
+                f"--out {args.out} exists and is not empty: its bags and figures would mix "
+                "with this run's (give --overwrite to replace it, or another folder)"
+            )
+        shutil.rmtree(args.out)
     os.makedirs(args.out, exist_ok=True)
-    rclpy.init()
+    # SIGTERM takes the SIGINT path: children stopped, bags closed, exit 130
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGTERM, _raise_interrupt)
     node = rclpy.create_node(topics.RUNNER_NODE)
     results, runs = [], {}
     try:
@@ -310,6 +343,13 @@ def main(argv: list[str] | None = None) -> int:
     with open(os.path.join(args.out, "summary.json"), "w") as handle:
         json.dump(results, handle, indent=2)
     print(results_table(results))
+    unclean = [r["scenario"] for r in results if any(r.get(name, 0) for name in UNCLEAN)]
+    if unclean:
+        print(
+            f"run_scenarios: not clean (zero-torque, rejected or late steps): {unclean}",
+            file=sys.stderr,
+        )
+        return 3
     return 0
 
 
