@@ -53,7 +53,7 @@ from space_robot_impedance import topics
 from space_robot_impedance.core.plant import PlantDiverged
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.ros.node_main import run_node
+from space_robot_impedance.ros.node_main import ThrottledWarnings, run_node
 from space_robot_impedance.ros.params import declare_and_read
 from space_robot_impedance.ros.qos import publisher, subscription
 
@@ -68,6 +68,7 @@ class FreeFloatingSimNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.NODE_NAME, **kwargs)
+        self._warn = ThrottledWarnings(self.get_logger())
         self.config = SimConfig.from_params(declare_and_read(self, self.PARAMETERS))
         self._configure(self.config)
         self.pairing = CommandPairing(
@@ -160,10 +161,6 @@ class FreeFloatingSimNode(Node):
             self.get_logger().info(f"reached max_sim_time at step {self.step_index}")
             self._publish_status()
 
-    def _warn(self, text: str | None) -> None:
-        if text:
-            self.get_logger().warning(text, throttle_duration_sec=1.0)
-
     def _on_command(self, msg) -> None:
         tau, answers_ns = conv.parse_command(msg)
         if self.mode == "free_running":
@@ -187,6 +184,11 @@ class FreeFloatingSimNode(Node):
             self._state_pub.get_subscription_count(), self._subscribers_ready()
         ):
             self._publish_state()
+            return
+        if self.pairing.first_command_seen and self.pairing.should_publish_again(
+            self._state_pub.get_subscription_count()
+        ):
+            self._publish_state(again=True)
             return
         action = self.pairing.overdue(self._controller_matched())
         t = self.sim_ns * 1e-9
@@ -223,9 +225,10 @@ class FreeFloatingSimNode(Node):
 
     # --- publishing ---------------------------------------------------------------
 
-    def _publish_state(self) -> None:
+    def _publish_state(self, again: bool = False) -> None:
         ns = self.sim_ns
-        self.pairing.state_published()
+        if not again:
+            self.pairing.state_published(self._state_pub.get_subscription_count())
         self._clock_pub.publish(Clock(clock=conv.stamp(ns)))
         state = self.plant.state()
         positions, velocities = self.sensor.joints(state.joint_positions, state.joint_velocities)

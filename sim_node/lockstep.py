@@ -118,10 +118,21 @@ class CommandPairing:
         """The state of stamp ``answered_ns`` was answered and the plant stepped."""
         self.answered_ns = answered_ns
 
-    def state_published(self) -> None:
-        """A state was published: its answer is due within ``command_timeout``."""
+    def state_published(self, readers: int = 0) -> None:
+        """A state was published to ``readers`` matched readers: its answer is due within
+        ``command_timeout``."""
         self.published_at = self.clock()
+        self.published_to = readers
         self.warnings_sent = 0
+
+    def should_publish_again(self, readers: int) -> bool:
+        """A reader matched after the state awaiting an answer was published (a controller
+        restarted): it never saw that state, so publish it again (once per new reader)."""
+        if readers > self.published_to:
+            self.published_to = readers
+            return True
+        self.published_to = min(self.published_to, readers)
+        return False
 
     def overdue(self, controller_matched: bool) -> Overdue:
         """What to do while the answer to the published state has not come.

@@ -219,3 +219,66 @@ def test_bad_parameter_exits_2(tmp_path):
         ctl.process.wait(60)
         assert ctl.process.returncode == 2
         assert "parameter 'task_frame' = 'body'" in ctl.output()
+
+
+def test_effort_is_reordered_by_name_and_bad_samples_never_stick(peer, reference):
+    """A joint state in another order is the same state; a NaN or absurd effort, or an
+    absurd wrench, costs at most that one sample: the estimate is not poisoned, and every
+    later command equals the core's for the samples that were used."""
+    robot = reference.sim.robot
+    state = reference.plant.state()
+    effort = np.linspace(-0.3, 0.3, 7)
+    wrench_ee = reference.plant.internal_wrench(effort, frame="ee")
+    core = Scenario.from_files(FILES)
+    R = robot.ee_placement(state).rotation
+    wrench_world = np.r_[R @ wrench_ee[:3], R @ wrench_ee[3:]]
+
+    def core_answer(t, held):
+        return core.controller.step(state, core.plan.reference(t), wrench_world, held).tau
+
+    order = np.arange(7)[::-1]
+    with node_process(CONTROLLER, *_params_files()) as ctl:
+        assert peer.wait_for_controller(), ctl.output()
+        reversed_state = conv.joint_state_message(
+            0,
+            [robot.joint_names[i] for i in order],
+            state.joint_positions[order],
+            state.joint_velocities[order],
+            effort[order],
+        )
+        peer.joints.publish(reversed_state)
+        peer.publish(reference, 0, effort, wrench_ee, parts=("base", "wrench"))
+        assert peer.spin(lambda: len(peer.commands) == 1), ctl.output()
+        expected = [core_answer(0.0, effort)]
+        for k, bad_effort in ((1, np.full(7, np.nan)), (2, np.full(7, 1e300))):
+            peer.publish(reference, k * 1_000_000, bad_effort, wrench_ee)
+            assert peer.spin(lambda k=k: len(peer.commands) == k + 1), ctl.output()
+            expected.append(core_answer(k * 1e-3, expected[-1]))  # held = its own last command
+        peer.publish(reference, 3_000_000, effort, np.full(6, 1e300))  # absurd wrench: dropped
+        assert not peer.spin(lambda: len(peer.commands) == 4, 1.0)
+        assert "beyond wrench_limit" in ctl.output()
+        peer.publish(reference, 4_000_000, effort, wrench_ee)
+        assert peer.spin(lambda: len(peer.commands) == 4), ctl.output()
+        expected.append(core_answer(4e-3, effort))
+    assert "is not a plausible torque" in ctl.output()
+    for command, tau in zip(peer.commands, expected, strict=True):
+        np.testing.assert_allclose(conv.parse_command(command)[0], tau, rtol=1e-12, atol=1e-12)
+
+
+def test_a_state_sent_again_gets_the_same_answer(peer, reference):
+    effort, wrench_ee = np.zeros(7), reference.plant.internal_wrench(np.zeros(7), frame="ee")
+    with node_process(CONTROLLER, *_params_files()) as ctl:
+        assert peer.wait_for_controller(), ctl.output()
+        peer.publish(reference, 0, effort, wrench_ee)
+        assert peer.spin(lambda: len(peer.commands) == 1), ctl.output()
+        peer.publish(reference, 0, effort, wrench_ee)  # re-offered (pause, reset)
+        assert peer.spin(lambda: len(peer.commands) == 2), ctl.output()
+    assert list(peer.commands[0].data) == list(peer.commands[1].data)
+    assert conv.parse_command(peer.commands[1])[1] == 0
+
+
+def test_the_controller_says_when_the_states_stop(peer, reference):
+    with node_process(CONTROLLER, *_params_files(), "-p", "input_timeout:=0.5") as ctl:
+        assert peer.wait_for_controller(), ctl.output()
+        peer.publish(reference, 0, np.zeros(7), np.zeros(6))
+        assert peer.spin(lambda: "no joint state for" in ctl.output(), 5.0), ctl.output()

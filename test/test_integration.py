@@ -4,7 +4,12 @@ the in-process closed loop."""
 
 from __future__ import annotations
 
+import json
+import os
 import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -14,11 +19,12 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_harness import node_process, spin_until
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, String
+from std_srvs.srv import Trigger
 
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.study.bag_analysis import read_run
+from space_robot_impedance.study.bag_analysis import SERIES, read_run
 from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.tools.run_scenarios import run_one
 
@@ -118,30 +124,26 @@ def test_dds_run_equals_the_in_process_closed_loop(node, tmp_path_factory):
     np.testing.assert_allclose(run.data["base"][:, :3], result.base_position, rtol=0, atol=1e-12)
 
 
+def _decoded(bag: str, topics: tuple[str, ...]) -> list[tuple]:
+    """(topic, stamp or tag, values) of every message: what it means, not its padding bytes."""
+    run = read_run(bag)
+    rows = []
+    for topic in topics:
+        kind = SERIES[topic]
+        rows += [
+            (topic, t, tuple(row)) for t, row in zip(run.time[kind], run.data[kind], strict=True)
+        ]
+    return rows
+
+
 def test_two_lockstep_runs_give_identical_payloads(node, tmp_path_factory):
-    payloads = []
+    topics = ("/joint_states", "/ft_sensor/wrench", "/base/odom", "/effort_controller/commands")
+    runs = []
     for tag in ("first", "second"):
         result, _ = recorded(node, tmp_path_factory, "recommended/case2", True, tag)
-        with AnyReader([Path(result["bag"])]) as reader:
-            wanted = [
-                c
-                for c in reader.connections
-                if c.topic
-                in (
-                    "/joint_states",
-                    "/ft_sensor/wrench",
-                    "/base/odom",
-                    "/effort_controller/commands",
-                )
-            ]
-            payloads.append(
-                {
-                    (c.topic, i): bytes(raw)
-                    for i, (c, _, raw) in enumerate(reader.messages(connections=wanted))
-                }
-            )
-    assert len(payloads[0]) == 4 * (int(DURATION * 1000) + 1)
-    assert sorted(payloads[0].values()) == sorted(payloads[1].values())
+        runs.append(_decoded(result["bag"], topics))
+    assert len(runs[0]) == 4 * (int(DURATION * 1000) + 1)
+    assert runs[0] == runs[1]
 
 
 def test_controller_killed_and_restarted_mid_run(node):
@@ -225,3 +227,284 @@ def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
     run = read_run(bag)
     assert run.counts["/joint_states"] > 20 and run.msgtypes["/clock"] == "rosgraph_msgs/msg/Clock"
     np.testing.assert_allclose(np.diff(run.time["joints"]), 0.01, atol=1e-12)
+
+
+def _sim_and_controller(*extra: str, scenario=("recommended", "case1")):
+    files = [arg for path in scenario_files(*scenario) for arg in ("--params-file", path)]
+    return (
+        node_process("sim_node.free_floating_sim", *files, *extra),
+        node_process("space_robot_impedance.ros.impedance_controller", *files),
+    )
+
+
+def _collect_joints(node):
+    seen: dict[int, np.ndarray] = {}
+    node.create_subscription(
+        JointState,
+        "/joint_states",
+        lambda m: seen.__setitem__(conv.nanoseconds(m.header.stamp), np.r_[m.position, m.effort]),
+        QOS,
+    )
+    return seen
+
+
+def _status(node):
+    status: dict = {}
+    node.create_subscription(
+        String, "/free_floating_sim/status", lambda m: status.update(json.loads(m.data)), QOS
+    )
+    return status
+
+
+def _call(node, service: str) -> None:
+    client = node.create_client(Trigger, f"/free_floating_sim/{service}")
+    assert client.wait_for_service(timeout_sec=10.0)
+    future = client.call_async(Trigger.Request())
+    assert spin_until(node, future.done, 10.0) and future.result().success
+
+
+def _run_with_services(node, disturbed: bool) -> dict[int, np.ndarray]:
+    seen, status = _collect_joints(node), _status(node)
+    sim_process, controller_process = _sim_and_controller("-p", "max_sim_time:=0.6")
+    with sim_process as sim, controller_process as ctl:
+        if disturbed:
+            assert spin_until(node, lambda: len(seen) > 100, 60.0), sim.output() + ctl.output()
+            _call(node, "pause")
+            _call(node, "reset")
+            _call(node, "reset")
+            _call(node, "resume")
+            assert spin_until(node, lambda: status.get("step", 0) > 100, 30.0), sim.output()
+            _call(node, "pause")  # and a plain pause/resume mid-run
+            spin_until(node, lambda: False, 0.3)
+            _call(node, "resume")
+        assert spin_until(node, lambda: status.get("finished"), 90.0), sim.output() + ctl.output()
+        spin_until(node, lambda: len(seen) >= 601, 5.0)
+    assert status["timeouts"] == 0, status
+    return dict(seen)
+
+
+def test_pause_reset_reset_resume_with_the_real_controller_neither_freezes_nor_loses_a_step(node):
+    """pause -> reset -> reset -> resume used to leave the sim at step 0 forever, and every
+    pause/resume cost a zero-torque step. The run after it equals an undisturbed one."""
+    undisturbed = _run_with_services(node, disturbed=False)
+    disturbed = _run_with_services(node, disturbed=True)
+    assert sorted(undisturbed) == sorted(disturbed) == [k * 1_000_000 for k in range(601)]
+    for stamp, row in undisturbed.items():
+        np.testing.assert_array_equal(disturbed[stamp], row, err_msg=f"t = {stamp} ns")
+
+
+def test_free_running_at_1_khz_applies_the_real_controllers_commands(node):
+    seen, status = _collect_joints(node), _status(node)
+    sim_process, controller_process = _sim_and_controller(
+        "-p", "mode:=free_running", "-p", "max_sim_time:=3.0"
+    )
+    with sim_process as sim, controller_process as ctl:
+        assert spin_until(node, lambda: status.get("finished"), 120.0), sim.output() + ctl.output()
+        spin_until(node, lambda: False, 1.0)
+    efforts = np.array([seen[t][7:] for t in sorted(seen)])
+    applied = np.any(efforts != 0.0, axis=1)
+    first = int(np.argmax(applied))  # the controller's first command (it starts after the sim)
+    fraction = applied[first:].mean()
+    assert len(applied) - first > 1000, (first, len(applied))
+    assert fraction >= 0.95, (fraction, status)
+
+
+def test_a_recorder_killed_with_sigkill_loses_at_most_one_chunk(node, tmp_path):
+    from mcap.reader import make_reader
+
+    bag = tmp_path / "bag"
+    chunk = 200
+    with node_process(
+        "space_robot_impedance.ros.bag_recorder",
+        "-p",
+        f"output:={bag}",
+        "-p",
+        f"chunk_messages:={chunk}",
+        "-p",
+        "flush_period:=30.0",
+    ) as recorder:
+        assert spin_until(node, lambda: "recording" in recorder.output(), 30.0), recorder.output()
+        status = _status(node)
+        sim_process, controller_process = _sim_and_controller("-p", "max_sim_time:=1.5")
+        with sim_process as sim, controller_process as ctl:
+            assert spin_until(node, lambda: status.get("finished"), 90.0), (
+                sim.output() + ctl.output()
+            )
+            spin_until(node, lambda: False, 1.0)
+            recorder.stop(signal.SIGKILL)
+    assert not (bag / "metadata.yaml").exists()
+    out = subprocess.run(
+        [sys.executable, "-m", "space_robot_impedance.tools.bag_reindex", str(bag)],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 0, out.stdout + out.stderr
+    run = read_run(bag)  # rosbags reads it
+    states = run.counts["/joint_states"]
+    assert 1501 - chunk <= states <= 1501, states
+    stamps = np.round(run.time["joints"] * 1e9).astype(np.int64)
+    np.testing.assert_array_equal(np.diff(stamps), np.full(states - 1, 1_000_000))  # no gap
+    with open(next(bag.glob("*.mcap")), "rb") as handle:  # and so does the mcap reader
+        topics = [channel.topic for _, channel, _ in make_reader(handle).iter_messages()]
+    assert topics.count("/joint_states") == states
+
+
+def test_a_foreign_clock_does_not_retime_the_bag(node, tmp_path):
+    from rosgraph_msgs.msg import Clock
+
+    bag = tmp_path / "bag"
+    foreign = node.create_publisher(Clock, "/clock", QOS)
+    with node_process("space_robot_impedance.ros.bag_recorder", "-p", f"output:={bag}") as rec:
+        assert spin_until(node, lambda: "recording" in rec.output(), 30.0), rec.output()
+        status = _status(node)
+        sim_process, controller_process = _sim_and_controller("-p", "max_sim_time:=0.5")
+        with sim_process as sim, controller_process as ctl:
+            while not status.get("finished"):
+                foreign.publish(Clock(clock=conv.stamp(985_068_550 * 1_000_000_000)))
+                assert spin_until(node, lambda: status.get("finished"), 0.05) or sim.alive(), (
+                    sim.output() + ctl.output()
+                )
+            spin_until(node, lambda: False, 1.0)
+    with AnyReader([bag]) as reader:
+        assert reader.duration <= 0.5e9 + 1, reader.duration
+        assert reader.end_time <= 0.5e9 + 1
+
+
+@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 130), (signal.SIGKILL, -9)])
+def test_the_runner_takes_its_children_with_it(tmp_path, sig, status):
+    runner = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "space_robot_impedance.tools.run_scenarios",
+            "--out",
+            str(tmp_path / "out"),
+            "--scenarios",
+            "recommended/case1",
+            "--duration",
+            "60",
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 60.0
+        children = []
+        while len(children) < 3 and time.monotonic() < deadline:
+            time.sleep(0.5)
+            children = _children_of(runner.pid)
+        assert len(children) == 3, children
+        time.sleep(3.0)  # running
+        runner.send_signal(sig)
+        output, _ = runner.communicate(timeout=60)
+        assert runner.returncode == status, output
+        if sig == signal.SIGTERM:
+            assert "Traceback" not in output and "interrupted" in output
+        deadline = time.monotonic() + 30.0
+        while any(_alive(pid) for pid in children) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not any(_alive(pid) for pid in children), children
+        bag = tmp_path / "out" / "recommended_case1" / "bag"
+        assert (bag / "metadata.yaml").exists()  # the recorder closed its bag
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+
+
+def _children_of(pid: int) -> list[int]:
+    found = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as handle:
+                    fields = handle.read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as handle:
+            return handle.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--duration", "-5"], "--duration -5: must be a positive number of seconds"),
+        (["--duration", "0"], "--duration 0: must be a positive number of seconds"),
+        (["--scenarios", "paper/case9"], "case = 'case9'"),
+    ],
+)
+def test_the_runner_refuses_bad_arguments_at_once(tmp_path, args, message):
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "space_robot_impedance.tools.run_scenarios",
+            "--out",
+            str(tmp_path / "out"),
+            *args,
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2 and message in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr
+
+
+def test_the_runner_refuses_a_used_output_folder(tmp_path):
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "summary.json").write_text("[]")
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "space_robot_impedance.tools.run_scenarios",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2 and "exists and is not empty" in out.stderr, out.stderr
+
+
+@pytest.mark.parametrize("which", ["missing", "run_folder", "crashed"])
+def test_plot_figures_explains_a_bad_bag(tmp_path, which):
+    path = tmp_path / "thing"
+    if which == "run_folder":
+        (path / "bag").mkdir(parents=True)
+    elif which == "crashed":
+        path.mkdir()
+        (path / "thing.mcap").write_bytes(b"\x89MCAP0\r\n")
+    out = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "space_robot_impedance.tools.plot_figures",
+            "--case1",
+            str(path),
+            "--out",
+            str(tmp_path / "figures"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
+    expected = {
+        "missing": "no such bag directory",
+        "run_folder": "a run folder? its bag is",
+        "crashed": "run bag_reindex on it",
+    }[which]
+    assert expected in out.stderr, out.stderr

@@ -174,3 +174,11 @@ def test_exact_sync_answers_a_complete_stamp_once():
     assert sync.went_back(1_000_000) and not sync.went_back(5_000_000)
     with pytest.raises(ValueError, match="input kind 'imu'"):
         sync.put("imu", 0, None)
+
+
+def test_a_state_is_published_again_to_a_reader_that_joined_after_it(pairing):
+    pairing.state_published(readers=2)
+    assert not pairing.should_publish_again(2)
+    assert not pairing.should_publish_again(1)  # the old controller went away
+    assert pairing.should_publish_again(2)  # and a new one came: it never saw the state
+    assert not pairing.should_publish_again(2)

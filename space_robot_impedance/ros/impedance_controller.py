@@ -40,7 +40,7 @@ from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, setting
 from ..params.schema import ParameterError
 from ..protocol import ExactStampSync
 from . import conversions as conv
-from .node_main import run_node
+from .node_main import ThrottledWarnings, run_node
 from .params import declare_and_read, live_update_validator
 from .qos import INPUT_QOS, publisher, subscription
 
@@ -56,6 +56,7 @@ class ImpedanceControllerNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(self.NODE_NAME, **kwargs)
+        self._warn = ThrottledWarnings(self.get_logger())
         self.values = declare_and_read(self, self.PARAMETERS)
         self.config = ControllerConfig.from_params(self.values)
         self.robot = self.config.robot
@@ -130,9 +131,6 @@ class ImpedanceControllerNode(Node):
         )
 
     # --- inputs -------------------------------------------------------------------
-
-    def _warn(self, text: str) -> None:
-        self.get_logger().warning(text, throttle_duration_sec=1.0)
 
     def _on_joints(self, msg) -> None:
         self._last_state_wall = time.monotonic()

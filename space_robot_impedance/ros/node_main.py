@@ -2,12 +2,32 @@
 
 from __future__ import annotations
 
+import re
 import sys
+import time
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
 
 from ..params.schema import ParameterError, check_parameter_files, parameter_files_in
+
+
+class ThrottledWarnings:
+    """Warnings at most once per ``period`` for each *kind* of message (its text with the
+    numbers taken out), so that one frequent problem never hides another."""
+
+    def __init__(self, logger, period: float = 1.0) -> None:
+        self.logger, self.period = logger, period
+        self._last: dict[str, float] = {}
+
+    def __call__(self, text: str | None) -> None:
+        if not text:
+            return
+        kind = re.sub(r"[-+]?\d[\d.e+-]*", "#", text)
+        now = time.monotonic()
+        if now - self._last.get(kind, -float("inf")) >= self.period:
+            self._last[kind] = now
+            self.logger.warning(text)
 
 
 def usage(node_class) -> str:

@@ -15,12 +15,13 @@ readable afterwards, 1 otherwise.
 from __future__ import annotations
 
 import argparse
-import shutil
 import struct
 import sys
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
+import yaml
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
@@ -72,29 +73,33 @@ def reindex(bag: str | Path) -> Reindexed:
     mcap_path = files[0]
     schemas, channels, messages, truncated = _salvage(mcap_path)
     typestore = get_typestore(Stores.ROS2_JAZZY)
-    staging = bag.with_name(bag.name + ".reindex")
-    if staging.exists():
-        shutil.rmtree(staging)
-    writer = Writer(staging, version=8, storage_plugin=StoragePlugin.MCAP)
-    writer.open()
-    connections = {}
-    for channel_id, channel in sorted(channels.items()):
-        schema = schemas[channel.schema_id]
-        qos = channel.metadata.get("offered_qos_profiles", "")
-        connections[channel_id] = writer.add_connection(
-            channel.topic,
-            schema.name,
-            typestore=typestore,
-            offered_qos_profiles=parse_qos(qos) if qos else (),
-        )
-    for message in sorted(messages, key=lambda m: m.log_time):
-        writer.write(connections[message.channel_id], message.log_time, message.data)
-    writer.close()
-    mcap_path.rename(mcap_path.with_name(mcap_path.name + ".damaged"))
-    (staging / "metadata.yaml").rename(bag / "metadata.yaml")
-    rebuilt = next(staging.glob("*.mcap"))
-    rebuilt.rename(bag / mcap_path.name)
-    shutil.rmtree(staging)
+    with tempfile.TemporaryDirectory(dir=bag.parent, prefix=".reindex-") as scratch:
+        staging = Path(scratch) / bag.name
+        writer = Writer(staging, version=8, storage_plugin=StoragePlugin.MCAP)
+        writer.open()
+        connections = {}
+        for channel_id, channel in sorted(channels.items()):
+            schema = schemas[channel.schema_id]
+            qos = channel.metadata.get("offered_qos_profiles", "")
+            connections[channel_id] = writer.add_connection(
+                channel.topic,
+                schema.name,
+                typestore=typestore,
+                offered_qos_profiles=parse_qos(qos) if qos else (),
+            )
+        for message in sorted(messages, key=lambda m: m.log_time):
+            writer.write(connections[message.channel_id], message.log_time, message.data)
+        writer.close()
+        # the rebuilt file takes the damaged one's name, in the metadata too
+        metadata = yaml.safe_load((staging / "metadata.yaml").read_text())
+        info = metadata["rosbag2_bagfile_information"]
+        built = info["relative_file_paths"][0]
+        info["relative_file_paths"] = [mcap_path.name]
+        for entry in info.get("files", []):
+            entry["path"] = mcap_path.name
+        mcap_path.rename(mcap_path.with_name(mcap_path.name + ".damaged"))
+        (staging / built).rename(mcap_path)
+        (bag / "metadata.yaml").write_text(yaml.safe_dump(metadata, sort_keys=False))
     return Reindexed(bag, len(messages), truncated)
 
 
