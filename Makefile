@@ -17,7 +17,7 @@ $(STAMP): requirements.txt setup.py
 	touch $(STAMP)
 
 run: setup
-	$(VENV)/bin/run_scenarios --out runs/study $(ARGS)
+	$(VENV)/bin/run_scenarios --out runs/study --overwrite $(ARGS)
 
 test: setup
 	$(PY) -m pytest -q test

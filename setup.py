@@ -29,6 +29,7 @@ setup(
             "run_scenarios = space_robot_impedance.tools.run_scenarios:main",
             "stability_report = space_robot_impedance.tools.stability_report:main",
             "plot_figures = space_robot_impedance.tools.plot_figures:main",
+            "bag_reindex = space_robot_impedance.tools.bag_reindex:main",
         ],
     },
 )

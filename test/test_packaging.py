@@ -19,6 +19,7 @@ EXECUTABLES = (
     "bag_recorder",
     "run_scenarios",
     "plot_figures",
+    "bag_reindex",
     "stability_report",
 )
 
