@@ -188,6 +188,10 @@ class FreeFloatingSimNode(Node):
         if self.pairing.first_command_seen and self.pairing.should_publish_again(
             self._state_pub.get_subscription_count()
         ):
+            self.get_logger().info(
+                f"a reader matched while t = {self.sim_ns * 1e-9:.3f} s awaits its answer: "
+                "state published again"
+            )
             self._publish_state(again=True)
             return
         action = self.pairing.overdue(self._controller_matched())

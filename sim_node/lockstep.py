@@ -14,6 +14,9 @@ import numpy as np
 
 from space_robot_impedance.topics import SIM_COUNTERS as COUNTERS
 
+REOFFER_TIMEOUTS = 10
+READER_SETTLE = 0.3  # s
+
 
 class Overdue(Enum):
     """What a lock-step sim does when the answer to its state is not there yet."""
@@ -122,17 +125,23 @@ class CommandPairing:
         """A state was published to ``readers`` matched readers: its answer is due within
         ``command_timeout``."""
         self.published_at = self.clock()
-        self.published_to = readers
+        self.published_to, self.joined_at = readers, None
         self.warnings_sent = 0
 
     def should_publish_again(self, readers: int) -> bool:
         """A reader matched after the state awaiting an answer was published (a controller
-        restarted): it never saw that state, so publish it again (once per new reader)."""
-        if readers > self.published_to:
-            self.published_to = readers
-            return True
-        self.published_to = min(self.published_to, readers)
-        return False
+        restarted): it never saw that state, so publish it again, once per new reader, after
+        ``READER_SETTLE`` s (discovery must finish on the reader's side too, or a volatile
+        sample sent at once may never reach it)."""
+        if readers <= self.published_to:
+            self.published_to, self.joined_at = readers, None
+            return False
+        if self.joined_at is None:
+            self.joined_at = self.clock()
+        if self.clock() - self.joined_at < READER_SETTLE:
+            return False
+        self.published_to, self.joined_at = readers, None
+        return True
 
     def overdue(self, controller_matched: bool) -> Overdue:
         """What to do while the answer to the published state has not come.
@@ -158,14 +167,15 @@ class CommandPairing:
 
     def should_offer_first_state(self, readers: int, everyone_ready: bool) -> bool:
         """Before the first command: offer state 0 once everyone awaited is matched, again
-        when more readers have matched since, and again every ``command_timeout`` while no
-        answer comes (a controller that missed it, or started after a reset)."""
+        when more readers have matched since, and again every ``REOFFER_TIMEOUTS`` x
+        ``command_timeout`` while no answer comes (a controller that missed it); rarely, so
+        that a controller slow to give its first answer does not put state 0 twice in a bag."""
         if self.first_command_seen or not everyone_ready:
             return False
         if (
             not self.offered
             or readers > self.offered_to
-            or self.clock() - self.published_at >= self.command_timeout
+            or self.clock() - self.published_at >= REOFFER_TIMEOUTS * self.command_timeout
         ):
             self.offered, self.offered_to = True, readers
             return True

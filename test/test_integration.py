@@ -10,6 +10,7 @@ import signal
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -178,33 +179,31 @@ def test_controller_killed_and_restarted_mid_run(node):
                 sim.output()
             )
             first.stop(signal.SIGKILL)
-        assert spin_until(node, lambda: "zero torque" in sim.output(), 10.0)
+            spin_until(node, lambda: False, 1.0)  # the sim stalls: it waits for an answer
+            killed_at = max(seen["joints"])
         assert sim.alive()
         with node_process(
             "space_robot_impedance.ros.impedance_controller", *files, name="controller2"
         ) as second:
             assert spin_until(node, lambda: "reached max_sim_time" in sim.output(), 90.0), (
-                second.output()
+                sim.output() + second.output()
             )
             spin_until(node, lambda: False, 0.5)
         assert sim.alive()
     stamps = sorted(seen["joints"])
     assert stamps[-1] == 1_500_000_000 and np.all(np.diff(stamps) == 1_000_000)
-    zero_steps, unseen = [], []
+    unseen = []
     for previous, current in zip(stamps, stamps[1:], strict=False):
         effort = seen["joints"][current]
         if previous in seen["commands"]:
             assert np.array_equal(effort, seen["commands"][previous]), (
                 f"state {current} paired with another command"
             )
-        elif np.array_equal(effort, np.zeros(7)):
-            zero_steps.append(current)
-        else:
+        elif not np.array_equal(effort, np.zeros(7)):  # zero: DDS saw the controller gone
             unseen.append(current)
-    assert zero_steps  # the gap while no controller ran
     # answers this test never saw can only be the killed writer's last samples (a SIGKILLed
     # DDS writer's queue is lost to some readers); every answer of the second controller is seen
-    assert all(stamp < zero_steps[0] for stamp in unseen), (unseen, zero_steps[0])
+    assert all(stamp <= killed_at + 2_000_000 for stamp in unseen), (unseen, killed_at)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
@@ -229,12 +228,16 @@ def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
     np.testing.assert_allclose(np.diff(run.time["joints"]), 0.01, atol=1e-12)
 
 
-def _sim_and_controller(*extra: str, scenario=("recommended", "case1")):
+@contextmanager
+def _sim_and_controller(node, *extra: str, scenario=("recommended", "case1")):
+    """The sim, then -- once this test's readers have matched it, so that they see every
+    state from state 0 on -- the controller."""
     files = [arg for path in scenario_files(*scenario) for arg in ("--params-file", path)]
-    return (
-        node_process("sim_node.free_floating_sim", *files, *extra),
-        node_process("space_robot_impedance.ros.impedance_controller", *files),
-    )
+    with node_process("sim_node.free_floating_sim", *files, *extra) as sim:
+        assert spin_until(node, lambda: node.count_publishers("/joint_states") > 0, 30.0)
+        spin_until(node, lambda: False, 0.5)
+        with node_process("space_robot_impedance.ros.impedance_controller", *files) as ctl:
+            yield sim, ctl
 
 
 def _collect_joints(node):
@@ -265,8 +268,7 @@ def _call(node, service: str) -> None:
 
 def _run_with_services(node, disturbed: bool) -> dict[int, np.ndarray]:
     seen, status = _collect_joints(node), _status(node)
-    sim_process, controller_process = _sim_and_controller("-p", "max_sim_time:=0.6")
-    with sim_process as sim, controller_process as ctl:
+    with _sim_and_controller(node, "-p", "max_sim_time:=0.6") as (sim, ctl):
         if disturbed:
             assert spin_until(node, lambda: len(seen) > 100, 60.0), sim.output() + ctl.output()
             _call(node, "pause")
@@ -295,10 +297,10 @@ def test_pause_reset_reset_resume_with_the_real_controller_neither_freezes_nor_l
 
 def test_free_running_at_1_khz_applies_the_real_controllers_commands(node):
     seen, status = _collect_joints(node), _status(node)
-    sim_process, controller_process = _sim_and_controller(
-        "-p", "mode:=free_running", "-p", "max_sim_time:=3.0"
-    )
-    with sim_process as sim, controller_process as ctl:
+    with _sim_and_controller(node, "-p", "mode:=free_running", "-p", "max_sim_time:=3.0") as (
+        sim,
+        ctl,
+    ):
         assert spin_until(node, lambda: status.get("finished"), 120.0), sim.output() + ctl.output()
         spin_until(node, lambda: False, 1.0)
     efforts = np.array([seen[t][7:] for t in sorted(seen)])
@@ -307,6 +309,18 @@ def test_free_running_at_1_khz_applies_the_real_controllers_commands(node):
     fraction = applied[first:].mean()
     assert len(applied) - first > 1000, (first, len(applied))
     assert fraction >= 0.95, (fraction, status)
+
+
+def _wait_until_written(bag: Path, quiet: float = 2.0, timeout: float = 60.0) -> None:
+    """Until the bag's file has not grown for ``quiet`` seconds."""
+    last, since, deadline = -1, time.monotonic(), time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        size = sum(p.stat().st_size for p in bag.glob("*.mcap"))
+        if size != last:
+            last, since = size, time.monotonic()
+        elif time.monotonic() - since >= quiet:
+            return
+        time.sleep(0.2)
 
 
 def test_a_recorder_killed_with_sigkill_loses_at_most_one_chunk(node, tmp_path):
@@ -325,12 +339,11 @@ def test_a_recorder_killed_with_sigkill_loses_at_most_one_chunk(node, tmp_path):
     ) as recorder:
         assert spin_until(node, lambda: "recording" in recorder.output(), 30.0), recorder.output()
         status = _status(node)
-        sim_process, controller_process = _sim_and_controller("-p", "max_sim_time:=1.5")
-        with sim_process as sim, controller_process as ctl:
+        with _sim_and_controller(node, "-p", "max_sim_time:=1.5") as (sim, ctl):
             assert spin_until(node, lambda: status.get("finished"), 90.0), (
                 sim.output() + ctl.output()
             )
-            spin_until(node, lambda: False, 1.0)
+            _wait_until_written(bag)  # the recorder has taken everything it will get
             recorder.stop(signal.SIGKILL)
     assert not (bag / "metadata.yaml").exists()
     out = subprocess.run(
@@ -358,8 +371,7 @@ def test_a_foreign_clock_does_not_retime_the_bag(node, tmp_path):
     with node_process("space_robot_impedance.ros.bag_recorder", "-p", f"output:={bag}") as rec:
         assert spin_until(node, lambda: "recording" in rec.output(), 30.0), rec.output()
         status = _status(node)
-        sim_process, controller_process = _sim_and_controller("-p", "max_sim_time:=0.5")
-        with sim_process as sim, controller_process as ctl:
+        with _sim_and_controller(node, "-p", "max_sim_time:=0.5") as (sim, ctl):
             while not status.get("finished"):
                 foreign.publish(Clock(clock=conv.stamp(985_068_550 * 1_000_000_000)))
                 assert spin_until(node, lambda: status.get("finished"), 0.05) or sim.alive(), (

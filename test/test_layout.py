@@ -179,3 +179,13 @@ def test_licence_matches_package_xml():
     assert "<license>BSD-3-Clause</license>" in package_xml
     assert licence.startswith("BSD 3-Clause License")
     assert (PACKAGE / "py.typed").exists()
+
+
+def test_the_readme_parameter_tables_are_the_nodes_tables():
+    from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
+    from space_robot_impedance.params.sim import SIM_PARAMETERS
+
+    readme = (Path(REPO) / "README.md").read_text()
+    for spec in (*SIM_PARAMETERS, *CONTROLLER_PARAMETERS):
+        default = f'"{spec.default}"' if isinstance(spec.default, str) else str(spec.default)
+        assert f"| `{spec.name}` | `{default}` | {spec.description}" in readme, spec.name

@@ -115,7 +115,9 @@ def test_state_zero_is_offered_once_again_to_late_readers_and_while_unanswered(p
     assert not pairing.should_offer_first_state(readers=1, everyone_ready=True)
     assert pairing.should_offer_first_state(readers=2, everyone_ready=True)
     pairing.state_published()
-    clock.now += 0.51  # nobody answered: offer it again (a controller that missed it)
+    clock.now += 4.9
+    assert not pairing.should_offer_first_state(readers=2, everyone_ready=True)
+    clock.now += 0.2  # nobody answered for 10 timeouts: offer it again (a controller missed it)
     assert pairing.should_offer_first_state(readers=2, everyone_ready=True)
     pairing.on_command(np.zeros(3), 0, 0)
     clock.now += 1.0
@@ -176,9 +178,11 @@ def test_exact_sync_answers_a_complete_stamp_once():
         sync.put("imu", 0, None)
 
 
-def test_a_state_is_published_again_to_a_reader_that_joined_after_it(pairing):
+def test_a_state_is_published_again_to_a_reader_that_joined_after_it(pairing, clock):
     pairing.state_published(readers=2)
     assert not pairing.should_publish_again(2)
     assert not pairing.should_publish_again(1)  # the old controller went away
-    assert pairing.should_publish_again(2)  # and a new one came: it never saw the state
+    assert not pairing.should_publish_again(2)  # and a new one came: it never saw the state,
+    clock.now += 0.31  # once its discovery has settled
+    assert pairing.should_publish_again(2)
     assert not pairing.should_publish_again(2)

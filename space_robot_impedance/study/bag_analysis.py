@@ -101,8 +101,11 @@ def read_run(path: str | Path) -> RunData:
             stamps.setdefault(kind, []).append(np.nan if ns is None else ns * 1e-9)
             rows.setdefault(kind, []).append(row)
     for kind in rows:
-        run.time[kind] = np.array(stamps[kind])
-        run.data[kind] = np.array(rows[kind], dtype=float)
+        # by stamp: the bag's log times order messages by arrival, and a command is logged
+        # at the newest state stamp the recorder had seen, which may be the next one
+        order = np.argsort(np.array(stamps[kind]), kind="stable")
+        run.time[kind] = np.array(stamps[kind])[order]
+        run.data[kind] = np.array(rows[kind], dtype=float)[order]
     return run
 
 
