@@ -63,6 +63,7 @@ class CommandPairing:
         self.pending: np.ndarray | None = None  # an answer that came while paused
         self.first_command_seen = False
         self.offered, self.offered_to = False, 0
+        self.ready_since: float | None = None
         self.state_published()
 
     def _count(self, name: str) -> int:
@@ -166,11 +167,18 @@ class CommandPairing:
         return Overdue.WAIT
 
     def should_offer_first_state(self, readers: int, everyone_ready: bool) -> bool:
-        """Before the first command: offer state 0 once everyone awaited is matched, again
-        when more readers have matched since, and again every ``REOFFER_TIMEOUTS`` x
-        ``command_timeout`` while no answer comes (a controller that missed it); rarely, so
-        that a controller slow to give its first answer does not put state 0 twice in a bag."""
+        """Before the first command: offer state 0 once everyone awaited has been matched for
+        ``READER_SETTLE`` s (the other readers of the same participants match a moment
+        later), again when more readers have matched since, and again every
+        ``REOFFER_TIMEOUTS`` x ``command_timeout`` while no answer comes (a controller that
+        missed it); rarely, so that a controller slow to give its first answer does not put
+        state 0 twice in a bag."""
         if self.first_command_seen or not everyone_ready:
+            self.ready_since = None
+            return False
+        if self.ready_since is None:
+            self.ready_since = self.clock()
+        if not self.offered and self.clock() - self.ready_since < READER_SETTLE:
             return False
         if (
             not self.offered

@@ -110,6 +110,8 @@ def test_lockstep_waits_for_a_matched_controller_and_steps_without_one_only(pair
 
 def test_state_zero_is_offered_once_again_to_late_readers_and_while_unanswered(pairing, clock):
     assert not pairing.should_offer_first_state(readers=1, everyone_ready=False)
+    assert not pairing.should_offer_first_state(readers=1, everyone_ready=True)  # settling
+    clock.now += 0.31
     assert pairing.should_offer_first_state(readers=1, everyone_ready=True)
     pairing.state_published()
     assert not pairing.should_offer_first_state(readers=1, everyone_ready=True)

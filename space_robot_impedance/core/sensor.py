@@ -1,65 +1,145 @@
 """Measurement errors of the wrist force/torque sensor and the joint encoders (ROS-free).
 
-The plant node and the in-process runner both read the sensor through this model, so a
-run over DDS and one in-process see the same numbers for the same seed.
+The plant node and the in-process runner both read the sensors through this model, once per
+control period, so a run over DDS and one in-process see the same numbers for the same seed.
+The wrist reading is built from the true wrench in the sensor frame (``ee``) in this order:
+
+1. first-order low-pass of ``bandwidth`` [Hz] (the sensor's mechanical/electrical filter),
+   discretized exactly for a zero-order-hold input over one period;
+2. plus the bias: constant ``wrench_bias`` plus a random walk of ``bias_drift_std``
+   [N/sqrt(s), N m/sqrt(s)] (temperature drift);
+3. plus white noise of ``force_noise_std``/``torque_noise_std`` per axis;
+4. quantized to ``force_resolution``/``torque_resolution`` and clipped at
+   ``force_range``/``torque_range`` (0 = no quantization, no range);
+5. delayed by ``delay_periods`` control periods (transport, bus, driver).
+
+Encoders: white noise and resolution on the joint angles and rates. Every error is off by
+default (the ideal sensor).
 """
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
 
 
+def _quantize(values: np.ndarray, step: float) -> np.ndarray:
+    return values if step <= 0 else step * np.round(values / step)
+
+
 @dataclass
 class SensorModel:
-    """Optional measurement errors, all off by default.
+    """The wrist force/torque sensor and the joint encoders.
 
     Attributes:
-        force_noise_std, torque_noise_std: white noise on the wrist wrench [N, N m].
-        wrench_bias: (6,) constant offset of the wrist wrench, sensor frame.
+        force_noise_std, torque_noise_std: white noise per axis [N, N m].
+        wrench_bias: (6,) constant offset of the reading, sensor frame [N, N m].
+        force_drift_std, torque_drift_std: random walk of the bias [N/sqrt(s), N m/sqrt(s)].
+        bandwidth: cut-off of the first-order filter [Hz]; 0 = none.
+        delay_periods: transport delay [control periods], >= 0.
+        force_resolution, torque_resolution: quantization step [N, N m]; 0 = none.
+        force_range, torque_range: saturation [N, N m]; 0 = none.
         joint_position_noise_std, joint_velocity_noise_std: [rad, rad/s].
-        seed: seed of the noise generator, for reproducible runs.
+        joint_position_resolution, joint_velocity_resolution: [rad, rad/s]; 0 = none.
+        seed: seed of the generator, for reproducible runs.
     """
 
     force_noise_std: float = 0.0
     torque_noise_std: float = 0.0
     wrench_bias: tuple[float, ...] = (0.0,) * 6
+    force_drift_std: float = 0.0
+    torque_drift_std: float = 0.0
+    bandwidth: float = 0.0
+    delay_periods: int = 0
+    force_resolution: float = 0.0
+    torque_resolution: float = 0.0
+    force_range: float = 0.0
+    torque_range: float = 0.0
     joint_position_noise_std: float = 0.0
     joint_velocity_noise_std: float = 0.0
+    joint_position_resolution: float = 0.0
+    joint_velocity_resolution: float = 0.0
     seed: int = 0
 
     def __post_init__(self) -> None:
-        for name in (
-            "force_noise_std",
-            "torque_noise_std",
-            "joint_position_noise_std",
-            "joint_velocity_noise_std",
-        ):
-            value = getattr(self, name)
+        for name, value in vars(self).items():
+            if name in ("wrench_bias", "seed", "delay_periods"):
+                continue
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"SensorModel.{name} must be finite and >= 0, got {value!r}")
         if len(self.wrench_bias) != 6 or not np.all(np.isfinite(self.wrench_bias)):
             raise ValueError(
                 f"SensorModel.wrench_bias must be 6 finite values, got {self.wrench_bias!r}"
             )
+        if int(self.delay_periods) != self.delay_periods or self.delay_periods < 0:
+            raise ValueError(
+                "SensorModel.delay_periods must be a whole number >= 0, got "
+                f"{self.delay_periods!r}"
+            )
         self.reset()
 
-    def reset(self) -> None:
-        self._rng = np.random.default_rng(self.seed)
+    @property
+    def ideal(self) -> bool:
+        """No error at all: the reading is the true wrench, the encoders exact."""
+        return all(
+            value == 0
+            for name, value in vars(self).items()
+            if name not in ("seed", "wrench_bias") and not name.startswith("_")
+        ) and not any(self.wrench_bias)
 
-    def wrench(self, wrench: np.ndarray) -> np.ndarray:
+    def reset(self) -> None:
+        """Back to the start: the generator re-seeded, filter, drift and delay line empty."""
+        self._rng = np.random.default_rng(self.seed)
+        self._filtered: np.ndarray | None = None
+        self._drift = np.zeros(6)
+        self._line: deque[np.ndarray] = deque()
+
+    def wrench(self, true_wrench: np.ndarray, period: float = 0.0) -> np.ndarray:
+        """The reading for this control period of length ``period`` [s] from the true
+        wrench on the end-effector, sensor frame (force, torque about its origin)."""
+        true_wrench = np.asarray(true_wrench, dtype=float)
+        if self.bandwidth > 0 and period > 0 and self._filtered is not None:
+            keep = np.exp(-2.0 * np.pi * self.bandwidth * period)
+            self._filtered = keep * self._filtered + (1.0 - keep) * true_wrench
+        else:
+            self._filtered = true_wrench.copy()
+        if period > 0 and (self.force_drift_std > 0 or self.torque_drift_std > 0):
+            step = (
+                np.sqrt(period)
+                * np.r_[np.full(3, self.force_drift_std), np.full(3, self.torque_drift_std)]
+            )
+            self._drift = self._drift + step * self._rng.standard_normal(6)
         noise = np.r_[
             self.force_noise_std * self._rng.standard_normal(3),
             self.torque_noise_std * self._rng.standard_normal(3),
         ]
-        return wrench + np.asarray(self.wrench_bias) + noise
+        reading = self._filtered + np.asarray(self.wrench_bias) + self._drift + noise
+        reading = np.r_[
+            _quantize(reading[:3], self.force_resolution),
+            _quantize(reading[3:], self.torque_resolution),
+        ]
+        if self.force_range > 0:
+            reading[:3] = np.clip(reading[:3], -self.force_range, self.force_range)
+        if self.torque_range > 0:
+            reading[3:] = np.clip(reading[3:], -self.torque_range, self.torque_range)
+        self._line.append(reading)
+        if len(self._line) > self.delay_periods + 1:
+            self._line.popleft()
+        return self._line[0].copy()  # the oldest: delay_periods old once the line is full
 
     def joints(
         self, positions: np.ndarray, velocities: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         n = len(positions)
         return (
-            positions + self.joint_position_noise_std * self._rng.standard_normal(n),
-            velocities + self.joint_velocity_noise_std * self._rng.standard_normal(n),
+            _quantize(
+                positions + self.joint_position_noise_std * self._rng.standard_normal(n),
+                self.joint_position_resolution,
+            ),
+            _quantize(
+                velocities + self.joint_velocity_noise_std * self._rng.standard_normal(n),
+                self.joint_velocity_resolution,
+            ),
         )
