@@ -124,7 +124,9 @@ class FreeFloatingSimNode(Node):
 
     def _reset(self, offer: bool = True) -> None:
         self.plant.set_state(self.initial_state)
+        self.plant.stop_contacts = self.plant.speed_limit_events = 0
         self.sensor.reset()
+        self._measured = None
         self.step_index = 0
         self.held_tau = np.zeros(self.robot.n_joints)
         self.pairing.reset()
@@ -230,28 +232,40 @@ class FreeFloatingSimNode(Node):
     # --- publishing ---------------------------------------------------------------
 
     def _publish_state(self, again: bool = False) -> None:
+        """Publish the state of this step. The sensors are read once per step: a state
+        published again (a re-offer) carries the same readings, so the noise sequence is the
+        in-process runner's whatever the graph does."""
         ns = self.sim_ns
         if not again:
             self.pairing.state_published(self._state_pub.get_subscription_count())
-        self._clock_pub.publish(Clock(clock=conv.stamp(ns)))
+        if self._measured is None or self._measured[0] != self.step_index:
+            self._measured = (self.step_index, self._measure(ns))
+        clock, joints, wrench, base, target = self._measured[1]
+        self._clock_pub.publish(clock)
+        self._state_pub.publish(joints)
+        self._wrench_pub.publish(wrench)
+        self._base_pub.publish(base)
+        self._target_pub.publish(target)
+
+    def _measure(self, ns: int) -> tuple:
+        """The messages of the state at ``ns``: the encoders and the wrist sensor read through
+        the sensor model (joints first, then the wrench, as the in-process runner does)."""
         state = self.plant.state()
         positions, velocities = self.sensor.joints(state.joint_positions, state.joint_velocities)
-        self._state_pub.publish(
+        true_wrench = self.plant.internal_wrench(self.held_tau, frame="ee")
+        wrench = self.sensor.wrench(true_wrench, self.control_period_ns * 1e-9)
+        base = pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation])
+        target_pose, target_twist = self.plant.target_pose_twist()
+        return (
+            Clock(clock=conv.stamp(ns)),
             conv.joint_state_message(
                 ns, self.robot.joint_names, positions, velocities, self.held_tau
-            )
-        )
-        wrench = self.sensor.wrench(self.plant.internal_wrench(self.held_tau, frame="ee"))
-        self._wrench_pub.publish(conv.wrench_stamped_message(ns, self.ee_frame, wrench))
-        base = pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation])
-        self._base_pub.publish(
+            ),
+            conv.wrench_stamped_message(ns, self.ee_frame, wrench),
             conv.odometry_message(
                 ns, self.world_frame, self.robot.base_link, base, state.base_twist
-            )
-        )
-        target_pose, target_twist = self.plant.target_pose_twist()
-        self._target_pub.publish(
-            conv.odometry_message(ns, self.world_frame, "target", target_pose, target_twist)
+            ),
+            conv.odometry_message(ns, self.world_frame, "target", target_pose, target_twist),
         )
 
     def status(self) -> dict:
@@ -264,6 +278,8 @@ class FreeFloatingSimNode(Node):
             "finished": self.finished,
             "waiting_for_first_command": not self.pairing.first_command_seen,
             **self.counters,
+            "stop_contacts": self.plant.stop_contacts,
+            "speed_limit_events": self.plant.speed_limit_events,
         }
 
     def _publish_status(self) -> None:

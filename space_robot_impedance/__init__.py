@@ -34,7 +34,7 @@ from .core.model import (
     TargetParams,
 )
 from .core.planner import NominalPrediction, StabilizationPlan, plan_stabilization, predict_nominal
-from .core.plant import FreeFloatingPlant, PlantDiverged
+from .core.plant import FreeFloatingPlant, JointLimits, PlantDiverged
 from .core.sensor import SensorModel
 from .params.scenarios import scenario_files
 from .params.schema import ParameterError, load_parameter_files
@@ -55,6 +55,7 @@ __all__ = [
     "ImpedanceGains",
     "ImpedanceLaw",
     "InvertedChain",
+    "JointLimits",
     "NominalPrediction",
     "ParameterError",
     "PlantDiverged",

@@ -55,6 +55,10 @@ SIM_COUNTERS = (
     "unanswered_steps",  # free-running steps with no command fresh enough: zero torque
 )
 
+#: The plant's limit counters in the status: plant steps begun with a joint on an end stop,
+#: or beyond its velocity limit (core.plant.JointLimits).
+PLANT_COUNTERS = ("stop_contacts", "speed_limit_events")
+
 #: What the simulator publishes every control period.
 SIM_STATE_TOPICS = (CLOCK, JOINT_STATES, WRIST_WRENCH, BASE_ODOM, TARGET_ODOM)
 #: The controller's telemetry, every ``telemetry_period`` of simulation time.

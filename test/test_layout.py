@@ -29,6 +29,7 @@ PUBLIC_API = [
     "ImpedanceGains",
     "ImpedanceLaw",
     "InvertedChain",
+    "JointLimits",
     "NominalPrediction",
     "ParameterError",
     "PlantDiverged",

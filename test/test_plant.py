@@ -13,6 +13,7 @@ from space_robot_impedance.core.dynamics import forward_chain, inverted_chain
 from space_robot_impedance.core.grasp import GraspConditions, contact_state
 from space_robot_impedance.core.integration import rkmk4_step
 from space_robot_impedance.core.model import TargetParams
+from space_robot_impedance.core.plant import JointLimits
 
 TARGET = TargetParams(mass=140.0, inertia=(18.0, 20.0, 22.0), grasp_offset=(0.0, 0.0, 0.5))
 GRASP = GraspConditions(
@@ -183,7 +184,8 @@ def test_contact_state_meets_its_constraints(robot, rate_error):
 
 def test_integration_error_is_fourth_order(robot):
     def final_state(dt):
-        plant = FreeFloatingPlant(robot, TARGET, dt=dt)
+        # the order of RK4 on smooth dynamics: the joint drive's speed limit is not smooth
+        plant = FreeFloatingPlant(robot, TARGET, dt=dt, limits=JointLimits(enabled=False))
         plant.set_state(contact_state(robot, TARGET, GRASP))
         hold = 4e-3  # the same piecewise-constant torque for every step size
         for k in range(int(round(2.0 / dt))):
@@ -205,3 +207,79 @@ def test_sensor_model_is_off_by_default_and_reproducible():
     assert np.array_equal(first, second) and not np.array_equal(first, wrench)
     with pytest.raises(ValueError, match="force_noise_std"):
         SensorModel(force_noise_std=-1.0)
+
+
+def test_a_joint_driven_into_its_limit_stops_there_with_momentum_conserved(robot):
+    """The end stop is an internal joint torque: the joint stops within a few hundredths of
+    a radian of its URDF limit, and the compound's momentum is unchanged to 1e-9."""
+    upper = robot.position_upper[6]
+    near = GraspConditions(
+        GRASP.base_position,
+        GRASP.base_orientation,
+        (*GRASP.joint_positions[:6], upper - 0.05),
+        GRASP.tumble_rate,
+        GRASP.tumble_axis,
+    )
+    plant = FreeFloatingPlant(robot, TARGET, dt=1e-3)
+    plant.set_state(contact_state(robot, TARGET, near))
+    h0 = plant.momentum()
+    tau = np.zeros(7)
+    tau[6] = 5.0  # towards the upper limit, held
+    for _ in range(1500):
+        plant.step(tau)
+    phi = plant.q[7 + 6]
+    assert upper < phi < upper + 0.05, (phi, upper)
+    assert abs(plant.v[6 + 6]) < 0.05  # it came to rest on the stop
+    assert plant.stop_contacts > 0
+    np.testing.assert_allclose(plant.momentum(), h0, rtol=0, atol=1e-9 * np.linalg.norm(h0))
+
+
+def test_the_drive_holds_a_joint_at_its_speed_limit(robot, plant):
+    tau = np.zeros(7)
+    tau[2] = 30.0
+    rates = []
+    for _ in range(1500):
+        plant.step(tau)
+        rates.append(abs(plant.v[6 + 2]))
+    limit = robot.velocity_limit[2]
+    assert max(rates) < 1.1 * limit and rates[-1] > 0.9 * limit, (max(rates), rates[-1], limit)
+
+
+def test_the_sensor_model_error_terms():
+    true = np.array([10.0, -5.0, 2.0, 0.3, -0.2, 0.1])
+    delayed = SensorModel(delay_periods=2)
+    readings = [delayed.wrench(true * k, 1e-3) for k in range(1, 5)]
+    np.testing.assert_array_equal(readings[2], true * 1)  # two periods late
+    np.testing.assert_array_equal(readings[3], true * 2)
+    filtered = SensorModel(bandwidth=10.0)
+    filtered.wrench(np.zeros(6), 1e-3)
+    step = [filtered.wrench(true, 1e-3) for _ in range(16)]  # 16 ms = one time constant
+    np.testing.assert_allclose(
+        step[-1], true * (1 - np.exp(-2 * np.pi * 10.0 * 0.016)), rtol=1e-12
+    )
+    coarse = SensorModel(
+        force_resolution=0.5, torque_resolution=0.25, force_range=6.0, torque_range=0.2
+    )
+    np.testing.assert_array_equal(coarse.wrench(true), [6.0, -5.0, 2.0, 0.2, -0.2, 0.0])
+    drifting = SensorModel(force_drift_std=0.1, torque_drift_std=0.01, seed=4)
+    walk = np.array([drifting.wrench(np.zeros(6), 1e-3) for _ in range(20000)])
+    # a random walk: the spread grows like sqrt(t) (20 s: 0.1 * sqrt(20) = 0.45 N)
+    assert 0.1 < np.std(walk[-1000:, 0] - walk[:1000, 0].mean()) + abs(walk[-1, 0]) < 2.0
+    encoders = SensorModel(joint_position_resolution=0.01)
+    positions, _ = encoders.joints(np.array([0.123, -0.456]), np.zeros(2))
+    np.testing.assert_allclose(positions, [0.12, -0.46])
+    assert SensorModel().ideal and not SensorModel(delay_periods=1).ideal
+
+
+def test_the_in_process_runner_reads_the_sensor_model():
+    """Round 1 accepted sensor.* and ignored it: torques must now depend on it, and repeat
+    for the same seed."""
+    from space_robot_impedance.params.scenarios import scenario_files
+    from space_robot_impedance.study.closed_loop import Scenario
+
+    runs = {}
+    for sensor in ("ideal", "realistic", "realistic again"):
+        scenario = Scenario.from_files(scenario_files("recommended", "case1", sensor.split()[0]))
+        runs[sensor] = scenario.run(0.05).tau
+    assert not np.array_equal(runs["ideal"], runs["realistic"])
+    np.testing.assert_array_equal(runs["realistic"], runs["realistic again"])

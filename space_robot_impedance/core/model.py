@@ -424,6 +424,11 @@ class FreeFloatingRobot:
         """End-effector twist x_e_dot (origin velocity, angular velocity) in ``world``."""
         return self.ee_pose_twist(state)[1]
 
+    def wrench_in_world(self, state: RobotState, wrench_ee: np.ndarray) -> np.ndarray:
+        """A wrench on the end-effector from the sensor frame (``ee`` axes, about its origin)
+        to ``world`` axes (same point), with the end-effector orientation at ``state``."""
+        return rotate6(self.ee_placement(state).rotation, np.asarray(wrench_ee, dtype=float))
+
     def inverted_configuration(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
         """(q, v) of the inverted-chain model: free-flyer at ``ee``, joints tip to base."""
         oMe, twist = self.ee_pose_twist(state)

@@ -12,6 +12,8 @@ so the free-flyer stays on SE(3) and the method keeps its fourth order.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pinocchio as pin
 
@@ -19,10 +21,43 @@ from .frames import root_acceleration_from_pinocchio
 from .integration import rkmk4_step
 from .model import Compound, FreeFloatingRobot, RobotState, TargetParams
 
+LIMIT_SUBSTEPS = 32
+STOP_ONSET = 1e-3  # rad: the end stop's stiffness builds up over this depth
+
+
+def _smooth_depth(depth: np.ndarray) -> np.ndarray:
+    """max(depth, 0) with a continuous slope at contact, x^2 / (x + STOP_ONSET): a kink
+    would cost RK4 its order at every touch."""
+    x = np.maximum(depth, 0.0)
+    return x * x / (x + STOP_ONSET)
+
 
 class PlantDiverged(ArithmeticError):
     """The state became non-finite, or the integrator failed; the plant keeps the last
     finite state (``time`` included), so it can be inspected or reset."""
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """The arm's limits as the plant enforces them (docs/design.md, "Joint limits").
+
+    Position: a stiff end stop beyond each URDF position limit (Hunt-Crossley), a joint
+    torque ``stop_stiffness * depth + stop_damping * depth * rate into the stop`` that pushes
+    out and never pulls; a joint torque is internal, so total momentum stays conserved.
+    Velocity: the drive's torque-speed curve: a command that pushes a joint further falls
+    to zero over the last 10 % below its URDF velocity limit, and beyond the limit a viscous
+    brake ``drive_damping * excess`` acts (the back-EMF limit of a real joint drive). Both
+    are continuous, so RK4 keeps its accuracy through them.
+
+    Attributes:
+        stop_stiffness [N m/rad], stop_damping [N m s/rad^2], drive_damping [N m s/rad].
+        enabled: False = no limits (the round-1 plant, for the paper's idealization).
+    """
+
+    stop_stiffness: float = 2000.0
+    stop_damping: float = 2000.0
+    drive_damping: float = 50.0
+    enabled: bool = True
 
 
 class FreeFloatingPlant:
@@ -33,12 +68,24 @@ class FreeFloatingPlant:
             body that carries the end-effector frame).
         target: true parameters of the grasped body.
         dt: integration step [s].
+        limits: how the URDF joint limits are enforced.
+
+    ``stop_contacts`` and ``speed_limit_events`` count the steps that began with a joint
+    beyond its position or velocity limit.
     """
 
-    def __init__(self, robot: FreeFloatingRobot, target: TargetParams, dt: float = 1e-3) -> None:
+    def __init__(
+        self,
+        robot: FreeFloatingRobot,
+        target: TargetParams,
+        dt: float = 1e-3,
+        limits: JointLimits | None = None,
+    ) -> None:
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
         self.robot, self.target, self.dt = robot, target, float(dt)
+        self.limits = JointLimits() if limits is None else limits
+        self.stop_contacts = self.speed_limit_events = 0
         self.compound = Compound(robot, target)
         self.model, self.data = self.compound.model, self.compound.data
         self.q = pin.neutral(self.model)
@@ -69,7 +116,7 @@ class FreeFloatingPlant:
             self.data,
             self.q,
             self.v,
-            np.concatenate([np.zeros(6), np.asarray(tau, dtype=float)]),
+            self.joint_torque(self.q, self.v, np.asarray(tau, dtype=float)),
         )
 
     def accelerations(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -108,29 +155,84 @@ class FreeFloatingPlant:
     # --- integration --------------------------------------------------------------
 
     def step(self, tau: np.ndarray) -> None:
-        """Advance by ``dt`` with the joint torques ``tau`` held constant.
+        """Advance by ``dt`` with the joint torques ``tau`` held constant (the drive and the
+        end stops act on top of them, see :class:`JointLimits`). While a joint is on or may
+        reach an end stop, or is in the drive's speed-limit zone, the step is taken in
+        ``LIMIT_SUBSTEPS`` RK4 substeps: those torques are stiff at 1 ms.
 
         Raises PlantDiverged, leaving the state as it was, if the step fails or its result
         is not finite.
         """
-        tau_full = np.concatenate([np.zeros(6), np.asarray(tau, dtype=float)])
+        tau = np.asarray(tau, dtype=float)
+        self._count_limit_events()
+        substeps = LIMIT_SUBSTEPS if self._near_limits() else 1
+        h = self.dt / substeps
+        q, v = self.q, self.v
         try:
-            q, v = rkmk4_step(
-                self.model,
-                self.q,
-                self.v,
-                lambda q, v, _: pin.aba(self.model, self.data, q, v, tau_full),
-                self.dt,
-            )
+            for _ in range(substeps):
+                q, v = rkmk4_step(
+                    self.model,
+                    q,
+                    v,
+                    lambda q, v, _: pin.aba(
+                        self.model, self.data, q, v, self.joint_torque(q, v, tau)
+                    ),
+                    h,
+                )
         except (np.linalg.LinAlgError, ArithmeticError, RuntimeError, ValueError) as error:
             raise PlantDiverged(
                 f"the integrator failed at t = {self.time:.6f} s under torque "
-                f"{tau_full[6:].tolist()}: {type(error).__name__}: {error}"
+                f"{tau.tolist()}: {type(error).__name__}: {error}"
             ) from error
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
             raise PlantDiverged(
-                f"the state became non-finite at t = {self.time:.6f} s under "
-                f"torque {tau_full[6:].tolist()}"
+                f"the state became non-finite at t = {self.time:.6f} s under torque {tau.tolist()}"
             )
         self.q, self.v = q, v
         self.time += self.dt
+
+    def joint_torque(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
+        """Pinocchio's generalized force: zero on the base, on the joints the commanded torque
+        through the drive's speed limit plus the end-stop torques (:class:`JointLimits`)."""
+        out = np.zeros(self.model.nv)
+        if not self.limits.enabled:
+            out[6:] = tau
+            return out
+        robot, limits = self.robot, self.limits
+        phi, rate = q[7:], v[6:]
+        # the drive's torque-speed curve: the command that pushes a joint further falls
+        # to zero over the last 10 % below the speed limit; beyond it a viscous brake
+        speed, limit = np.abs(rate), robot.velocity_limit
+        pushing = np.sign(tau) == np.sign(rate)
+        available = np.clip((limit - speed) / (0.1 * limit), 0.0, 1.0)
+        brake = limits.drive_damping * np.maximum(speed - limit, 0.0) * np.sign(rate)
+        drive = np.where(pushing, tau * available, tau) - brake
+        # Hunt-Crossley end stop: pushes out, never pulls, continuous at the contact
+        into_lower = _smooth_depth(robot.position_lower - phi)
+        into_upper = _smooth_depth(phi - robot.position_upper)
+        k, c = limits.stop_stiffness, limits.stop_damping
+        stop = np.maximum(k * into_lower - c * into_lower * rate, 0.0)
+        stop -= np.maximum(k * into_upper + c * into_upper * rate, 0.0)
+        out[6:] = drive + stop
+        return out
+
+    def _near_limits(self) -> bool:
+        if not self.limits.enabled:
+            return False
+        robot, phi, rate = self.robot, self.q[7:], self.v[6:]
+        reach = np.abs(rate) * self.dt * 2.0 + 1e-9
+        return bool(
+            np.any(phi > robot.position_upper - reach)
+            or np.any(phi < robot.position_lower + reach)
+            or np.any(np.abs(rate) > 0.85 * robot.velocity_limit)
+        )
+
+    def _count_limit_events(self) -> None:
+        if not self.limits.enabled:
+            return
+        phi, rate = self.q[7:], self.v[6:]
+        robot = self.robot
+        if np.any((phi < robot.position_lower) | (phi > robot.position_upper)):
+            self.stop_contacts += 1
+        if np.any(np.abs(rate) > robot.velocity_limit * (1 + 1e-9)):
+            self.speed_limit_events += 1

@@ -14,13 +14,21 @@ CASES = {
 }
 
 
-def scenario_files(family: str, case: str) -> list[str]:
-    """The parameter files of ``family`` x ``case`` in the order they are layered."""
+#: sensor profiles, ``config/sensor_<name>.yaml``, layered last
+SENSOR_PROFILES = ("ideal", "realistic")
+
+
+def scenario_files(family: str, case: str, sensor: str = "ideal") -> list[str]:
+    """The parameter files of ``family`` x ``case`` with a sensor profile, in the order
+    they are layered."""
     if family not in FAMILIES:
         raise ValueError(f"family = {family!r}: must be one of {list(FAMILIES)}")
     if case not in CASES:
         raise ValueError(f"case = {case!r}: must be one of {list(CASES)}")
-    return [config_path(name) for name in ("common.yaml", f"{family}.yaml", *CASES[case])]
+    if sensor not in SENSOR_PROFILES:
+        raise ValueError(f"sensor = {sensor!r}: must be one of {list(SENSOR_PROFILES)}")
+    names = ("common.yaml", f"{family}.yaml", *CASES[case], f"sensor_{sensor}.yaml")
+    return [config_path(name) for name in names]
 
 
 def parse_scenario(name: str) -> tuple[str, str]:

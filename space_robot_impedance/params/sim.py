@@ -18,6 +18,40 @@ from .common import (
 )
 from .schema import ParameterError, ParamSpec, finite, length, non_negative, one_of
 
+
+def _sensor_row(field: str, unit: str, what: str) -> ParamSpec:
+    return ParamSpec(f"sensor.{field}", 0.0, f"{what} [{unit}]; 0 = none", (finite, non_negative))
+
+
+# the rows of core.sensor.SensorModel: one per error term (config/sensor_*.yaml are profiles)
+SENSOR_PARAMETERS = (
+    _sensor_row("force_noise_std", "N", "wrist force white noise, std per axis"),
+    _sensor_row("torque_noise_std", "N m", "wrist torque white noise, std per axis"),
+    ParamSpec(
+        "sensor.wrench_bias",
+        [0.0] * 6,
+        "wrist wrench constant bias, sensor (ee) frame [N, N m]",
+        (length(6), finite),
+    ),
+    _sensor_row("force_drift_std", "N/sqrt(s)", "random walk of the force bias"),
+    _sensor_row("torque_drift_std", "N m/sqrt(s)", "random walk of the torque bias"),
+    _sensor_row("bandwidth", "Hz", "first-order low-pass cut-off of the wrist sensor"),
+    ParamSpec(
+        "sensor.delay_periods",
+        0,
+        "transport delay of the wrist reading [control periods]",
+        (non_negative,),
+    ),
+    _sensor_row("force_resolution", "N", "quantization step of the force"),
+    _sensor_row("torque_resolution", "N m", "quantization step of the torque"),
+    _sensor_row("force_range", "N", "saturation of the force"),
+    _sensor_row("torque_range", "N m", "saturation of the torque"),
+    _sensor_row("joint_position_noise_std", "rad", "joint angle white noise"),
+    _sensor_row("joint_velocity_noise_std", "rad/s", "joint rate white noise"),
+    _sensor_row("joint_position_resolution", "rad", "joint angle quantization (encoder)"),
+    _sensor_row("joint_velocity_resolution", "rad/s", "joint rate quantization"),
+)
+
 SIM_PARAMETERS = (
     COMMON_PARAMETERS
     + target_parameters("target", "true target (Table I)", 140.0, [18.0, 20.0, 22.0])
@@ -78,28 +112,7 @@ SIM_PARAMETERS = (
             "actual minus expected tumble rate [rad/s] (0.05 for the impact case, Fig. 7)",
             (finite,),
         ),
-        ParamSpec("sensor.force_noise_std", 0.0, "wrist force noise [N]", (finite, non_negative)),
-        ParamSpec(
-            "sensor.torque_noise_std", 0.0, "wrist torque noise [N m]", (finite, non_negative)
-        ),
-        ParamSpec(
-            "sensor.wrench_bias",
-            [0.0] * 6,
-            "wrist wrench bias, ee frame [N, N m]",
-            (length(6), finite),
-        ),
-        ParamSpec(
-            "sensor.joint_position_noise_std",
-            0.0,
-            "joint angle noise [rad]",
-            (finite, non_negative),
-        ),
-        ParamSpec(
-            "sensor.joint_velocity_noise_std",
-            0.0,
-            "joint rate noise [rad/s]",
-            (finite, non_negative),
-        ),
+        *SENSOR_PARAMETERS,
         ParamSpec("sensor.seed", 0, "seed of the sensor noise", (non_negative,)),
     )
 )
@@ -126,14 +139,9 @@ class SimConfig:
                 f"parameter 'control_period' = {values['control_period']!r}: must be a "
                 f"whole multiple of physics_dt = {values['physics_dt']!r}"
             )
-        sensor = SensorModel(
-            values["sensor.force_noise_std"],
-            values["sensor.torque_noise_std"],
-            tuple(values["sensor.wrench_bias"]),
-            values["sensor.joint_position_noise_std"],
-            values["sensor.joint_velocity_noise_std"],
-            values["sensor.seed"],
-        )
+        fields = {spec.name.split(".", 1)[1]: values[spec.name] for spec in SENSOR_PARAMETERS}
+        fields["wrench_bias"] = tuple(fields["wrench_bias"])
+        sensor = SensorModel(**fields, seed=values["sensor.seed"])
         return cls(
             values=values,
             robot=robot,

@@ -33,7 +33,6 @@ from rclpy.node import Node
 
 from .. import topics
 from ..core.control import ControlStep, TaskReference
-from ..core.frames import rotate6
 from ..core.model import RobotState
 from ..core.planner import predict_nominal
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
@@ -236,10 +235,8 @@ class ImpedanceControllerNode(Node):
         reference = self.plan.reference(t)
         wrench_world = None
         if self.controller.settings.force_feedback:
-            R_world_ee = self.robot.ee_placement(state).rotation
-            wrench_world = rotate6(
-                R_world_ee, conv.wrench_from_message(self.sync.message("wrench").wrench)
-            )
+            wrench_ee = conv.wrench_from_message(self.sync.message("wrench").wrench)
+            wrench_world = self.robot.wrench_in_world(state, wrench_ee)
         try:
             out = self.controller.step(state, reference, wrench_world, tau_prev)
         except ValueError as error:  # the controller's state is unchanged: later inputs work

@@ -17,8 +17,10 @@ import numpy as np
 
 from ..core.control import ImpedanceController, TaskReference
 from ..core.kinematics import relative_kinematics
+from ..core.model import RobotState
 from ..core.planner import StabilizationPlan
 from ..core.plant import FreeFloatingPlant, PlantDiverged
+from ..core.sensor import SensorModel
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig
 from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
@@ -88,9 +90,17 @@ def run_closed_loop(
     duration: float,
     control_period: float = 1e-3,
     sensor: str = "causal",
+    sensor_model: SensorModel | None = None,
 ) -> ClosedLoopResult:
     """Run ``duration`` seconds from the plant's current state. The plant's step must divide
-    the control period. Stops early (``diverged``) when the plant diverges."""
+    the control period. Stops early (``diverged``) when the plant diverges.
+
+    With the causal sensor the controller sees what the nodes see: the joint encoders and
+    the wrist reading of ``sensor_model`` (the simulator's, read in the same order: joints,
+    then wrench, once per period), the wrench in the sensor frame turned into world axes
+    with the measured state (:meth:`FreeFloatingRobot.wrench_in_world`), as the controller
+    node does. ``F_measured`` records that reading in world axes.
+    """
     if sensor not in SENSORS:
         raise ValueError(f"sensor = {sensor!r}: must be one of {list(SENSORS)}")
     substeps = control_period / plant.dt
@@ -110,12 +120,22 @@ def run_closed_loop(
         t = k * control_period
         state = plant.state()
         reference: TaskReference = plan.reference(t)
-        F_measured = plant.internal_wrench(tau_prev)
+        measured = state
+        wrench_ee = plant.internal_wrench(tau_prev, frame="ee")
+        if sensor_model is not None and sensor == "causal":
+            measured = RobotState(
+                state.base_position,
+                state.base_orientation,
+                state.base_twist,
+                *sensor_model.joints(state.joint_positions, state.joint_velocities),
+            )
+            wrench_ee = sensor_model.wrench(wrench_ee, control_period)
+        F_measured = plant.robot.wrench_in_world(measured, wrench_ee)
         try:
             if sensor == "ideal":
                 out = controller.step(state, reference, wrench_model=wrench_model(plant))
             else:
-                out = controller.step(state, reference, F_measured, tau_prev)
+                out = controller.step(measured, reference, F_measured, tau_prev)
         except ValueError:  # a non-finite torque: the loop has lost physical validity
             diverged = True
             break
@@ -188,6 +208,8 @@ class Scenario:
         )
 
     def run(self, duration: float, sensor: str = "causal") -> ClosedLoopResult:
+        """The closed loop with the simulator's sensor model (``sensor.*`` parameters),
+        continued from where the last run stopped."""
         return run_closed_loop(
             self.plant,
             self.controller,
@@ -195,6 +217,7 @@ class Scenario:
             duration,
             self.sim.values["control_period"],
             sensor,
+            self.sim.sensor,
         )
 
     def stability(self) -> StabilityReport:

@@ -42,6 +42,7 @@ from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
 from ..study.bag_analysis import RunData, read_run, summarize
 from ..study.figures import plot_figures
+from ..topics import PLANT_COUNTERS
 from ..topics import SIM_COUNTERS as COUNTERS
 
 EXECUTABLES = {
@@ -226,7 +227,7 @@ def run_one(
         "force_feedback": controller_values["force_feedback"],
         "wall_time": wall,
         "real_time_factor": duration / wall,
-        **{name: status.get(name, 0) for name in COUNTERS},
+        **{name: status.get(name, 0) for name in (*COUNTERS, *PLANT_COUNTERS)},
         "folder": folder,
     }
     if record:
