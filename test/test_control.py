@@ -56,19 +56,21 @@ def test_controller_parameter_rows_reject_bad_values(values, message):
 def test_damped_pinv_is_exact_above_the_threshold_and_bounded_below():
     rng = np.random.default_rng(0)
     A = rng.normal(size=(6, 7))
-    A_pinv, damped = damped_pinv(A, 1e-3)
+    A_pinv, damped, ratio = damped_pinv(A, 1e-3)
     assert not damped
+    sv = np.linalg.svd(A, compute_uv=False)
+    assert ratio == pytest.approx(sv[-1] / sv[0], rel=1e-12)
     np.testing.assert_allclose(A @ A_pinv, np.eye(6), atol=1e-12)
     U, sigma, Vt = np.linalg.svd(A, full_matrices=False)
     sigma[-1] = 1e-9 * sigma[0]
     singular = (U * sigma) @ Vt
-    S_pinv, damped = damped_pinv(singular, 1e-3)
+    S_pinv, damped, _ = damped_pinv(singular, 1e-3)
     assert damped and np.linalg.norm(S_pinv, 2) <= 1.0 / (2 * 1e-3 * sigma[0]) * 1.01
     # continuous where the damping switches on
     sigma[-1] = 1e-3 * sigma[0] * (1 + 1e-9)
-    above, _ = damped_pinv((U * sigma) @ Vt, 1e-3)
+    above, _, _ = damped_pinv((U * sigma) @ Vt, 1e-3)
     sigma[-1] = 1e-3 * sigma[0] * (1 - 1e-9)
-    below, _ = damped_pinv((U * sigma) @ Vt, 1e-3)
+    below, _, _ = damped_pinv((U * sigma) @ Vt, 1e-3)
     assert_rel_close(below, above, 1e-6, "pseudo-inverse across the switch")
 
 

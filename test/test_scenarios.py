@@ -9,6 +9,7 @@ import pytest
 from space_robot_impedance.core.planner import expected_contact_state
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.study.closed_loop import Scenario
+from space_robot_impedance.study.verdict import judge
 
 pytestmark = pytest.mark.slow
 
@@ -36,6 +37,8 @@ def _final_error(result, seconds: float = 1.0):
 def test_recommended_with_force_feedback_converges(case):
     scenario, result, report = run("recommended", case)
     assert not result.diverged and len(result.time) == int(DURATION * 1000)
+    verdict = judge(result, scenario.sim.robot.velocity_limit, DURATION)
+    assert verdict.converged, verdict.table()
     linear, angular = _final_error(result)
     assert linear < 1e-4 and angular < 1e-4, (linear, angular)
     assert not result.damped.any(), "the arm came near a singularity"
@@ -82,8 +85,24 @@ def test_paper_force_feedback_with_a_causal_sensor_is_unstable():
 def test_paper_without_force_feedback_does_not_converge(case):
     """Without force feedback the unmeasured wrench keeps the error at the percent level
     (measured: case 1 ~1e-2, case 2 ~1e-1 by 60 s); it must not be mistaken for convergence."""
-    _, result, report = run("paper", case, force_feedback=False)
+    scenario, result, report = run("paper", case, force_feedback=False)
+    verdict = judge(result, scenario.sim.robot.velocity_limit, DURATION)
+    assert not verdict.converged and "rms_twist_error_linear" in verdict.failed, verdict.table()
     linear, angular = _final_error(result)
     assert max(linear, angular) > 1e-3
     assert max(linear, angular) < 1.0
     assert not report.stable
+
+
+def test_the_tools_reveal_what_a_realistic_sensor_does_to_the_remedy():
+    """Round 1's runner ignored sensor.* and its verdict looked at the twist only. With the
+    realistic profile the online estimate goes negative (errors-in-variables) and the
+    uncorrected bias offsets the pose: the verdict must say not converged, and why."""
+    scenario = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
+    result = scenario.run(12.0)
+    verdict = judge(result, scenario.sim.robot.velocity_limit, 12.0)
+    assert not verdict.converged and not verdict.diverged
+    assert {"max_pose_error_linear", "rms_twist_error_linear"} <= set(verdict.failed), (
+        verdict.table()
+    )
+    assert result.estimated_mass.min() < 0  # the physically impossible estimate of issue 13

@@ -108,19 +108,21 @@ def pose_error(pose: pin.SE3, desired: pin.SE3) -> np.ndarray:
     )
 
 
-def damped_pinv(A: np.ndarray, threshold: float) -> tuple[np.ndarray, bool]:
+def damped_pinv(A: np.ndarray, threshold: float) -> tuple[np.ndarray, bool, float]:
     """Pseudo-inverse of a wide matrix, damped near singularities.
 
     Exact (Moore–Penrose) while sigma_min >= threshold * sigma_max; below, damped least
     squares ``A^T (A A^T + lambda^2 I)^-1`` with ``lambda^2 = (threshold sigma_max)^2 -
-    sigma_min^2``, continuous at the switch. Returns (pseudo-inverse, damped?).
+    sigma_min^2``, continuous at the switch. Returns (pseudo-inverse, damped?,
+    sigma_min / sigma_max).
     """
     U, sigma, Vt = np.linalg.svd(A, full_matrices=False)
     floor = threshold * sigma[0]
+    ratio = float(sigma[-1] / sigma[0])
     if sigma[-1] >= floor:
-        return (Vt.T / sigma) @ U.T, False
+        return (Vt.T / sigma) @ U.T, False, ratio
     damping = floor**2 - sigma[-1] ** 2
-    return (Vt.T * (sigma / (sigma**2 + damping))) @ U.T, True
+    return (Vt.T * (sigma / (sigma**2 + damping))) @ U.T, True, ratio
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,8 @@ class ImpedanceLaw:
         pose, twist: actual end-effector pose and twist in the task frame.
         x_tilde, x_tilde_dot: task errors; y: commanded task acceleration (17).
         damped: a pseudo-inverse was damped (near a singularity).
+        sigma_ratio: sigma_min / sigma_max of the inverted matrix (J or H_em): the distance
+            to a singularity.
         inverted: the inverted-chain dynamics at this state.
     """
 
@@ -146,6 +150,7 @@ class ImpedanceLaw:
     x_tilde_dot: np.ndarray
     y: np.ndarray
     damped: bool
+    sigma_ratio: float
     inverted: InvertedChain
 
 
@@ -174,7 +179,7 @@ def impedance_law(
     x_tilde = pose_error(pose, reference.pose)
     x_tilde_dot = twist - reference.twist
     y = reference.acceleration - (gains.D_d * x_tilde_dot + gains.K_d * x_tilde) / gains.Lambda_d
-    A_pinv, damped = damped_pinv(A, singularity_threshold)
+    A_pinv, damped, sigma_ratio = damped_pinv(A, singularity_threshold)
     nullspace = -nullspace_damping * (np.eye(n) - A_pinv @ A) @ state.joint_velocities
     if task_frame == "inertial":
         F_i0 = inv.H_e @ y + inv.c_e  # (16); (21) subtracts F_used
@@ -196,6 +201,7 @@ def impedance_law(
         x_tilde_dot=x_tilde_dot,
         y=y,
         damped=damped,
+        sigma_ratio=sigma_ratio,
         inverted=inv,
     )
 

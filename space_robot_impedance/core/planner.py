@@ -155,7 +155,7 @@ def predict_nominal(
         kin = relative_kinematics(robot, q[7:], v[6:])
         ref = relative_plan.reference(t)
         correction = -400.0 * pose_error(kin.pose, ref.pose) - 40.0 * (kin.twist - ref.twist)
-        J_pinv, _ = damped_pinv(kin.J, 1e-3)
+        J_pinv, _, _ = damped_pinv(kin.J, 1e-3)
         phi_ddot = J_pinv @ (ref.acceleration + correction - kin.drift)
         a = np.concatenate([np.zeros(6), phi_ddot])
         bias = pin.rnea(model, data, q, v, a)[:6]

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..core.control import ImpedanceController, TaskReference
+from ..core.control import ImpedanceController, TaskReference, pose_error
 from ..core.kinematics import relative_kinematics
 from ..core.model import RobotState
-from ..core.planner import StabilizationPlan
+from ..core.planner import StabilizationPlan, task_pose_twist
 from ..core.plant import FreeFloatingPlant, PlantDiverged
 from ..core.sensor import SensorModel
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig
@@ -56,6 +56,10 @@ class ClosedLoopResult:
     Twists and poses are in the task frame; wrenches in world axes about the ee origin.
     ``residual`` is Lambda_d x_tilde_ddot + D_d x_tilde_dot + K_d x_tilde from the plant's
     true accelerations, ``residual_predicted`` is Lambda_d G (F_true - F_used).
+    ``task_twist`` and ``x_tilde`` are what the law saw (measured state); ``true_twist_error``
+    and ``true_pose_error`` are the plant's own, for the verdict. ``stop_contacts`` and
+    ``speed_limit_events`` are the plant's counters (cumulative), ``sigma_ratio`` the law's
+    distance to a singularity.
     """
 
     time: np.ndarray
@@ -76,6 +80,12 @@ class ClosedLoopResult:
     damped: np.ndarray
     saturated: np.ndarray
     estimated_mass: np.ndarray
+    sigma_ratio: np.ndarray
+    true_twist_error: np.ndarray
+    true_pose_error: np.ndarray
+    joint_velocities: np.ndarray
+    stop_contacts: np.ndarray
+    speed_limit_events: np.ndarray
     diverged: bool = False
 
     @property
@@ -165,6 +175,17 @@ def run_closed_loop(
         rows["estimated_mass"].append(
             controller.estimator.mass if controller.estimator else np.nan
         )
+        rows["sigma_ratio"].append(law.sigma_ratio)
+        if measured is state:
+            rows["true_twist_error"].append(law.x_tilde_dot)
+            rows["true_pose_error"].append(law.x_tilde)
+        else:
+            pose, twist = task_pose_twist(plant.robot, state, controller.settings.task_frame)
+            rows["true_twist_error"].append(twist - reference.twist)
+            rows["true_pose_error"].append(pose_error(pose, reference.pose))
+        rows["joint_velocities"].append(state.joint_velocities)
+        rows["stop_contacts"].append(plant.stop_contacts)
+        rows["speed_limit_events"].append(plant.speed_limit_events)
         tau_prev = out.tau
         try:
             for _ in range(substeps):

@@ -1,0 +1,156 @@
+"""Whether a closed-loop run converged, diverged, or neither: every criterion a user would
+check, each with its value, its bound and its outcome (docs/design.md, "Verdicts").
+
+Converged only if, over the last ``window`` seconds, the RMS relative end-effector twist
+error *and* the largest pose error are within their bands, and over the whole run no joint
+touched an end stop or exceeded its speed limit, no pseudo-inverse was damped, the smallest
+singular-value ratio stayed above ``sigma_ratio_margin``, and the total momentum drifted by
+less than ``momentum_drift`` (relative). Diverged if the run stopped early (non-finite
+state or torque, integrator failure), or lost physical validity: momentum drift beyond
+``momentum_lost``, or joint rates beyond ``rate_factor`` times their limits.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .closed_loop import ClosedLoopResult
+
+
+@dataclass(frozen=True)
+class VerdictBands:
+    """The bands of :func:`judge`; the defaults are the issue's realistic-sensor goals.
+
+    Attributes:
+        window: the final window of the error criteria [s].
+        twist_linear, twist_angular: RMS relative twist error [m/s, rad/s].
+        pose_linear, pose_angular: largest relative pose error in the window [m, rad].
+        sigma_ratio_margin: smallest allowed sigma_min / sigma_max over the run.
+        momentum_drift: largest relative momentum change for a converged run.
+        momentum_lost: relative momentum change that means lost physical validity.
+        rate_factor: joint rates beyond this times their limit mean a runaway.
+    """
+
+    window: float = 10.0
+    twist_linear: float = 1e-3
+    twist_angular: float = 1e-2
+    pose_linear: float = 0.01
+    pose_angular: float = 0.02
+    sigma_ratio_margin: float = 0.02
+    momentum_drift: float = 1e-6
+    momentum_lost: float = 1e-3
+    rate_factor: float = 3.0
+
+
+@dataclass(frozen=True)
+class Criterion:
+    """One check: its value, its bound, and whether it passed (``value <= bound``, or
+    ``value >= bound`` where ``at_least``)."""
+
+    name: str
+    value: float
+    bound: float
+    at_least: bool = False
+
+    @property
+    def ok(self) -> bool:
+        return bool(self.value >= self.bound if self.at_least else self.value <= self.bound)
+
+
+@dataclass(frozen=True)
+class Verdict:
+    """The outcome of :func:`judge`."""
+
+    criteria: tuple[Criterion, ...]
+    diverged: bool
+    why_diverged: str
+
+    @property
+    def converged(self) -> bool:
+        return not self.diverged and all(c.ok for c in self.criteria)
+
+    @property
+    def failed(self) -> list[str]:
+        return [c.name for c in self.criteria if not c.ok]
+
+    def as_dict(self) -> dict:
+        return {
+            "converged": self.converged,
+            "diverged": self.diverged,
+            "why_diverged": self.why_diverged,
+            **{c.name: c.value for c in self.criteria},
+            **{f"{c.name}_ok": c.ok for c in self.criteria},
+        }
+
+    def table(self) -> str:
+        lines = ["| criterion | value | bound | ok |", "|---|---:|---:|---|"]
+        for c in self.criteria:
+            sign = ">=" if c.at_least else "<="
+            lines.append(
+                f"| {c.name} | {c.value:.3g} | {sign} {c.bound:.3g} | {'yes' if c.ok else 'NO'} |"
+            )
+        state = (
+            "CONVERGED"
+            if self.converged
+            else (f"DIVERGED ({self.why_diverged})" if self.diverged else "NOT CONVERGED")
+        )
+        return "\n".join([*lines, f"\n{state}"])
+
+
+def judge(
+    result: ClosedLoopResult,
+    velocity_limit: np.ndarray,
+    duration: float,
+    bands: VerdictBands = VerdictBands(),
+) -> Verdict:
+    """The verdict of ``result``, a run meant to last ``duration`` seconds, for an arm with
+    the joint ``velocity_limit`` (n,)."""
+    h = result.momentum
+    drift = float(np.max(np.linalg.norm(h - h[0], axis=1)) / max(np.linalg.norm(h[0]), 1e-300))
+    rate_ratio = float(np.max(np.abs(result.joint_velocities) / velocity_limit))
+    tail = result.time >= result.time[-1] - bands.window
+    twist = result.true_twist_error[tail]
+    pose = result.true_pose_error[tail]
+    criteria = (
+        Criterion(
+            "rms_twist_error_linear",
+            float(np.sqrt(np.mean(twist[:, :3] ** 2))),
+            bands.twist_linear,
+        ),
+        Criterion(
+            "rms_twist_error_angular",
+            float(np.sqrt(np.mean(twist[:, 3:] ** 2))),
+            bands.twist_angular,
+        ),
+        Criterion(
+            "max_pose_error_linear",
+            float(np.max(np.linalg.norm(pose[:, :3], axis=1))),
+            bands.pose_linear,
+        ),
+        Criterion(
+            "max_pose_error_angular",
+            float(np.max(np.linalg.norm(pose[:, 3:], axis=1))),
+            bands.pose_angular,
+        ),
+        Criterion("stop_contacts", float(result.stop_contacts[-1]), 0.0),
+        Criterion("speed_limit_events", float(result.speed_limit_events[-1]), 0.0),
+        Criterion("damped_steps", float(np.sum(result.damped)), 0.0),
+        Criterion(
+            "min_sigma_ratio",
+            float(np.min(result.sigma_ratio)),
+            bands.sigma_ratio_margin,
+            at_least=True,
+        ),
+        Criterion("momentum_drift", drift, bands.momentum_drift),
+    )
+    ran = float(result.time[-1] + (result.time[1] - result.time[0] if len(result.time) > 1 else 0))
+    why = ""
+    if result.diverged or ran < duration * (1 - 1e-9):
+        why = f"the run stopped at t = {result.time[-1]:.3f} s (non-finite state or torque)"
+    elif drift > bands.momentum_lost:
+        why = f"momentum drift {drift:.2g} > {bands.momentum_lost:g}: physical validity lost"
+    elif rate_ratio > bands.rate_factor:
+        why = f"joint rates {rate_ratio:.2g} x their limits: a runaway"
+    return Verdict(criteria=criteria, diverged=bool(why), why_diverged=why)

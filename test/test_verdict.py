@@ -1,0 +1,103 @@
+"""The verdict checks every criterion: a run is converged only if all hold, diverged when
+it stopped or lost physical validity; each criterion is shown with its value."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from space_robot_impedance.study.closed_loop import ClosedLoopResult
+from space_robot_impedance.study.verdict import VerdictBands, judge
+
+LIMIT = np.ones(7)
+
+
+def _result(steps: int = 2000, **changes) -> ClosedLoopResult:
+    """A synthetic run of ``steps`` ms that converged, with ``changes`` applied."""
+    zeros6, zeros7 = np.zeros((steps, 6)), np.zeros((steps, 7))
+    fields = {f.name: None for f in dataclasses.fields(ClosedLoopResult) if f.name != "diverged"}
+    base = {
+        **{name: zeros6 for name in fields},
+        "time": 1e-3 * np.arange(steps),
+        "tau": zeros7,
+        "joint_velocities": zeros7 + 0.1,
+        "momentum": np.tile([0.0, 0.0, 0.0, 1.0, 2.0, 3.0], (steps, 1)),
+        "base_orientation": np.tile([0.0, 0.0, 0.0, 1.0], (steps, 1)),
+        "damped": np.zeros(steps, bool),
+        "saturated": np.zeros(steps, bool),
+        "estimated_mass": np.full(steps, 50.0),
+        "sigma_ratio": np.full(steps, 0.05),
+        "stop_contacts": np.zeros(steps, int),
+        "speed_limit_events": np.zeros(steps, int),
+    }
+    base.update(changes)
+    return ClosedLoopResult(**base)
+
+
+def test_a_clean_run_converges():
+    verdict = judge(_result(), LIMIT, 2.0, VerdictBands(window=1.0))
+    assert verdict.converged and not verdict.diverged and verdict.failed == []
+    assert "CONVERGED" in verdict.table() and verdict.as_dict()["stop_contacts_ok"]
+
+
+@pytest.mark.parametrize(
+    "change, failed",
+    [
+        ({"true_twist_error": np.full((2000, 6), 2e-3)}, "rms_twist_error_linear"),
+        (
+            {"true_pose_error": np.tile([0.0, 0.0, 0.02, 0.0, 0.0, 0.0], (2000, 1))},
+            "max_pose_error_linear",
+        ),
+        (
+            {"true_pose_error": np.tile([0.0, 0.0, 0.0, 0.0, 0.05, 0.0], (2000, 1))},
+            "max_pose_error_angular",
+        ),
+        ({"stop_contacts": np.r_[np.zeros(1000, int), np.ones(1000, int)]}, "stop_contacts"),
+        ({"speed_limit_events": np.r_[np.zeros(1999, int), 3]}, "speed_limit_events"),
+        ({"damped": np.r_[np.zeros(1999, bool), True]}, "damped_steps"),
+        ({"sigma_ratio": np.r_[np.full(1000, 0.05), np.full(1000, 0.01)]}, "min_sigma_ratio"),
+    ],
+)
+def test_any_failed_criterion_means_not_converged(change, failed):
+    verdict = judge(_result(**change), LIMIT, 2.0, VerdictBands(window=1.0))
+    assert not verdict.converged and not verdict.diverged
+    assert verdict.failed == [failed], verdict.table()
+
+
+def test_pose_counts_as_well_as_twist():
+    """Twist at rest but the pose 5 cm off: round 1 called this converged."""
+    verdict = judge(
+        _result(true_pose_error=np.tile([0.05, 0, 0, 0, 0, 0.0], (2000, 1))),
+        LIMIT,
+        2.0,
+        VerdictBands(window=1.0),
+    )
+    assert not verdict.converged
+
+
+@pytest.mark.parametrize(
+    "change, why",
+    [
+        (
+            {"time": 1e-3 * np.arange(1000), "momentum": np.tile([0, 0, 0, 1.0, 2, 3], (1000, 1))},
+            "the run stopped",
+        ),
+        (
+            {
+                "momentum": np.r_[
+                    np.tile([0, 0, 0, 1.0, 2, 3], (1000, 1)),
+                    np.tile([0, 0, 0, 1.1, 2, 3], (1000, 1)),
+                ]
+            },
+            "momentum drift",
+        ),
+        ({"joint_velocities": np.r_[np.zeros((1999, 7)), np.full((1, 7), 38.0)]}, "runaway"),
+    ],
+)
+def test_divergence_covers_physical_validity(change, why):
+    steps = len(change.get("time", np.zeros(2000)))
+    result = _result(steps, **change) if steps != 2000 else _result(**change)
+    verdict = judge(result, LIMIT, 2.0, VerdictBands(window=1.0))
+    assert verdict.diverged and why in verdict.why_diverged and not verdict.converged
