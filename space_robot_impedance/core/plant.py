@@ -158,15 +158,20 @@ class FreeFloatingPlant:
         """Advance by ``dt`` with the joint torques ``tau`` held constant (the drive and the
         end stops act on top of them, see :class:`JointLimits`). While a joint is on or may
         reach an end stop, or is in the drive's speed-limit zone, the step is taken in
-        ``LIMIT_SUBSTEPS`` RK4 substeps: those torques are stiff at 1 ms.
+        ``LIMIT_SUBSTEPS`` RK4 substeps: those torques are stiff at 1 ms. A step that starts
+        clear of every limit zone (by the distance its rates cover in two steps, and below
+        85 % of the speed limits) is integrated with the commanded torque alone: the
+        limits' torques are zero there.
 
         Raises PlantDiverged, leaving the state as it was, if the step fails or its result
         is not finite.
         """
         tau = np.asarray(tau, dtype=float)
         self._count_limit_events()
-        substeps = LIMIT_SUBSTEPS if self._near_limits() else 1
+        near = self._near_limits()
+        substeps = LIMIT_SUBSTEPS if near else 1
         h = self.dt / substeps
+        commanded = np.concatenate([np.zeros(6), tau])
         q, v = self.q, self.v
         try:
             for _ in range(substeps):
@@ -175,7 +180,11 @@ class FreeFloatingPlant:
                     q,
                     v,
                     lambda q, v, _: pin.aba(
-                        self.model, self.data, q, v, self.joint_torque(q, v, tau)
+                        self.model,
+                        self.data,
+                        q,
+                        v,
+                        self.joint_torque(q, v, tau) if near else commanded,
                     ),
                     h,
                 )
