@@ -37,7 +37,7 @@ from std_msgs.msg import String
 
 from .. import topics
 from ..params.controller import CONTROLLER_PARAMETERS
-from ..params.scenarios import CASES, FAMILIES, parse_scenario, scenario_files
+from ..params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, parse_scenario, scenario_files
 from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
 from ..study.bag_analysis import RunData, read_run, summarize
@@ -137,11 +137,12 @@ def run_one(
     record: bool = True,
     status_node=None,
     timeout_factor: float = 20.0,
+    sensor: str = "ideal",
 ) -> tuple[dict, RunData | None]:
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
-    files = scenario_files(family, case)
+    files = scenario_files(family, case, sensor)
     overrides = os.path.join(folder, "overrides.yaml")
     with open(overrides, "w") as handle:
         handle.write("# written by run_scenarios, layered last\n")
@@ -294,6 +295,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--no-record", action="store_true", help="no bag, no figures (benchmarks)")
     parser.add_argument(
+        "--sensor",
+        choices=SENSOR_PROFILES,
+        default="ideal",
+        help="sensor profile layered last (config/sensor_<name>.yaml)",
+    )
+    parser.add_argument(
         "--overwrite", action="store_true", help="remove an existing --out folder first"
     )
     args = parser.parse_args(argv)
@@ -321,7 +328,13 @@ def main(argv: list[str] | None = None) -> int:
         feedback = {"on": True, "off": False, "family": None}[args.force_feedback]
         for name in args.scenarios:
             result, runs[name] = run_one(
-                name, args.out, args.duration, feedback, not args.no_record, node
+                name,
+                args.out,
+                args.duration,
+                feedback,
+                not args.no_record,
+                node,
+                sensor=args.sensor,
             )
             results.append(result)
     except RunFailed as error:
