@@ -14,6 +14,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -23,6 +24,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
+from space_robot_impedance.core.model import RobotState
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.study.bag_analysis import SERIES, read_run
@@ -520,3 +522,40 @@ def test_plot_figures_explains_a_bad_bag(tmp_path, which):
         "crashed": "run bag_reindex on it",
     }[which]
     assert expected in out.stderr, out.stderr
+
+
+def test_dds_run_equals_the_in_process_loop_with_a_realistic_sensor(node, tmp_path):
+    """One measurement path: the simulator node and the in-process runner read the same
+    sensor model in the same order, so with noise, bias, drift, filter, delay and encoder
+    quantization on, the commands over DDS are the in-process ones."""
+    duration = 0.5
+    result, run = run_one(
+        "paper/case1", str(tmp_path), duration, None, True, node, sensor="realistic"
+    )
+    assert result["timeouts"] == 0
+    scenario = Scenario.from_files(scenario_files("paper", "case1", "realistic"))
+    assert not scenario.sim.sensor.ideal
+    expected = scenario.run(duration + 1e-3)
+    # (the paper family: with the recommended remedy and this sensor the loop is so sensitive,
+    # issue 13, that the odometry's 1e-16 round trip grows to 1e-6 within 0.3 s)
+    np.testing.assert_allclose(run.data["command"], expected.tau, rtol=0, atol=1e-10)
+    # and the wrist readings are the runner's, sample for sample (sensor frame over DDS)
+    robot, n = scenario.sim.robot, scenario.sim.robot.n_joints
+    for k in (0, 1, 2, 250, 500):
+        joints, base = run.data["joints"][k], run.data["base"][k]
+        R_world_base = pin.Quaternion(base[3:7]).normalized().toRotationMatrix()
+        state = RobotState(
+            base[:3],
+            base[3:7],
+            np.r_[R_world_base @ base[7:10], R_world_base @ base[10:13]],
+            joints[:n],
+            joints[n : 2 * n],
+        )
+        R_world_ee = robot.ee_placement(state).rotation
+        reading = expected.F_measured[k]
+        np.testing.assert_allclose(
+            run.data["wrench"][k],
+            np.r_[R_world_ee.T @ reading[:3], R_world_ee.T @ reading[3:]],
+            rtol=0,
+            atol=1e-9,
+        )
