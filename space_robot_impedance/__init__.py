@@ -6,9 +6,8 @@ ones before it: ``core`` (numpy + Pinocchio), ``params`` (parameter tables and s
 files), ``study`` (in-process closed loop, stability report, bag analysis, figures),
 ``ros`` (the nodes), ``tools``.
 
-References:
-    S. Abiko, R. Lampariello, G. Hirzinger, "Impedance Control for a Free-Floating Robot
-    in the Grasping of a Tumbling Target with Parameter Uncertainty", IROS 2006.
+The paper (Abiko, Lampariello, Hirzinger, IROS 2006) and where each of its equations
+lives: docs/design.md.
 """
 
 from .core.control import (

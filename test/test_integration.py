@@ -449,6 +449,16 @@ def _alive(pid: int) -> bool:
         return False
 
 
+def _tool(name: str, *args: str) -> subprocess.CompletedProcess:
+    """A command-line tool of the package, run as a process."""
+    return subprocess.run(
+        [sys.executable, "-m", f"space_robot_impedance.tools.{name}", *args],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+
+
 @pytest.mark.parametrize(
     "args, message",
     [
@@ -458,19 +468,7 @@ def _alive(pid: int) -> bool:
     ],
 )
 def test_the_runner_refuses_bad_arguments_at_once(tmp_path, args, message):
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "space_robot_impedance.tools.run_scenarios",
-            "--out",
-            str(tmp_path / "out"),
-            *args,
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    out = _tool("run_scenarios", "--out", str(tmp_path / "out"), *args)
     assert out.returncode == 2 and message in out.stderr, out.stderr
     assert "Traceback" not in out.stderr
 
@@ -478,18 +476,7 @@ def test_the_runner_refuses_bad_arguments_at_once(tmp_path, args, message):
 def test_the_runner_refuses_a_used_output_folder(tmp_path):
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "summary.json").write_text("[]")
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "space_robot_impedance.tools.run_scenarios",
-            "--out",
-            str(tmp_path / "out"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    out = _tool("run_scenarios", "--out", str(tmp_path / "out"))
     assert out.returncode == 2 and "exists and is not empty" in out.stderr, out.stderr
 
 
@@ -501,20 +488,7 @@ def test_plot_figures_explains_a_bad_bag(tmp_path, which):
     elif which == "crashed":
         path.mkdir()
         (path / "thing.mcap").write_bytes(b"\x89MCAP0\r\n")
-    out = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "space_robot_impedance.tools.plot_figures",
-            "--case1",
-            str(path),
-            "--out",
-            str(tmp_path / "figures"),
-        ],
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
+    out = _tool("plot_figures", "--case1", str(path), "--out", str(tmp_path / "figures"))
     assert out.returncode == 2 and "Traceback" not in out.stderr, out.stderr
     expected = {
         "missing": "no such bag directory",
