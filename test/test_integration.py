@@ -38,12 +38,29 @@ QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 @pytest.fixture(scope="module")
-def node():
+def ros():
     rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+@pytest.fixture
+def node(ros):
+    """A node of this test only: no subscription of another test slows it down."""
     made = rclpy.create_node("test_integration")
     yield made
     made.destroy_node()
-    rclpy.try_shutdown()
+
+
+def _drain(node, *collections, quiet: float = 1.0, timeout: float = 30.0) -> None:
+    """Spin until no collection has grown for ``quiet`` seconds (all sent was received)."""
+    sizes, deadline = None, time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        spin_until(node, lambda: False, quiet)
+        now = [len(c) for c in collections]
+        if now == sizes:
+            return
+        sizes = now
 
 
 _recorded: dict = {}
@@ -181,7 +198,7 @@ def test_controller_killed_and_restarted_mid_run(node):
                 sim.output()
             )
             first.stop(signal.SIGKILL)
-            spin_until(node, lambda: False, 1.0)  # the sim stalls: it waits for an answer
+            _drain(node, seen["joints"])  # the sim stalls: it waits for an answer
             killed_at = max(seen["joints"])
         assert sim.alive()
         with node_process(
@@ -190,7 +207,7 @@ def test_controller_killed_and_restarted_mid_run(node):
             assert spin_until(node, lambda: "reached max_sim_time" in sim.output(), 90.0), (
                 sim.output() + second.output()
             )
-            spin_until(node, lambda: False, 0.5)
+            _drain(node, seen["joints"], seen["commands"])
         assert sim.alive()
     stamps = sorted(seen["joints"])
     assert stamps[-1] == 1_500_000_000 and np.all(np.diff(stamps) == 1_000_000)
@@ -304,7 +321,7 @@ def test_free_running_at_1_khz_applies_the_real_controllers_commands(node):
         ctl,
     ):
         assert spin_until(node, lambda: status.get("finished"), 120.0), sim.output() + ctl.output()
-        spin_until(node, lambda: False, 1.0)
+        _drain(node, seen)
     efforts = np.array([seen[t][7:] for t in sorted(seen)])
     applied = np.any(efforts != 0.0, axis=1)
     first = int(np.argmax(applied))  # the controller's first command (it starts after the sim)
