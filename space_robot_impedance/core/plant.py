@@ -111,12 +111,13 @@ class FreeFloatingPlant:
     # --- dynamics -----------------------------------------------------------------
 
     def _aba(self, tau: np.ndarray) -> np.ndarray:
+        tau = np.asarray(tau, dtype=float)
         return pin.aba(
             self.model,
             self.data,
             self.q,
             self.v,
-            self.joint_torque(self.q, self.v, np.asarray(tau, dtype=float)),
+            self._generalized_force(self.q, self.v, tau, self._in_limit_zone()),
         )
 
     def accelerations(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -167,11 +168,11 @@ class FreeFloatingPlant:
         is not finite.
         """
         tau = np.asarray(tau, dtype=float)
-        self._count_limit_events()
-        near = self._near_limits()
-        substeps = LIMIT_SUBSTEPS if near else 1
+        in_zone = self._in_limit_zone()
+        if in_zone:
+            self._count_limit_events()
+        substeps = LIMIT_SUBSTEPS if in_zone else 1
         h = self.dt / substeps
-        commanded = np.concatenate([np.zeros(6), tau])
         q, v = self.q, self.v
         try:
             for _ in range(substeps):
@@ -180,11 +181,7 @@ class FreeFloatingPlant:
                     q,
                     v,
                     lambda q, v, _: pin.aba(
-                        self.model,
-                        self.data,
-                        q,
-                        v,
-                        self.joint_torque(q, v, tau) if near else commanded,
+                        self.model, self.data, q, v, self._generalized_force(q, v, tau, in_zone)
                     ),
                     h,
                 )
@@ -225,7 +222,9 @@ class FreeFloatingPlant:
         out[6:] = drive + stop
         return out
 
-    def _near_limits(self) -> bool:
+    def _in_limit_zone(self) -> bool:
+        """A joint is on or within two steps of an end stop, or above 85 % of its speed limit:
+        only there do the limits' torques act (and need substeps)."""
         if not self.limits.enabled:
             return False
         robot, phi, rate = self.robot, self.q[7:], self.v[6:]
@@ -236,11 +235,16 @@ class FreeFloatingPlant:
             or np.any(np.abs(rate) > 0.85 * robot.velocity_limit)
         )
 
+    def _generalized_force(
+        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, in_zone: bool
+    ) -> np.ndarray:
+        if in_zone:
+            return self.joint_torque(q, v, tau)
+        return np.concatenate([np.zeros(6), tau])
+
     def _count_limit_events(self) -> None:
-        if not self.limits.enabled:
-            return
-        phi, rate = self.q[7:], self.v[6:]
-        robot = self.robot
+        """Called only in the limit zone, which every event lies in."""
+        phi, rate, robot = self.q[7:], self.v[6:], self.robot
         if np.any((phi < robot.position_lower) | (phi > robot.position_upper)):
             self.stop_contacts += 1
         if np.any(np.abs(rate) > robot.velocity_limit * (1 + 1e-9)):

@@ -20,7 +20,7 @@ default (the ideal sensor).
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -84,10 +84,10 @@ class SensorModel:
     def ideal(self) -> bool:
         """No error at all: the reading is the true wrench, the encoders exact."""
         return all(
-            value == 0
-            for name, value in vars(self).items()
-            if name not in ("seed", "wrench_bias") and not name.startswith("_")
-        ) and not any(self.wrench_bias)
+            np.all(np.asarray(getattr(self, f.name)) == f.default)
+            for f in fields(self)
+            if f.name != "seed"
+        )
 
     def reset(self) -> None:
         """Back to the start: the generator re-seeded, filter, drift and delay line empty."""
