@@ -169,10 +169,9 @@ class CommandPairing:
     def should_offer_first_state(self, readers: int, everyone_ready: bool) -> bool:
         """Before the first command: offer state 0 once everyone awaited has been matched for
         ``READER_SETTLE`` s (the other readers of the same participants match a moment
-        later), again when more readers have matched since, and again every
-        ``REOFFER_TIMEOUTS`` x ``command_timeout`` while no answer comes (a controller that
-        missed it); rarely, so that a controller slow to give its first answer does not put
-        state 0 twice in a bag."""
+        later), and again every ``REOFFER_TIMEOUTS`` x ``command_timeout`` while no answer
+        comes (a reader that missed it); not on every reader that matches later, which would
+        put state 0 twice into a recording that had it already."""
         if self.first_command_seen or not everyone_ready:
             self.ready_since = None
             return False
@@ -182,7 +181,6 @@ class CommandPairing:
             return False
         if (
             not self.offered
-            or readers > self.offered_to
             or self.clock() - self.published_at >= REOFFER_TIMEOUTS * self.command_timeout
         ):
             self.offered, self.offered_to = True, readers

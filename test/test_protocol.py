@@ -108,15 +108,15 @@ def test_lockstep_waits_for_a_matched_controller_and_steps_without_one_only(pair
     assert pairing.overdue(controller_matched=False) is Overdue.WAIT  # the deadline moved on
 
 
-def test_state_zero_is_offered_once_again_to_late_readers_and_while_unanswered(pairing, clock):
+def test_state_zero_is_offered_once_and_again_only_while_unanswered(pairing, clock):
     assert not pairing.should_offer_first_state(readers=1, everyone_ready=False)
     assert not pairing.should_offer_first_state(readers=1, everyone_ready=True)  # settling
     clock.now += 0.31
     assert pairing.should_offer_first_state(readers=1, everyone_ready=True)
     pairing.state_published()
     assert not pairing.should_offer_first_state(readers=1, everyone_ready=True)
-    assert pairing.should_offer_first_state(readers=2, everyone_ready=True)
-    pairing.state_published()
+    # a reader matching later is not a reason: a recording would get state 0 twice
+    assert not pairing.should_offer_first_state(readers=2, everyone_ready=True)
     clock.now += 4.9
     assert not pairing.should_offer_first_state(readers=2, everyone_ready=True)
     clock.now += 0.2  # nobody answered for 10 timeouts: offer it again (a controller missed it)

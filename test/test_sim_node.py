@@ -160,7 +160,8 @@ def test_lockstep_topics_frames_stamps_and_causal_wrench(controller):
 
 
 def test_waits_for_a_late_controller_then_pairs_every_step(controller):
-    """State 0 is held until a controller answers it, offered again to a reader that joins."""
+    """State 0 is held until a controller answers it, and offered again while unanswered
+    (every 10 x command_timeout), so a reader that joins late gets it too."""
     ctl = controller()
     with node_process(SIM, *params(max_sim_time=0.05, command_timeout=0.3)) as sim:
         assert ctl.spin_until(lambda: len(ctl.msgs["joints"]) >= 1 and ctl.status, 20.0), (
