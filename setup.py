@@ -28,6 +28,7 @@ setup(
             "bag_recorder = space_robot_impedance.ros.bag_recorder:main",
             "run_scenarios = space_robot_impedance.tools.run_scenarios:main",
             "stability_report = space_robot_impedance.tools.stability_report:main",
+            "envelope_report = space_robot_impedance.tools.envelope_report:main",
             "plot_figures = space_robot_impedance.tools.plot_figures:main",
             "bag_reindex = space_robot_impedance.tools.bag_reindex:main",
         ],

@@ -38,7 +38,7 @@ def main() -> None:
         for name, overrides in LAWS.items():
             scenario = Scenario.from_files(files, {**overrides, "task_frame": frame})
             state = scenario.plant.state()
-            wrench = scenario.plant.internal_wrench(np.zeros(7))
+            wrench = scenario.plant.internal_wrench(np.zeros(7), frame="ee")
             cases[(name, frame)] = (scenario, state, scenario.plan.reference(0.5), wrench)
     samples = {key: [] for key in cases}
     for repeat in range(args.repeats + 100):

@@ -13,12 +13,13 @@
       joint_positions: [0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 0.1]
       tumble_rate: 0.05           # rad/s, what the planner expects
       tumble_axis: [0.0, 1.0, 0.0]
+      contact_time: 0.2           # s of pre-contact phase: the controller tares the wrist sensor
+    control_period: 0.001         # s, the simulator's states and the controller's filters
 
 free_floating_sim:
   ros__parameters:
     mode: lockstep
     physics_dt: 0.001
-    control_period: 0.001
     command_timeout: 0.5
     target:                       # true values, Table I (the controller never sees them)
       mass: 140.0

@@ -18,3 +18,10 @@ free_floating_sim:
       joint_position_resolution: 0.0
       joint_velocity_noise_std: 0.0
       joint_velocity_resolution: 0.0
+
+impedance_controller:
+  ros__parameters:
+    wrist_sensor:
+      bandwidth: 0.0
+      delay_periods: 0
+    wrench_correction_bandwidth: 1000000000.0   # the reading at full rate: exact with this sensor

@@ -21,3 +21,12 @@ free_floating_sim:
       joint_velocity_noise_std: 0.001     # rad/s, the drive's filtered rate estimate
       joint_velocity_resolution: 0.0
       seed: 1
+
+impedance_controller:
+  ros__parameters:
+    wrist_sensor:                   # what the controller knows of its sensor (the datasheet)
+      bandwidth: 200.0
+      delay_periods: 1
+    # the remedy compensates the estimated body's wrench without feeding the reading back:
+    # a reading error delta acts on the impedance as Lambda_d G delta (README, "Sensor")
+    wrench_correction_bandwidth: 0.0

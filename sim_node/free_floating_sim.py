@@ -32,6 +32,10 @@ the URDF effort limits are saturated (counted ``saturated_commands``).
 Free-running: a wall-clock timer steps at the control period with the latest valid
 command held (zero-order hold).
 
+Pre-contact phase: for the first ``grasp.contact_time`` of sim time the plant is held at the
+contact state and the wrist sensor reads no load (its bias and noise only), so that the
+controller can tare it; the grasp, the plan's t = 0, happens at ``grasp.contact_time``.
+
 A non-finite state stops the stepping (``diverged``), logged once; the services stay up.
 """
 
@@ -50,6 +54,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from space_robot_impedance import topics
+from space_robot_impedance.core.grasp import pre_contact_steps
 from space_robot_impedance.core.plant import PlantDiverged
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.ros import conversions as conv
@@ -115,6 +120,7 @@ class FreeFloatingSimNode(Node):
         self.substeps, self.control_period_ns = config.substeps, config.control_period_ns
         self.mode, self.command_timeout = p["mode"], p["command_timeout"]
         self.max_sim_ns = int(round(p["max_sim_time"] * 1e9))
+        self.contact_steps = pre_contact_steps(p["grasp.contact_time"], p["control_period"])
         self.world_frame, self.ee_frame = p["world_frame"], p["ee_frame"]
         self.urdf = p["urdf_path"] or "config/chaser.urdf"
         self.plant = config.make_plant()
@@ -140,6 +146,12 @@ class FreeFloatingSimNode(Node):
         return self.step_index * self.control_period_ns
 
     @property
+    def in_contact(self) -> bool:
+        """Past the pre-contact phase (``grasp.contact_time``), in which the plant is held at
+        the contact state and the wrist sensor carries nothing."""
+        return self.step_index >= self.contact_steps
+
+    @property
     def finished(self) -> bool:
         return self.max_sim_ns > 0 and self.sim_ns >= self.max_sim_ns
 
@@ -149,7 +161,7 @@ class FreeFloatingSimNode(Node):
     def _advance(self, tau: np.ndarray) -> None:
         self.pairing.stepped(self.sim_ns)
         try:
-            for _ in range(self.substeps):
+            for _ in range(self.substeps if self.in_contact else 0):
                 self.plant.step(tau)
         except PlantDiverged as error:
             self.diverged = True
@@ -252,7 +264,11 @@ class FreeFloatingSimNode(Node):
         the sensor model (joints first, then the wrench, as the in-process runner does)."""
         state = self.plant.state()
         positions, velocities = self.sensor.joints(state.joint_positions, state.joint_velocities)
-        true_wrench = self.plant.internal_wrench(self.held_tau, frame="ee")
+        true_wrench = (
+            self.plant.internal_wrench(self.held_tau, frame="ee")
+            if self.in_contact
+            else np.zeros(6)
+        )
         wrench = self.sensor.wrench(true_wrench, self.control_period_ns * 1e-9)
         base = pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation])
         target_pose, target_twist = self.plant.target_pose_twist()

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import signal
+import tempfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -42,7 +44,13 @@ def reference():
 
 
 def _params_files():
-    return [arg for path in FILES for arg in ("--params-file", path)]
+    """The scenario's files, and no pre-contact phase: these tests publish t = 0 as the
+    contact (the controller then runs untared, as behind another simulator)."""
+    no_phase = Path(tempfile.mkdtemp()) / "no_pre_contact.yaml"
+    no_phase.write_text(
+        "impedance_controller:\n  ros__parameters:\n    grasp:\n      contact_time: 0.0\n"
+    )
+    return [arg for path in [*FILES, str(no_phase)] for arg in ("--params-file", path)]
 
 
 class Peer:
@@ -130,9 +138,7 @@ def _expected(reference, effort, wrench_ee, gains=None):
     """The core controller's answer to the same inputs (a fresh controller, like the node's)."""
     scenario = Scenario.from_files(FILES, gains or {})
     state = reference.plant.state()
-    R = scenario.sim.robot.ee_placement(state).rotation
-    wrench_world = np.r_[R @ wrench_ee[:3], R @ wrench_ee[3:]]
-    return scenario.controller.step(state, scenario.plan.reference(0.0), wrench_world, effort).tau
+    return scenario.controller.step(state, scenario.plan.reference(0.0), wrench_ee, effort).tau
 
 
 def test_command_equals_the_core_and_waits_for_a_complete_state(peer, reference):
@@ -202,10 +208,7 @@ def test_live_gain_change_is_validated_and_applied(peer, reference):
     scenario = Scenario.from_files(FILES, {"gains.K_d": stiff})
     state = reference.plant.state()
     state.joint_positions = positions
-    R = scenario.sim.robot.ee_placement(state).rotation
-    expected = scenario.controller.step(
-        state, scenario.plan.reference(0.0), np.r_[R @ wrench_ee[:3], R @ wrench_ee[3:]], effort
-    ).tau
+    expected = scenario.controller.step(state, scenario.plan.reference(0.0), wrench_ee, effort).tau
     np.testing.assert_allclose(
         conv.parse_command(peer.commands[0])[0], expected, rtol=1e-12, atol=1e-12
     )
@@ -230,11 +233,9 @@ def test_effort_is_reordered_by_name_and_bad_samples_never_stick(peer, reference
     effort = np.linspace(-0.3, 0.3, 7)
     wrench_ee = reference.plant.internal_wrench(effort, frame="ee")
     core = Scenario.from_files(FILES)
-    R = robot.ee_placement(state).rotation
-    wrench_world = np.r_[R @ wrench_ee[:3], R @ wrench_ee[3:]]
 
     def core_answer(t, held):
-        return core.controller.step(state, core.plan.reference(t), wrench_world, held).tau
+        return core.controller.step(state, core.plan.reference(t), wrench_ee, held).tau
 
     order = np.arange(7)[::-1]
     with node_process(CONTROLLER, *_params_files()) as ctl:

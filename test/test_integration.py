@@ -24,8 +24,11 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
+from space_robot_impedance.core.grasp import pre_contact_steps
 from space_robot_impedance.core.model import RobotState
+from space_robot_impedance.params.resources import config_path
 from space_robot_impedance.params.scenarios import scenario_files
+from space_robot_impedance.params.schema import load_parameter_files
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.study.bag_analysis import SERIES, read_run
 from space_robot_impedance.study.closed_loop import Scenario
@@ -34,6 +37,11 @@ from space_robot_impedance.tools.run_scenarios import run_one
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 DURATION = 2.0
+# states of the pre-contact phase (common.yaml's grasp.contact_time) before the contact
+CONTACT_STEPS = pre_contact_steps(
+    load_parameter_files([config_path("common.yaml")], "free_floating_sim")["grasp.contact_time"],
+    1e-3,
+)
 QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -96,8 +104,12 @@ def test_recorded_bag_has_every_message_in_sim_time(
     for topic, msgtype in expected_types.items():
         assert run.msgtypes[topic] == msgtype
     for topic in ("/joint_states", "/ft_sensor/wrench", "/base/odom", "/target/odom", "/clock"):
-        assert run.counts[topic] == steps + 1, (topic, run.counts[topic])  # states 0..N
-    assert run.counts["/effort_controller/commands"] == steps + 1  # the last state is answered too
+        # the pre-contact states, then states 0..N from the contact
+        assert run.counts[topic] == CONTACT_STEPS + steps + 1, (topic, run.counts[topic])
+        if topic in SERIES:  # the analysis keeps the states from the contact on
+            assert len(run.time[SERIES[topic]]) == steps + 1
+    # the last state is answered too
+    assert run.counts["/effort_controller/commands"] == CONTACT_STEPS + steps + 1
     assert run.counts["/impedance/twist"] == int(DURATION / 0.01) + 1
     np.testing.assert_allclose(np.diff(run.time["joints"]), 1e-3, atol=1e-12)
     np.testing.assert_allclose(
@@ -162,7 +174,7 @@ def test_two_lockstep_runs_give_identical_payloads(node, tmp_path_factory):
     for tag in ("first", "second"):
         result, _ = recorded(node, tmp_path_factory, "recommended/case2", True, tag)
         runs.append(_decoded(result["bag"], topics))
-    assert len(runs[0]) == 4 * (int(DURATION * 1000) + 1)
+    assert len(runs[0]) == 4 * (CONTACT_STEPS + int(DURATION * 1000) + 1)
     assert runs[0] == runs[1]
 
 
@@ -527,16 +539,17 @@ def test_dds_run_equals_the_in_process_loop_with_a_realistic_sensor(node, tmp_pa
     """One measurement path: the simulator node and the in-process runner read the same
     sensor model in the same order, so with noise, bias, drift, filter, delay and encoder
     quantization on, the commands over DDS are the in-process ones."""
-    duration = 0.5
+    duration = 1.2
     result, run = run_one(
-        "paper/case1", str(tmp_path), duration, None, True, node, sensor="realistic"
+        "recommended/case1", str(tmp_path), duration, None, True, node, sensor="realistic"
     )
     assert result["timeouts"] == 0
-    scenario = Scenario.from_files(scenario_files("paper", "case1", "realistic"))
+    scenario = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
     assert not scenario.sim.sensor.ideal
     expected = scenario.run(duration + 1e-3)
-    # (the paper family: with the recommended remedy and this sensor the loop is so sensitive,
-    # issue 13, that the odometry's 1e-16 round trip grows to 1e-6 within 0.3 s)
+    # the tare of the pre-contact phase, the predictor's sensor replica and the estimate's
+    # updates (every 0.5 s) are the same on both paths
+    assert scenario.controller.estimator.samples == len(expected.time)
     np.testing.assert_allclose(run.data["command"], expected.tau, rtol=0, atol=1e-10)
     # and the wrist readings are the runner's, sample for sample (sensor frame over DDS)
     robot, n = scenario.sim.robot, scenario.sim.robot.n_joints

@@ -17,11 +17,11 @@ DURATION = 60.0
 _runs: dict = {}
 
 
-def run(family: str, case: str, duration: float = DURATION, **overrides):
+def run(family: str, case: str, duration: float = DURATION, sensor: str = "ideal", **overrides):
     """(scenario after the run, result, stability report at the contact configuration)."""
-    key = (family, case, duration, tuple(sorted(overrides.items())))
+    key = (family, case, duration, sensor, tuple(sorted(overrides.items())))
     if key not in _runs:
-        scenario = Scenario.from_files(scenario_files(family, case), overrides)
+        scenario = Scenario.from_files(scenario_files(family, case, sensor), overrides)
         report = scenario.stability()
         _runs[key] = (scenario, scenario.run(duration), report)
     return _runs[key]
@@ -51,6 +51,31 @@ def test_recommended_with_force_feedback_converges(case):
     assert np.linalg.norm(base_omega) > 1e-3
     np.testing.assert_allclose(target_twist[3:], base_omega, atol=1e-6)
     assert report.stable
+
+
+@pytest.mark.parametrize("case", ["case1", "case2", "impact"])
+def test_recommended_holds_with_the_realistic_sensor(case):
+    """The realistic wrist sensor and encoders (noise, bias, drift, 200 Hz, one period late,
+    quantized): over the last 10 s of 60 s the true relative twist and pose errors are in
+    the issue's bands, no stop, no damped step, the estimate physical throughout."""
+    scenario, result, _ = run("recommended", case, sensor="realistic")
+    assert not result.diverged and len(result.time) == int(DURATION * 1000)
+    verdict = judge(result, scenario.sim.robot.velocity_limit, DURATION)
+    assert verdict.converged, verdict.table()
+    last = result.time >= DURATION - 10.0
+    twist = result.true_twist_error[last]
+    assert np.sqrt(np.mean(np.sum(twist[:, :3] ** 2, axis=1))) <= 1e-3
+    assert np.sqrt(np.mean(np.sum(twist[:, 3:] ** 2, axis=1))) <= 1e-2
+    assert np.max(np.linalg.norm(result.true_pose_error[last, :3], axis=1)) <= 0.01
+    assert np.max(np.linalg.norm(result.true_pose_error[last, 3:], axis=1)) <= 0.02
+    assert result.stop_contacts[-1] == 0 and result.speed_limit_events[-1] == 0
+    assert not result.damped.any()
+    assert np.all(result.estimated_mass > 0) and scenario.controller.estimator.physical
+    # the tare took out the bias the profile puts on the sensor
+    bias = np.asarray(scenario.sim.sensor.wrench_bias)
+    np.testing.assert_allclose(scenario.controller.tare.offset, bias, atol=0.02)
+    h = result.momentum
+    assert np.max(np.linalg.norm(h - h[0], axis=1)) <= 1e-6 * np.linalg.norm(h[0])
 
 
 def test_recommended_impact_starts_off_by_the_rate_error():
@@ -94,15 +119,16 @@ def test_paper_without_force_feedback_does_not_converge(case):
     assert not report.stable
 
 
-def test_the_tools_reveal_what_a_realistic_sensor_does_to_the_remedy():
-    """Round 1's runner ignored sensor.* and its verdict looked at the twist only. With the
-    realistic profile the online estimate goes negative (errors-in-variables) and the
-    uncorrected bias offsets the pose: the verdict must say not converged, and why."""
-    scenario = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
+def test_the_reading_fed_back_at_full_rate_fails_with_the_realistic_sensor():
+    """The remedy with the reading in the torque at full rate (round 1's, here with the tare,
+    the delay and the filter compensated) against the realistic sensor: the reading's error
+    acts as Lambda_d G delta and the verdict must say not converged, naming the twist."""
+    scenario = Scenario.from_files(
+        scenario_files("recommended", "case1", "realistic"),
+        {"wrench_correction_bandwidth": 1e9},
+    )
     result = scenario.run(12.0)
     verdict = judge(result, scenario.sim.robot.velocity_limit, 12.0)
-    assert not verdict.converged and not verdict.diverged
-    assert {"max_pose_error_linear", "rms_twist_error_linear"} <= set(verdict.failed), (
-        verdict.table()
-    )
-    assert result.estimated_mass.min() < 0  # the physically impossible estimate of issue 13
+    assert not verdict.converged, verdict.table()
+    assert "rms_twist_error_angular" in verdict.failed, verdict.table()
+    assert scenario.controller.estimator.physical  # the estimate is not what fails

@@ -45,8 +45,10 @@ import pinocchio as pin
 
 from .dynamics import InvertedChain, inverted_chain
 from .estimation import GraspedInertiaEstimator
+from .frames import rotate6
 from .kinematics import relative_kinematics
 from .model import FreeFloatingRobot, RobotState
+from .wrist import WrenchPredictor, WristTare
 
 TASK_FRAMES = ("inertial", "base")
 
@@ -216,12 +218,12 @@ class ControllerSettings:
         task_frame: 'inertial' (the paper) or 'base'.
         nullspace_damping: k [1/s] of the joint self-motion damping; 0 = the paper.
         wrench_prediction: remedy for the causal sensor (force feedback only): the wrench
-            the sensor will read under the new torque is predicted from the one it read
-            under the previous torque, with the grasped body's inertia estimated online
-            (``F_used = F_meas + W_hat (tau - tau_prev)``, solved with tau). False = the
-            paper's law fed with the sensor reading as it is.
+            under the new torque is predicted from the reading and the grasped body's
+            inertia estimated online (:class:`~.wrist.WrenchPredictor`). False = the
+            paper's law fed with the (tared) sensor reading as it is.
         force_feedback_gain: beta in (0, 1] scaling the used wrench; 1 = the paper.
         singularity_threshold: sigma_min / sigma_max below which pseudo-inverses are damped.
+        control_period: [s] between steps (the filters of the wrist channel).
     """
 
     gains: ImpedanceGains
@@ -231,6 +233,7 @@ class ControllerSettings:
     wrench_prediction: bool = False
     force_feedback_gain: float = 1.0
     singularity_threshold: float = 1e-3
+    control_period: float = 1e-3
 
     def __post_init__(self) -> None:
         if self.task_frame not in TASK_FRAMES:
@@ -249,6 +252,8 @@ class ControllerSettings:
             raise ValueError(
                 f"singularity_threshold = {self.singularity_threshold!r}: must be in [0, 1)"
             )
+        if not (np.isfinite(self.control_period) and self.control_period > 0):
+            raise ValueError(f"control_period = {self.control_period!r}: must be > 0")
 
 
 @dataclass
@@ -263,17 +268,21 @@ class ControlStep:
 
 @dataclass
 class ImpedanceController:
-    """The impedance controller with its state (previous torque, inertia estimate).
+    """The impedance controller with its state (tare, wrench predictor, inertia estimate).
 
     Args:
         robot: the chaser model (the control model: no target inside).
         settings: see :class:`ControllerSettings`.
         estimator: online estimate of the grasped body, used by ``wrench_prediction``.
+        predictor: the wrist channel of ``wrench_prediction`` (default: an ideal sensor, no
+            filter).
     """
 
     robot: FreeFloatingRobot
     settings: ControllerSettings
     estimator: GraspedInertiaEstimator | None = None
+    predictor: WrenchPredictor = field(default_factory=lambda: WrenchPredictor(0.0, 0, 0.0))
+    tare: WristTare = field(default_factory=WristTare)
     saturation_count: int = field(default=0, init=False)
 
     def __post_init__(self) -> None:
@@ -281,7 +290,10 @@ class ImpedanceController:
             raise ValueError("wrench_prediction needs an estimator (GraspedInertiaEstimator)")
 
     def reset(self) -> None:
+        """Back to before contact: estimate, predictor and tare restart."""
         self.saturation_count = 0
+        self.tare.reset()
+        self.predictor.reset()
         if self.estimator is not None:
             self.estimator.reset()
 
@@ -297,16 +309,21 @@ class ImpedanceController:
             s.singularity_threshold,
         )
 
-    def predicted_wrench_jacobian(self, law: ImpedanceLaw, R_world_ee: np.ndarray) -> np.ndarray:
-        """W_hat = dF_e/dtau at this state for the estimated grasped body.
+    def predicted_wrench(self, law: ImpedanceLaw) -> tuple[np.ndarray, np.ndarray]:
+        """(F_hat0, W_hat): the wrench of the estimated grasped body on the end-effector as an
+        affine function of the torque at this state, F_hat = F_hat0 + W_hat tau (world).
 
         With F_e = -(M x_e_ddot + b) and (4), x_e_ddot = A tau + G F_e + d, A = Jm_star
-        Hm_hat^-1: W = -(I + M G)^-1 M A.
+        Hm_hat^-1: F_hat0 = -(I + M G)^-1 (M d + b), W_hat = -(I + M G)^-1 M A.
         """
         inv = law.inverted
-        M = self.estimator.spatial_inertia_world(R_world_ee)
+        R = inv.ee_pose.rotation
+        M = self.estimator.spatial_inertia_world(R)
+        b = self.estimator.velocity_wrench_world(R, inv.x_e_dot)
         A = inv.generalized_jacobian @ np.linalg.inv(inv.Hm_hat)
-        return -np.linalg.solve(np.eye(6) + M @ inv.G, M @ A)
+        d = inv.ee_acceleration(np.zeros(self.robot.n_joints), np.zeros(6))
+        solved = -np.linalg.solve(np.eye(6) + M @ inv.G, np.column_stack([M @ d + b, M @ A]))
+        return solved[:, 0], solved[:, 1:]
 
     def solve_with_wrench_model(
         self, law: ImpedanceLaw, F_at_zero: np.ndarray, W: np.ndarray
@@ -319,30 +336,56 @@ class ImpedanceController:
         )
         return tau, self.settings.force_feedback_gain * (F_at_zero + W @ tau)
 
+    def _predicted(
+        self,
+        law: ImpedanceLaw,
+        reading: np.ndarray,
+        tau_held: np.ndarray | None,
+        adapt: bool,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The remedy: estimate updated with this sample, then tau solved with
+        F = F_hat0 + c + W_hat tau (module docstring of :mod:`.wrist`). Restores the estimate
+        and the predictor when the torque comes out non-finite."""
+        period = self.settings.control_period
+        tau_held = np.zeros(self.robot.n_joints) if tau_held is None else np.asarray(tau_held)
+        inv = law.inverted
+        R = inv.ee_pose.rotation
+        before = self.estimator.snapshot(), self.predictor.snapshot()
+        if adapt:
+            self.estimator.update(rotate6(R.T, inv.x_e_dot), reading, period)
+        F0, W = self.predicted_wrench(law)
+        held = rotate6(R.T, F0 + W @ tau_held)
+        F0 = F0 + rotate6(R, self.predictor.correction(reading, held, period))
+        tau, F_used = self.solve_with_wrench_model(law, F0, W)
+        if not np.all(np.isfinite(tau)):
+            self.estimator.restore(before[0])
+            self.predictor.restore(before[1])
+            raise ValueError("non-finite torque: the sample is refused, the estimate kept")
+        return tau, F_used
+
     def step(
         self,
         state: RobotState,
         reference: TaskReference,
-        wrench_measured: np.ndarray | None = None,
-        tau_measured_under: np.ndarray | None = None,
+        wrench_sensor: np.ndarray | None = None,
+        tau_held: np.ndarray | None = None,
         wrench_model: tuple[np.ndarray, np.ndarray] | None = None,
         adapt: bool = True,
     ) -> ControlStep:
         """One control period.
 
         Args:
-            state: the robot state at t_k.
+            state: the robot state at t_k (as measured).
             reference: desired task pose/twist/acceleration at t_k.
-            wrench_measured: wrench on the end-effector read at t_k (world axes, about the ee
-                origin); needed with force feedback.
-            tau_measured_under: the torque held when the wrench was read (the previous
-                command); used by the wrench prediction.
-            wrench_model: (F_at_zero, W) with the true wrench F = F_at_zero + W tau: the
-                paper's ideal measurement, for analysis; replaces the two above.
-            adapt: update the inertia estimate with this sample (False freezes it, e.g. to
-                linearize the loop).
+            wrench_sensor: the wrist reading at t_k, sensor frame (``ee``: force, torque
+                about its origin), before the tare; needed with force feedback.
+            tau_held: the torque held when the wrench was read (the previous command); used
+                by the wrench prediction.
+            wrench_model: (F_at_zero, W) with the true wrench F = F_at_zero + W tau (world
+                axes): the paper's ideal measurement, for analysis; replaces the two above.
+            adapt: update the inertia estimate with this sample (False freezes it).
 
-        Raises ValueError, with the controller's state (the inertia estimate) unchanged,
+        Raises ValueError, with the controller's state (estimate, predictor) unchanged,
         when the inputs give a non-finite torque.
         """
         s = self.settings
@@ -351,30 +394,17 @@ class ImpedanceController:
             tau, F_used = law.tau0, np.zeros(6)
         elif wrench_model is not None:
             tau, F_used = self.solve_with_wrench_model(law, *wrench_model)
-        elif wrench_measured is None:
-            raise ValueError("force_feedback needs wrench_measured")
-        elif s.wrench_prediction:
-            F_meas = np.asarray(wrench_measured, dtype=float)
-            tau_prev = (
-                np.zeros(self.robot.n_joints)
-                if tau_measured_under is None
-                else np.asarray(tau_measured_under, dtype=float)
-            )
-            inv = law.inverted
-            R = inv.ee_pose.rotation
-            before = self.estimator.snapshot()
-            if adapt:
-                self.estimator.update(
-                    R, inv.x_e_dot, inv.ee_acceleration(tau_prev, F_meas), F_meas
-                )
-            W = self.predicted_wrench_jacobian(law, R)
-            tau, F_used = self.solve_with_wrench_model(law, F_meas - W @ tau_prev, W)
-            if not np.all(np.isfinite(tau)):
-                self.estimator.restore(before)
-                raise ValueError("non-finite torque: the sample is refused, the estimate kept")
+        elif wrench_sensor is None:
+            raise ValueError("force_feedback needs wrench_sensor")
         else:
-            F_used = s.force_feedback_gain * np.asarray(wrench_measured, dtype=float)
-            tau = law.tau0 + law.B @ F_used
+            reading = np.asarray(wrench_sensor, dtype=float) - self.tare.offset
+            if not np.all(np.isfinite(reading)):
+                raise ValueError(f"non-finite wrist reading {reading.tolist()}")
+            if s.wrench_prediction:
+                tau, F_used = self._predicted(law, reading, tau_held, adapt)
+            else:
+                F_used = s.force_feedback_gain * rotate6(law.inverted.ee_pose.rotation, reading)
+                tau = law.tau0 + law.B @ F_used
         if not np.all(np.isfinite(tau)):
             raise ValueError("non-finite torque: check the state and the wrench")
         limit = self.robot.effort_limit

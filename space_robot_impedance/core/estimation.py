@@ -1,98 +1,218 @@
-"""Online estimate of the grasped body's inertia from the wrist sensor (the causal-sensor
-remedy, docs/design.md "Remedies").
+"""Online estimate of the grasped body's inertia (the causal-sensor remedy, docs/design.md
+"Remedies").
 
 The target is rigid on the end-effector, so in ``ee`` axes its ten inertial parameters
 pi = (m, m c, I_o) are constant and the Newton–Euler wrench is linear in them:
 ``w_on_target = Y(v, a) pi`` (Pinocchio's ``bodyRegressor``; v, a the spatial velocity and
-acceleration of the ``ee`` frame in ``ee`` axes). The sensor reads ``-w_on_target``, and the
-end-effector acceleration at the sampling instant follows from the robot model alone, eq
-(4), with the torque that was held and the wrench that was read. A regularized least
-squares over all samples gives pi; the prior (e.g. the planner's estimate, Table II) only
-fixes the directions the motion has not excited yet. Nothing here uses the true target.
+acceleration of the ``ee`` frame in ``ee`` axes). The wrist sensor reads ``-w_on_target``.
+
+Three choices keep the estimate usable with a real sensor:
+
+* **No errors-in-variables.** The acceleration in Y comes from the joint encoders (the
+  derivative of the filtered end-effector velocity), never from model (4) evaluated with the
+  wrench sample being fitted: noise on both sides of a fit pulls the mass towards minus the
+  arm's apparent mass at the end-effector, where I + M_hat G is singular.
+* **Physically consistent.** The unknowns are Pinocchio's log-Cholesky parameters theta
+  (``pin.LogCholeskyParameters``): every theta is a body with positive mass and a
+  positive-definite inertia that satisfies the triangle inequalities. An extended Kalman
+  filter on theta starts at the prior (``estimated_target``) with covariance
+  ``prior_std^2 I`` and is held inside ``prior_bound`` prior standard deviations of it.
+* **Only with excitation.** Both sides go through the same chain: the sensor's own low-pass
+  and delay (what the controller knows of them), then a common low-pass of ``bandwidth``;
+  the velocity is differentiated over windows of ``update_period``, and a window updates
+  the estimate only when its acceleration exceeds ``excitation`` times the encoders'
+  ``acceleration_std``; its weight is its effective variance (wrench noise plus the
+  acceleration noise seen through the estimated inertia).
+
+Nothing here uses the true target.
 """
 
 from __future__ import annotations
+
+import copy
 
 import numpy as np
 import pinocchio as pin
 
 from .frames import rotate6
+from .sensor import DelayLine, FirstOrderLowPass
+
+ITERATIONS = 3  # Gauss-Newton steps of the iterated EKF per window
 
 
-def _spatial_in_ee(
-    R_world_ee: np.ndarray, twist: np.ndarray, twist_rate: np.ndarray
-) -> tuple[pin.Motion, pin.Motion]:
-    """(spatial velocity, spatial acceleration) of the ee frame in ee axes from world-frame
-    twist (origin velocity, angular velocity) and its time derivative."""
-    twist_ee, rate_ee = rotate6(R_world_ee.T, twist), rotate6(R_world_ee.T, twist_rate)
-    v_lin, omega = twist_ee[:3], twist_ee[3:]
-    return pin.Motion(twist_ee), pin.Motion(rate_ee[:3] - np.cross(omega, v_lin), rate_ee[3:])
+def log_cholesky(inertia: pin.Inertia) -> np.ndarray:
+    """theta of a physically consistent inertia: ``pin.LogCholeskyParameters(theta)`` gives
+    it back. The pseudo-inertia J = U U^T with U upper triangular, U = e^alpha [[e^d1, s12,
+    s13, t1], [0, e^d2, s23, t2], [0, 0, e^d3, t3], [0, 0, 0, 1]]."""
+    J = inertia.toPseudoInertia().toMatrix()
+    flip = np.eye(4)[::-1]
+    U = flip @ np.linalg.cholesky(flip @ J @ flip) @ flip
+    V = U / U[3, 3]
+    return np.array(
+        [np.log(U[3, 3]), *np.log(np.diag(V)[:3]), V[0, 1], V[1, 2], V[0, 2], *V[:3, 3]]
+    )
 
 
 class GraspedInertiaEstimator:
-    """Least-squares estimate of the grasped body's inertia, in ``ee`` axes.
+    """Extended Kalman filter on the log-Cholesky parameters of the grasped body (``ee``).
 
     Args:
-        prior: spatial inertia of the prior guess in the ``ee`` frame.
-        prior_weight: weight of the prior against one sample's squared wrench error
-            (units: the squared units of the regressor); 0 for none.
+        prior: spatial inertia of the prior guess in the ``ee`` frame (Table II).
+        prior_std: standard deviation of the prior in theta (alpha, d: logs, so 0.5 is a
+            factor e of mass at 2 sigma; t, s: metres and ratios).
+        prior_bound: theta is clipped to prior +- prior_bound * prior_std.
+        wrench_std: (force [N], torque [N m]) standard deviation of a filtered sample.
+        excitation: a window is used only when the end-effector's acceleration exceeds this
+            many ``acceleration_std`` (norm of the normalized acceleration).
+        bandwidth: [Hz] common low-pass of the velocity and the reading.
+        update_period: [s] between updates: the window over which the velocity is
+            differentiated and the wrench averaged.
+        acceleration_std: (linear [m/s^2], angular [rad/s^2]) noise of that windowed rate
+            from the encoders; weighs each window by its effective variance (the wrench
+            error it makes through the estimated inertia).
+        sensor_bandwidth, sensor_delay_periods: the wrist sensor's own low-pass [Hz] and
+            delay [periods], applied to the velocity so that both sides are aligned.
     """
 
-    def __init__(self, prior: pin.Inertia, prior_weight: float = 1.0) -> None:
-        if not (np.isfinite(prior_weight) and prior_weight >= 0):
-            raise ValueError(f"prior_weight must be finite and >= 0, got {prior_weight!r}")
-        self.prior = np.asarray(prior.toDynamicParameters(), dtype=float)
-        self.prior_weight = float(prior_weight)
+    def __init__(
+        self,
+        prior: pin.Inertia,
+        prior_std: float = 0.5,
+        prior_bound: float = 3.0,
+        wrench_std: tuple[float, float] = (0.1, 0.005),
+        excitation: float = 3.0,
+        bandwidth: float = 0.5,
+        update_period: float = 0.5,
+        acceleration_std: tuple[float, float] = (3e-4, 3e-4),
+        sensor_bandwidth: float = 0.0,
+        sensor_delay_periods: int = 0,
+    ) -> None:
+        checks = {
+            "prior_std": prior_std,
+            "prior_bound": prior_bound,
+            "wrench_std[0]": wrench_std[0],
+            "wrench_std[1]": wrench_std[1],
+            "bandwidth": bandwidth,
+            "update_period": update_period,
+            "acceleration_std[0]": acceleration_std[0],
+            "acceleration_std[1]": acceleration_std[1],
+        }
+        for name, value in checks.items():
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"estimator.{name} = {value!r}: must be finite and > 0")
+        if not (np.isfinite(excitation) and excitation >= 0):
+            raise ValueError(f"estimator.excitation = {excitation!r}: must be finite and >= 0")
+        self.theta_prior = log_cholesky(prior)
+        self.prior_std, self.prior_bound = float(prior_std), float(prior_bound)
+        self.noise_std = np.repeat(np.asarray(wrench_std, dtype=float), 3)
+        self.acceleration_std = np.repeat(np.asarray(acceleration_std, dtype=float), 3)
+        self.excitation, self.update_period = float(excitation), float(update_period)
+        self._sensor = (FirstOrderLowPass(sensor_bandwidth), DelayLine(sensor_delay_periods))
+        self._velocity_filter = FirstOrderLowPass(bandwidth)
+        self._wrench_filter = FirstOrderLowPass(bandwidth)
         self.reset()
 
     def reset(self) -> None:
-        self._normal = self.prior_weight * np.eye(10)
-        self._rhs = self.prior_weight * self.prior
-        self.parameters = self.prior.copy()
-        self.samples = 0
+        self.theta = self.theta_prior.copy()
+        self.covariance = self.prior_std**2 * np.eye(10)
+        self.parameters = self._dynamic_parameters(self.theta)
+        for stage in (*self._sensor, self._velocity_filter, self._wrench_filter):
+            stage.reset()
+        self._window_start: np.ndarray | None = None
+        self._window_wrench, self._window_time = 0.0, 0.0
+        self.samples = self.updates = 0
 
-    def snapshot(self) -> tuple:
+    def snapshot(self) -> dict:
         """The estimate's state, for :meth:`restore`."""
-        return self._normal.copy(), self._rhs.copy(), self.parameters.copy(), self.samples
+        return copy.deepcopy(self.__dict__)
 
-    def restore(self, snapshot: tuple) -> None:
-        normal, rhs, parameters, self.samples = snapshot
-        self._normal, self._rhs, self.parameters = normal.copy(), rhs.copy(), parameters.copy()
+    def restore(self, snapshot: dict) -> None:
+        self.__dict__.update(copy.deepcopy(snapshot))
 
-    def update(
-        self,
-        R_world_ee: np.ndarray,
-        twist: np.ndarray,
-        twist_rate: np.ndarray,
-        wrench_on_ee: np.ndarray,
-    ) -> None:
-        """Add one sample: ee twist and its rate (world) and the wrench the body exerts on
-        the ee (world axes, about the ee origin), all at the same instant.
+    @staticmethod
+    def _dynamic_parameters(theta: np.ndarray) -> np.ndarray:
+        return np.asarray(pin.LogCholeskyParameters(theta).toDynamicParameters(), dtype=float)
 
-        Raises ValueError, with the estimate unchanged, for a non-finite sample or one that
-        would make the estimate non-finite: a bad sample never poisons the ones after it.
+    def update(self, body_twist: np.ndarray, reading: np.ndarray, period: float) -> bool:
+        """Add one control period's sample: the ee spatial velocity in ee axes (linear,
+        angular) from the encoders, and the tared wrist reading (sensor frame). Returns
+        whether the estimate was updated.
+
+        Raises ValueError, with the estimate unchanged, for a non-finite sample: a bad
+        sample never poisons the ones after it.
         """
-        v, a = _spatial_in_ee(R_world_ee, twist, twist_rate)
-        Y = pin.bodyRegressor(v, a)
-        on_body = -rotate6(R_world_ee.T, wrench_on_ee)
-        if not (np.all(np.isfinite(Y)) and np.all(np.isfinite(on_body))):
+        body_twist, reading = np.asarray(body_twist, float), np.asarray(reading, float)
+        if not (np.all(np.isfinite(body_twist)) and np.all(np.isfinite(reading))):
             raise ValueError("inertia estimator: non-finite sample refused")
-        normal, rhs = self._normal + Y.T @ Y, self._rhs + Y.T @ on_body
-        parameters = np.linalg.solve(normal, rhs)
-        if not np.all(np.isfinite(parameters)):
-            raise ValueError("inertia estimator: sample refused, it makes the estimate non-finite")
-        self._normal, self._rhs, self.parameters = normal, rhs, parameters
+        low_pass, delay = self._sensor
+        velocity = self._velocity_filter(delay(low_pass(body_twist, period)), period).copy()
+        wrench = self._wrench_filter(reading, period)
         self.samples += 1
+        if self._window_start is None:
+            self._window_start, self._window_wrench, self._window_time = velocity, 0.0, 0.0
+            return False
+        # over a window of update_period: the mean wrench against the velocity's mean rate
+        # (a one-period difference of encoder rates is mostly noise)
+        self._window_wrench = self._window_wrench + wrench * period
+        self._window_time += period
+        if self._window_time < self.update_period - 1e-12:
+            return False
+        start, span = self._window_start, self._window_time
+        wrench = self._window_wrench / span
+        self._window_start, self._window_wrench, self._window_time = velocity, 0.0, 0.0
+        Y = pin.bodyRegressor(
+            pin.Motion(0.5 * (velocity + start)), pin.Motion((velocity - start) / span)
+        )
+        acceleration = (velocity - start) / span
+        if np.linalg.norm(acceleration / self.acceleration_std) < self.excitation:
+            return False
+        # iterated EKF: Gauss-Newton on the prior and this window (the map theta -> pi is
+        # nonlinear, and a single linearization far from the optimum overshoots)
+        M = pin.Inertia.FromDynamicParameters(self.parameters).matrix()
+        # effective variance: the acceleration's own noise seen through the estimated inertia
+        R = np.diag(self.noise_std**2) + M @ np.diag(self.acceleration_std**2) @ M.T
+        P, bound = self.covariance, self.prior_bound * self.prior_std
+        theta = self.theta
+        for _ in range(ITERATIONS):
+            parameters = self._dynamic_parameters(theta)
+            H = Y @ pin.LogCholeskyParameters(theta).calculateJacobian()
+            K = np.linalg.solve(H @ P @ H.T + R, H @ P).T
+            innovation = -wrench - Y @ parameters - H @ (self.theta - theta)
+            theta = np.clip(
+                self.theta + K @ innovation,
+                self.theta_prior - bound,
+                self.theta_prior + bound,
+            )
+        I_KH = np.eye(10) - K @ H
+        covariance = I_KH @ P @ I_KH.T + K @ R @ K.T  # Joseph form
+        parameters = self._dynamic_parameters(theta)
+        if not (np.all(np.isfinite(parameters)) and np.all(np.isfinite(covariance))):
+            return False
+        self.theta, self.covariance, self.parameters = theta, covariance, parameters
+        self.updates += 1
+        return True
 
     def spatial_inertia_world(self, R_world_ee: np.ndarray) -> np.ndarray:
         """(6, 6) M with ``wrench_on_body = M twist_rate + (velocity terms)``, world axes,
         about the ee origin: the map a change of ee acceleration makes in the wrench."""
-        zero = pin.Motion.Zero()
-        M_ee = np.column_stack(
-            [pin.bodyRegressor(zero, pin.Motion(unit)) @ self.parameters for unit in np.eye(6)]
-        )
+        M_ee = pin.Inertia.FromDynamicParameters(self.parameters).matrix()
         return rotate6(R_world_ee, rotate6(R_world_ee, M_ee).T).T  # X M_ee X^T, X = diag(R, R)
+
+    def velocity_wrench_world(self, R_world_ee: np.ndarray, twist: np.ndarray) -> np.ndarray:
+        """The velocity terms b of ``wrench_on_body = M twist_rate + b`` (world axes, about
+        the ee origin) at the ee twist (world: origin velocity, angular velocity)."""
+        twist_ee = rotate6(R_world_ee.T, twist)
+        v_lin, omega = twist_ee[:3], twist_ee[3:]
+        # a zero twist rate is a body acceleration of (-omega x v, 0) in ee axes
+        a = pin.Motion(-np.cross(omega, v_lin), np.zeros(3))
+        return rotate6(R_world_ee, pin.bodyRegressor(pin.Motion(twist_ee), a) @ self.parameters)
 
     @property
     def mass(self) -> float:
         return float(self.parameters[0])
+
+    @property
+    def physical(self) -> bool:
+        """Positive mass and a pseudo-inertia that is positive definite (Wensing et al.)."""
+        J = pin.Inertia.FromDynamicParameters(self.parameters).toPseudoInertia().toMatrix()
+        return bool(self.parameters[0] > 0 and np.all(np.linalg.eigvalsh(J) > 0))

@@ -81,3 +81,9 @@ def contact_state(
     phi_dot = np.linalg.pinv(Jm_star) @ ee_twist
     v = np.concatenate([base_from_arm @ phi_dot, phi_dot])
     return robot.state_from_forward(q, v)
+
+
+def pre_contact_steps(contact_time: float, control_period: float) -> int:
+    """Control periods before the grasp: the wrist sensor reads no load, the plant is held
+    at the contact state, and the controller tares the sensor."""
+    return int(round(contact_time / control_period))

@@ -109,7 +109,9 @@ class NominalPrediction:
     Attributes:
         time: (N,) [s]; base_position (N, 3); base_orientation (N, 4) quaternion x, y, z, w;
         base_twist (N, 6) world; wrench (N, 6): wrench of the estimated target on the ee
-        in ``ee`` axes, about its origin (as the wrist sensor reads it).
+        in ``ee`` axes, about its origin (as the wrist sensor reads it); joint_positions,
+        joint_velocities, joint_torques (N, n): the arm on the plan (the torques the
+        compound's dynamics needs); sigma_ratio (N,): sigma_min / sigma_max of J.
     """
 
     time: np.ndarray
@@ -117,6 +119,10 @@ class NominalPrediction:
     base_orientation: np.ndarray
     base_twist: np.ndarray
     wrench: np.ndarray
+    joint_positions: np.ndarray
+    joint_velocities: np.ndarray
+    joint_torques: np.ndarray
+    sigma_ratio: np.ndarray
 
     def wrench_at(self, t: float) -> np.ndarray:
         return np.array([np.interp(t, self.time, column) for column in self.wrench.T])
@@ -129,13 +135,15 @@ def predict_nominal(
     plan: StabilizationPlan,
     horizon: float,
     dt: float = 1e-2,
+    nullspace_damping: float = 0.0,
 ) -> NominalPrediction:
     """Integrate the compound with the estimated target while the arm follows the plan.
 
     The joints are prescribed, ``phi_ddot = J^+ (a_d - J_dot phi_dot)`` on the base-frame
     plan (with a stiff correction that keeps round-off from accumulating), and the base
     follows from the compound's momentum equations (Pinocchio's RNEA and CRBA): the
-    unactuated base rows ``H_b a_b + (H_bm phi_ddot + c_b) = 0``. Only the base task frame
+    unactuated base rows ``H_b a_b + (H_bm phi_ddot + c_b) = 0``; the self-motion is damped
+    by ``nullspace_damping`` as the controller damps it. Only the base task frame
     can be followed this way for long; for the inertial frame the same prescription is
     applied to the relative motion the inertial plan implies at t = 0.
     """
@@ -151,12 +159,15 @@ def predict_nominal(
     )
     q, v = robot.q_forward(state), robot.v_forward(state)
 
+    ratio = [0.0]
+
     def accelerations(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
         kin = relative_kinematics(robot, q[7:], v[6:])
         ref = relative_plan.reference(t)
         correction = -400.0 * pose_error(kin.pose, ref.pose) - 40.0 * (kin.twist - ref.twist)
-        J_pinv, _, _ = damped_pinv(kin.J, 1e-3)
+        J_pinv, _, ratio[0] = damped_pinv(kin.J, 1e-3)
         phi_ddot = J_pinv @ (ref.acceleration + correction - kin.drift)
+        phi_ddot -= nullspace_damping * (np.eye(len(phi_ddot)) - J_pinv @ kin.J) @ v[6:]
         a = np.concatenate([np.zeros(6), phi_ddot])
         bias = pin.rnea(model, data, q, v, a)[:6]
         H_b = np.triu(pin.crba(model, data, q)[:6, :6])  # CRBA fills the upper triangle
@@ -165,22 +176,126 @@ def predict_nominal(
 
     steps = int(np.ceil(horizon / dt - 1e-9)) + 1
     time = dt * np.arange(steps)
-    rows = {name: [] for name in ("p", "quat", "twist", "wrench")}
+    rows = {
+        name: [] for name in ("p", "quat", "twist", "wrench", "phi", "phi_dot", "tau", "ratio")
+    }
     for k, t in enumerate(time):
-        a = accelerations(q, v, t)
+        try:
+            a = accelerations(q, v, t)
+        except np.linalg.LinAlgError as error:
+            raise ValueError(
+                f"the arm's dynamics are singular at t = {t:.2f} s ({error})"
+            ) from None
         now = robot.state_from_forward(q, v)
         rows["p"].append(now.base_position)
         rows["quat"].append(now.base_orientation)
         rows["twist"].append(now.base_twist)
         rows["wrench"].append(compound.target_wrench_on_ee(q, v, a, frame="ee"))
+        rows["phi"].append(now.joint_positions)
+        rows["phi_dot"].append(now.joint_velocities)
+        rows["tau"].append(pin.rnea(model, data, q, v, a)[6 : 6 + robot.n_joints])
+        rows["ratio"].append(ratio[0])
         if k + 1 < steps:
-            q, v = rkmk4_step(
-                model, q, v, lambda qq, vv, offset, t=t: accelerations(qq, vv, t + offset), dt
-            )
+            try:
+                q, v = rkmk4_step(
+                    model, q, v, lambda qq, vv, offset, t=t: accelerations(qq, vv, t + offset), dt
+                )
+            except np.linalg.LinAlgError as error:
+                raise ValueError(
+                    f"the arm's dynamics are singular after t = {t:.2f} s ({error})"
+                ) from None
     return NominalPrediction(
         time=time,
         base_position=np.array(rows["p"]),
         base_orientation=np.array(rows["quat"]),
         base_twist=np.array(rows["twist"]),
         wrench=np.array(rows["wrench"]),
+        joint_positions=np.array(rows["phi"]),
+        joint_velocities=np.array(rows["phi_dot"]),
+        joint_torques=np.array(rows["tau"]),
+        sigma_ratio=np.array(rows["ratio"]),
     )
+
+
+def plan_violations(
+    robot: FreeFloatingRobot,
+    nominal: NominalPrediction,
+    sigma_margin: float,
+    effort_fraction: float = 1.0,
+) -> list[str]:
+    """What the nominal prediction violates, each with the first time it does: a joint
+    beyond its position limits, its velocity limit or ``effort_fraction`` of its effort limit,
+    or the Jacobian's singular value ratio below ``sigma_margin``. Empty = feasible."""
+    found = []
+    checks = (
+        ("below its lower limit", nominal.joint_positions < robot.position_lower, "rad"),
+        ("above its upper limit", nominal.joint_positions > robot.position_upper, "rad"),
+        (
+            "beyond its velocity limit",
+            np.abs(nominal.joint_velocities) > robot.velocity_limit,
+            "rad/s",
+        ),
+        (
+            f"beyond {effort_fraction:g} of its effort limit",
+            np.abs(nominal.joint_torques) > effort_fraction * robot.effort_limit,
+            "N m",
+        ),
+    )
+    values = (
+        nominal.joint_positions,
+        nominal.joint_positions,
+        nominal.joint_velocities,
+        nominal.joint_torques,
+    )
+    for (what, violated, unit), value in zip(checks, values, strict=True):
+        for j in np.flatnonzero(violated.any(axis=0)):
+            k = int(np.argmax(violated[:, j]))
+            found.append(
+                f"joint '{robot.joint_names[j]}' {what} at t = {nominal.time[k]:.2f} s "
+                f"({value[k, j]:.3g} {unit})"
+            )
+    low = nominal.sigma_ratio < sigma_margin
+    if low.any():
+        k = int(np.argmax(low))
+        found.append(
+            f"near a singularity at t = {nominal.time[k]:.2f} s (sigma ratio "
+            f"{nominal.sigma_ratio[k]:.3g} < {sigma_margin:g})"
+        )
+    return found
+
+
+AUTO_DURATIONS = (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0, 40.0, 60.0)
+
+
+def feasible_plan(
+    robot: FreeFloatingRobot,
+    estimated_target: TargetParams,
+    grasp: GraspConditions,
+    duration: float,
+    task_frame: str = "base",
+    sigma_margin: float = 0.02,
+    nullspace_damping: float = 0.0,
+    effort_fraction: float = 1.0,
+    dt: float = 2e-2,
+) -> tuple[StabilizationPlan, list[str]]:
+    """(plan, violations): the plan of ``duration`` (0 = the shortest feasible of
+    :data:`AUTO_DURATIONS`) and what its nominal prediction (the estimated target, up to the
+    end of the plan plus one second) violates; empty when feasible.
+
+    Raises ValueError, naming every violation and when it happens, when ``duration`` is 0
+    and no candidate is feasible.
+    """
+    tried = []
+    for T in AUTO_DURATIONS if duration == 0 else (duration,):
+        plan = plan_stabilization(robot, estimated_target, grasp, T, task_frame)
+        try:
+            nominal = predict_nominal(
+                robot, estimated_target, grasp, plan, T + 1.0, dt, nullspace_damping
+            )
+            violations = plan_violations(robot, nominal, sigma_margin, effort_fraction)
+        except ValueError as error:
+            violations = [f"the nominal prediction fails: {error}"]
+        if not violations or duration != 0:
+            return plan, [f"{T:g} s plan: {v}" for v in violations]
+        tried.append(f"{T:g} s: " + "; ".join(violations))
+    raise ValueError("no feasible plan (planner.duration auto) " + " | ".join(tried))

@@ -29,6 +29,45 @@ def _quantize(values: np.ndarray, step: float) -> np.ndarray:
     return values if step <= 0 else step * np.round(values / step)
 
 
+class FirstOrderLowPass:
+    """``y' = 2 pi f (u - y)`` sampled exactly for an input held over each period; the first
+    sample passes through. ``bandwidth`` 0 = no filter. The sensor model, its replica in the
+    controller and the inertia estimator all filter with this one discretization."""
+
+    def __init__(self, bandwidth: float) -> None:
+        self.bandwidth = float(bandwidth)
+        self.output: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self.output = None
+
+    def __call__(self, value: np.ndarray, period: float) -> np.ndarray:
+        value = np.asarray(value, dtype=float)
+        if self.bandwidth > 0 and period > 0 and self.output is not None:
+            keep = np.exp(-2.0 * np.pi * self.bandwidth * period)
+            self.output = keep * self.output + (1.0 - keep) * value
+        else:
+            self.output = value.copy()
+        return self.output
+
+
+class DelayLine:
+    """The value of ``periods`` calls ago (the oldest one until the line has filled)."""
+
+    def __init__(self, periods: int) -> None:
+        self.periods = int(periods)
+        self._line: deque[np.ndarray] = deque()
+
+    def reset(self) -> None:
+        self._line.clear()
+
+    def __call__(self, value: np.ndarray) -> np.ndarray:
+        self._line.append(np.array(value, dtype=float))
+        if len(self._line) > self.periods + 1:
+            self._line.popleft()
+        return self._line[0].copy()
+
+
 @dataclass
 class SensorModel:
     """The wrist force/torque sensor and the joint encoders.
@@ -92,19 +131,14 @@ class SensorModel:
     def reset(self) -> None:
         """Back to the start: the generator re-seeded, filter, drift and delay line empty."""
         self._rng = np.random.default_rng(self.seed)
-        self._filtered: np.ndarray | None = None
+        self._filter = FirstOrderLowPass(self.bandwidth)
         self._drift = np.zeros(6)
-        self._line: deque[np.ndarray] = deque()
+        self._line = DelayLine(self.delay_periods)
 
     def wrench(self, true_wrench: np.ndarray, period: float = 0.0) -> np.ndarray:
         """The reading for this control period of length ``period`` [s] from the true
         wrench on the end-effector, sensor frame (force, torque about its origin)."""
-        true_wrench = np.asarray(true_wrench, dtype=float)
-        if self.bandwidth > 0 and period > 0 and self._filtered is not None:
-            keep = np.exp(-2.0 * np.pi * self.bandwidth * period)
-            self._filtered = keep * self._filtered + (1.0 - keep) * true_wrench
-        else:
-            self._filtered = true_wrench.copy()
+        filtered = self._filter(true_wrench, period)
         if period > 0 and (self.force_drift_std > 0 or self.torque_drift_std > 0):
             step = (
                 np.sqrt(period)
@@ -115,7 +149,7 @@ class SensorModel:
             self.force_noise_std * self._rng.standard_normal(3),
             self.torque_noise_std * self._rng.standard_normal(3),
         ]
-        reading = self._filtered + np.asarray(self.wrench_bias) + self._drift + noise
+        reading = filtered + np.asarray(self.wrench_bias) + self._drift + noise
         reading = np.r_[
             _quantize(reading[:3], self.force_resolution),
             _quantize(reading[3:], self.torque_resolution),
@@ -124,10 +158,7 @@ class SensorModel:
             reading[:3] = np.clip(reading[:3], -self.force_range, self.force_range)
         if self.torque_range > 0:
             reading[3:] = np.clip(reading[3:], -self.torque_range, self.torque_range)
-        self._line.append(reading)
-        if len(self._line) > self.delay_periods + 1:
-            self._line.popleft()
-        return self._line[0].copy()  # the oldest: delay_periods old once the line is full
+        return self._line(reading)
 
     def joints(
         self, positions: np.ndarray, velocities: np.ndarray

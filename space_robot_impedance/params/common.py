@@ -15,6 +15,7 @@ from .schema import (
     each,
     finite,
     length,
+    non_negative,
     nonzero_vector,
     positive,
     unit_quaternion,
@@ -59,6 +60,23 @@ COMMON_PARAMETERS = (
         [0.0, 1.0, 0.0],
         "tumble axis, world",
         (length(3), finite, nonzero_vector),
+    ),
+    ParamSpec(
+        "grasp.contact_time",
+        0.0,
+        "sim time of the grasp [s]: before it the wrist sensor carries nothing (the plant is "
+        "held at the contact state) and the controller tares the sensor; 0 = no pre-contact "
+        "phase",
+        (finite, non_negative),
+    ),
+    ParamSpec(
+        "control_period",
+        0.001,
+        "period of the published states and of the commands [s]; a "
+        "whole multiple of physics_dt, at most 0.1",
+        (finite,),
+        low=1e-5,
+        high=0.1,
     ),
 )
 

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from ..core.control import TASK_FRAMES, ControllerSettings, ImpedanceController, ImpedanceGains
 from ..core.estimation import GraspedInertiaEstimator
 from ..core.grasp import GraspConditions
 from ..core.model import FreeFloatingRobot, TargetParams
-from ..core.planner import StabilizationPlan, plan_stabilization
+from ..core.planner import StabilizationPlan, feasible_plan
+from ..core.wrist import WrenchPredictor
 from .common import (
     COMMON_PARAMETERS,
     grasp_from_params,
@@ -101,17 +102,97 @@ CONTROLLER_PARAMETERS = (
             high=0.5,
         ),
         ParamSpec(
-            "estimator.prior_weight",
-            1e-4,
-            "weight of estimated_target as the prior of the online "
-            "inertia estimate (units of the regressor squared)",
+            "wrist_sensor.bandwidth",
+            0.0,
+            "the wrist sensor's own low-pass cut-off as the controller knows it (datasheet) "
+            "[Hz]; 0 = none",
             (finite, non_negative),
+        ),
+        ParamSpec(
+            "wrist_sensor.delay_periods",
+            0,
+            "the wrist sensor's transport delay as the controller knows it [control periods]",
+            (non_negative,),
+        ),
+        ParamSpec(
+            "wrench_correction_bandwidth",
+            1e9,
+            "wrench prediction: low-pass [Hz] of the reading's correction of the estimated "
+            "body's wrench; 0 = none (the sensor tares and feeds the estimate only), 1e9 = the "
+            "reading at full rate",
+            (finite, non_negative),
+        ),
+        ParamSpec(
+            "estimator.prior_std",
+            0.5,
+            "standard deviation of estimated_target as the prior of the online inertia "
+            "estimate, in log-Cholesky parameters (0.5: mass within a factor e at 2 sigma)",
+            (finite, positive),
+        ),
+        ParamSpec(
+            "estimator.prior_bound",
+            3.0,
+            "the estimate stays within this many prior_std of the prior",
+            (finite, positive),
+        ),
+        ParamSpec(
+            "estimator.wrench_std",
+            [0.1, 0.005],
+            "standard deviation of a filtered wrist sample for the estimator [N, N m]",
+            (length(2), finite, _positive_each),
+        ),
+        ParamSpec(
+            "estimator.excitation",
+            3.0,
+            "a window updates the estimate only when the ee acceleration exceeds this many "
+            "acceleration_std",
+            (finite, non_negative),
+        ),
+        ParamSpec(
+            "estimator.bandwidth",
+            0.5,
+            "low-pass of the estimator's velocity and wrench [Hz]",
+            (finite, positive),
+        ),
+        ParamSpec(
+            "estimator.update_period",
+            0.5,
+            "time between estimator updates, the window of the velocity's rate [s]",
+            (finite, positive),
+        ),
+        ParamSpec(
+            "estimator.acceleration_std",
+            [3e-4, 3e-4],
+            "noise of the encoders' windowed ee acceleration [m/s^2, rad/s^2]",
+            (length(2), finite, _positive_each),
         ),
         ParamSpec(
             "planner.duration",
             20.0,
-            "time over which the ee twist in the task frame decays to zero [s]",
+            "time over which the ee twist in the task frame decays to zero [s]; 0 = auto: the "
+            "shortest feasible one. A plan whose nominal prediction violates a joint limit or "
+            "the singular-value margin is refused",
+            (finite, non_negative),
+        ),
+        ParamSpec(
+            "planner.effort_fraction",
+            0.5,
+            "the plan is refused where its nominal torques exceed this fraction of the URDF "
+            "effort limits (the rest is for the target the estimate gets wrong)",
             (finite, positive),
+        ),
+        ParamSpec(
+            "planner.on_infeasible",
+            "refuse",
+            "'refuse' (the node exits 2, the scenario raises) or 'warn' (log it and run)",
+            (one_of("refuse", "warn"),),
+        ),
+        ParamSpec(
+            "planner.sigma_margin",
+            0.02,
+            "the plan is refused where the relative Jacobian's sigma_min/sigma_max falls below "
+            "this",
+            (finite, non_negative),
         ),
         ParamSpec(
             "telemetry_period",
@@ -162,6 +243,7 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
             wrench_prediction=values["wrench_prediction"],
             force_feedback_gain=values["force_feedback_gain"],
             singularity_threshold=values["singularity_threshold"],
+            control_period=values["control_period"],
         )
     except ValueError as error:  # the rows' rules catch these first; kept for direct callers
         raise ParameterError(str(error)) from None
@@ -176,6 +258,7 @@ class ControllerConfig:
     settings: ControllerSettings
     estimated_target: TargetParams
     grasp: GraspConditions
+    plan_violations: list[str] = field(default_factory=list)
 
     @classmethod
     def from_params(cls, values: dict[str, Any]) -> ControllerConfig:
@@ -188,16 +271,49 @@ class ControllerConfig:
         )
 
     def make_controller(self) -> ImpedanceController:
+        v = self.values
+        bandwidth, delay = v["wrist_sensor.bandwidth"], v["wrist_sensor.delay_periods"]
         estimator = GraspedInertiaEstimator(
-            self.estimated_target.inertia_in_ee(), self.values["estimator.prior_weight"]
+            self.estimated_target.inertia_in_ee(),
+            prior_std=v["estimator.prior_std"],
+            prior_bound=v["estimator.prior_bound"],
+            wrench_std=tuple(v["estimator.wrench_std"]),
+            excitation=v["estimator.excitation"],
+            bandwidth=v["estimator.bandwidth"],
+            update_period=v["estimator.update_period"],
+            acceleration_std=tuple(v["estimator.acceleration_std"]),
+            sensor_bandwidth=bandwidth,
+            sensor_delay_periods=delay,
         )
-        return ImpedanceController(self.robot, self.settings, estimator)
+        predictor = WrenchPredictor(bandwidth, delay, v["wrench_correction_bandwidth"])
+        return ImpedanceController(self.robot, self.settings, estimator, predictor)
 
     def make_plan(self) -> StabilizationPlan:
-        return plan_stabilization(
-            self.robot,
-            self.estimated_target,
-            self.grasp,
-            self.values["planner.duration"],
-            self.settings.task_frame,
-        )
+        """The stabilization plan, checked on its nominal prediction (estimated target);
+        what it violates is kept in ``plan_violations``.
+
+        Raises ParameterError naming what an infeasible plan violates and when, unless
+        ``planner.on_infeasible`` is 'warn'.
+        """
+        v = self.values
+        try:
+            plan, self.plan_violations = feasible_plan(
+                self.robot,
+                self.estimated_target,
+                self.grasp,
+                v["planner.duration"],
+                self.settings.task_frame,
+                v["planner.sigma_margin"],
+                self.settings.nullspace_damping,
+                v["planner.effort_fraction"],
+            )
+        except ValueError as error:
+            raise ParameterError(str(error)) from None
+        if self.plan_violations and v["planner.on_infeasible"] == "refuse":
+            raise ParameterError(
+                "infeasible plan: "
+                + "; ".join(self.plan_violations)
+                + " (planner.duration: 0.0 picks the shortest feasible one; "
+                "planner.on_infeasible: warn runs it anyway)"
+            )
+        return plan

@@ -66,15 +66,6 @@ SIM_PARAMETERS = (
         ),
         ParamSpec("physics_dt", 0.001, "RK4 integration step [s]", (finite,), low=1e-5, high=0.01),
         ParamSpec(
-            "control_period",
-            0.001,
-            "period of the published states and of the commands [s]; a "
-            "whole multiple of physics_dt, at most 0.1",
-            (finite,),
-            low=1e-5,
-            high=0.1,
-        ),
-        ParamSpec(
             "command_timeout",
             0.5,
             "lock-step: wall-clock wait for an answer before a warning (repeated with "

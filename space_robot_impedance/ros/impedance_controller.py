@@ -18,7 +18,13 @@ Inputs are checked: nothing is commanded before the first complete state; a non-
 value, a joint state with missing fields, or a wrench in another frame than ``ee_frame``
 is dropped and warned (throttled); inputs whose stamps lag the joint state by more than
 ``state_timeout`` are stale. A state stamp that goes back in time (the simulator was
-reset) restarts the plan and the inertia estimate.
+reset) restarts the plan, the tare and the inertia estimate.
+
+Pre-contact phase: states stamped before ``grasp.contact_time`` are answered with zero
+torque and their wrist readings tare the sensor (the plan's t = 0 is the contact). A
+controller whose first state is already past it warns once and runs untared; it never
+waits for one. Service ``~/tare`` (std_srvs/Trigger) re-tares from the next 200 readings
+(nothing may touch the sensor meanwhile).
 """
 
 from __future__ import annotations
@@ -30,11 +36,14 @@ import numpy as np
 import pinocchio as pin
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from std_srvs.srv import Trigger
 
 from .. import topics
 from ..core.control import ControlStep, TaskReference
+from ..core.grasp import pre_contact_steps
 from ..core.model import RobotState
 from ..core.planner import predict_nominal
+from ..core.wrist import WristTare
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
 from ..params.schema import ParameterError
 from ..protocol import ExactStampSync
@@ -45,6 +54,7 @@ from .qos import INPUT_QOS, publisher, subscription
 
 NOMINAL_HORIZON = 60.0  # s of planner prediction (the paper's figures); held constant after
 NOMINAL_DT = 0.02
+TARE_SAMPLES = 200  # readings averaged by the ~/tare service
 
 
 class ImpedanceControllerNode(Node):
@@ -61,6 +71,10 @@ class ImpedanceControllerNode(Node):
         self.robot = self.config.robot
         self.controller = self.config.make_controller()
         self.plan = self.config.make_plan()
+        for violation in self.config.plan_violations:
+            self.get_logger().warning(
+                f"infeasible plan (planner.on_infeasible: warn): {violation}"
+            )
         self.nominal = predict_nominal(
             self.robot,
             self.config.estimated_target,
@@ -76,6 +90,12 @@ class ImpedanceControllerNode(Node):
         self.sync = ExactStampSync(int(self.values["state_timeout"] * 1e9))
         self.telemetry_ns = int(round(self.values["telemetry_period"] * 1e9))
         self._tau_prev = np.zeros(self.robot.n_joints)
+        self.contact_ns = pre_contact_steps(
+            self.values["grasp.contact_time"], self.values["control_period"]
+        ) * int(round(self.values["control_period"] * 1e9))
+        self._phase_seen: str | None = None  # "pre-contact" or "untared"
+        self._tare_requested: WristTare | None = None
+        self.create_service(Trigger, "~/tare", self._on_tare)
         self._last_command = None
         self._last_state_wall, self._silence_reported = 0.0, False
         # inputs keep only their newest sample: a controller that falls behind (free-running)
@@ -211,9 +231,12 @@ class ImpedanceControllerNode(Node):
             self._warn(f"non-finite state at t = {t_ns * 1e-9:.3f} s dropped")
             return
         if self.sync.went_back(t_ns):
-            self.get_logger().info("state stamp went back in time: plan and estimate restart")
+            self.get_logger().info(
+                "state stamp went back in time: plan, tare and estimate restart"
+            )
             self.controller.reset()
             self._tau_prev = np.zeros(self.robot.n_joints)
+            self._phase_seen = None
         self._answer(t_ns, state, self._held_torque(efforts, t_ns))
 
     def _held_torque(self, efforts: np.ndarray | None, t_ns: int) -> np.ndarray:
@@ -230,22 +253,52 @@ class ImpedanceControllerNode(Node):
         )
         return self._tau_prev
 
+    def _on_tare(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self._tare_requested = WristTare()
+        response.success = True
+        response.message = (
+            f"taring from the next {TARE_SAMPLES} wrist readings: nothing may touch the sensor"
+        )
+        return response
+
+    def _tare(self, t_ns: int, reading: np.ndarray | None) -> bool:
+        """Pre-contact phase and the ~/tare service; True while the sample only tares."""
+        if reading is not None and self._tare_requested is not None:
+            self._tare_requested.add(reading)
+            if self._tare_requested.samples >= TARE_SAMPLES:
+                self.controller.tare = self._tare_requested
+                self._tare_requested = None
+                self.get_logger().info(f"tared: offset {self.controller.tare.offset.tolist()}")
+        if t_ns < self.contact_ns:
+            if reading is not None:
+                self.controller.tare.add(reading)
+            self._phase_seen = self._phase_seen or "pre-contact"
+            return True
+        if self._phase_seen is None:
+            self._phase_seen = "untared"
+            if self.controller.settings.force_feedback:
+                self.get_logger().warning(
+                    f"the first state (t = {t_ns * 1e-9:.3f} s) is past grasp.contact_time: no "
+                    "pre-contact phase, the wrist sensor runs untared (call ~/tare when "
+                    "nothing touches it)"
+                )
+        return False
+
     def _answer(self, t_ns: int, state: RobotState, tau_prev: np.ndarray) -> None:
-        t = t_ns * 1e-9
-        reference = self.plan.reference(t)
-        wrench_world = None
+        reading = None
         if self.controller.settings.force_feedback:
-            wrench_ee = conv.wrench_from_message(self.sync.message("wrench").wrench)
-            wrench_world = self.robot.wrench_in_world(state, wrench_ee)
+            reading = conv.wrench_from_message(self.sync.message("wrench").wrench)
+        if self._tare(t_ns, reading):
+            self._publish_command(t_ns, np.zeros(self.robot.n_joints))
+            return
+        t = (t_ns - self.contact_ns) * 1e-9
+        reference = self.plan.reference(t)
         try:
-            out = self.controller.step(state, reference, wrench_world, tau_prev)
+            out = self.controller.step(state, reference, reading, tau_prev)
         except ValueError as error:  # the controller's state is unchanged: later inputs work
             self._warn(f"no command for t = {t:.3f} s: {error}")
             return
-        self._last_command = conv.command_message(out.tau, t_ns)
-        self._command_pub.publish(self._last_command)
-        self.sync.answered(t_ns)
-        self._tau_prev = out.tau
+        self._publish_command(t_ns, out.tau)
         if out.saturated:
             self._warn(
                 "torque saturated at the URDF effort limits "
@@ -254,9 +307,17 @@ class ImpedanceControllerNode(Node):
         if out.law.damped:
             self._warn(f"near a singularity at t = {t:.3f} s: damped least squares")
         if self.telemetry_ns == 0 or t_ns % self.telemetry_ns == 0:
-            self._publish_telemetry(t_ns, out, reference)
+            self._publish_telemetry(t_ns, t, out, reference)
 
-    def _publish_telemetry(self, t_ns: int, out: ControlStep, reference: TaskReference) -> None:
+    def _publish_command(self, t_ns: int, tau: np.ndarray) -> None:
+        self._last_command = conv.command_message(tau, t_ns)
+        self._command_pub.publish(self._last_command)
+        self.sync.answered(t_ns)
+        self._tau_prev = tau
+
+    def _publish_telemetry(
+        self, t_ns: int, t: float, out: ControlStep, reference: TaskReference
+    ) -> None:
         pubs, frame = self._telemetry, self.task_frame_id
         pubs[topics.POSE.name].publish(conv.pose_stamped_message(t_ns, frame, out.law.pose))
         pubs[topics.POSE_DESIRED.name].publish(
@@ -269,7 +330,7 @@ class ImpedanceControllerNode(Node):
         pubs[topics.WRENCH_USED.name].publish(
             conv.wrench_stamped_message(t_ns, "world", out.F_used)
         )
-        t = min(t_ns * 1e-9, self.nominal.time[-1])
+        t = min(t, self.nominal.time[-1])
         pubs[topics.NOMINAL_WRENCH.name].publish(
             conv.wrench_stamped_message(t_ns, self.ee_frame, self.nominal.wrench_at(t))
         )

@@ -86,7 +86,10 @@ class RunData:
         return name in self.data and len(self.data[name]) > 0
 
 
-def read_run(path: str | Path) -> RunData:
+def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
+    """The series of the bag at ``path``, from the contact on: samples stamped before
+    ``contact_time`` (the pre-contact phase) are left out and times count from the contact
+    (``counts`` stay the topics' message counts)."""
     run = RunData(path=str(path))
     rows: dict[str, list] = {}
     stamps: dict[str, list] = {}
@@ -104,8 +107,10 @@ def read_run(path: str | Path) -> RunData:
         # by stamp: the bag's log times order messages by arrival, and a command is logged
         # at the newest state stamp the recorder had seen, which may be the next one
         order = np.argsort(np.array(stamps[kind]), kind="stable")
-        run.time[kind] = np.array(stamps[kind])[order]
-        run.data[kind] = np.array(rows[kind], dtype=float)[order]
+        time = np.array(stamps[kind])[order] - contact_time
+        keep = ~(time < -1e-9)  # a message without a stamp (nan) is kept
+        run.time[kind] = time[keep]
+        run.data[kind] = np.array(rows[kind], dtype=float)[order][keep]
     return run
 
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..core.control import ImpedanceController, TaskReference, pose_error
+from ..core.grasp import pre_contact_steps
 from ..core.kinematics import relative_kinematics
 from ..core.model import RobotState
 from ..core.planner import StabilizationPlan, task_pose_twist
@@ -101,15 +102,17 @@ def run_closed_loop(
     control_period: float = 1e-3,
     sensor: str = "causal",
     sensor_model: SensorModel | None = None,
+    contact_time: float = 0.0,
 ) -> ClosedLoopResult:
     """Run ``duration`` seconds from the plant's current state. The plant's step must divide
     the control period. Stops early (``diverged``) when the plant diverges.
 
     With the causal sensor the controller sees what the nodes see: the joint encoders and
     the wrist reading of ``sensor_model`` (the simulator's, read in the same order: joints,
-    then wrench, once per period), the wrench in the sensor frame turned into world axes
-    with the measured state (:meth:`FreeFloatingRobot.wrench_in_world`), as the controller
-    node does. ``F_measured`` records that reading in world axes.
+    then wrench, once per period), in the sensor frame, as the controller node does.
+    ``F_measured`` records that reading in world axes. The first ``contact_time`` seconds
+    are the pre-contact phase: the plant is held, the sensor reads no load and the
+    controller tares it (as the nodes do); the rows start at contact, t = 0.
     """
     if sensor not in SENSORS:
         raise ValueError(f"sensor = {sensor!r}: must be one of {list(SENSORS)}")
@@ -125,6 +128,12 @@ def run_closed_loop(
     rows: dict[str, list] = {
         name: [] for name in ClosedLoopResult.__dataclass_fields__ if name != "diverged"
     }
+    causal_model = sensor_model if sensor == "causal" else None
+    if causal_model is not None:
+        state = plant.state()
+        for _ in range(pre_contact_steps(contact_time, control_period)):
+            causal_model.joints(state.joint_positions, state.joint_velocities)
+            controller.tare.add(causal_model.wrench(np.zeros(6), control_period))
     diverged = False
     for k in range(int(round(duration / control_period))):
         t = k * control_period
@@ -132,20 +141,20 @@ def run_closed_loop(
         reference: TaskReference = plan.reference(t)
         measured = state
         wrench_ee = plant.internal_wrench(tau_prev, frame="ee")
-        if sensor_model is not None and sensor == "causal":
+        if causal_model is not None:
             measured = RobotState(
                 state.base_position,
                 state.base_orientation,
                 state.base_twist,
-                *sensor_model.joints(state.joint_positions, state.joint_velocities),
+                *causal_model.joints(state.joint_positions, state.joint_velocities),
             )
-            wrench_ee = sensor_model.wrench(wrench_ee, control_period)
+            wrench_ee = causal_model.wrench(wrench_ee, control_period)
         F_measured = plant.robot.wrench_in_world(measured, wrench_ee)
         try:
             if sensor == "ideal":
                 out = controller.step(state, reference, wrench_model=wrench_model(plant))
             else:
-                out = controller.step(measured, reference, F_measured, tau_prev)
+                out = controller.step(measured, reference, wrench_ee, tau_prev)
         except ValueError:  # a non-finite torque: the loop has lost physical validity
             diverged = True
             break
@@ -212,10 +221,15 @@ class Scenario:
     plan: StabilizationPlan
 
     @classmethod
-    def from_files(cls, files: list[str], controller_overrides: dict | None = None) -> Scenario:
-        sim = SimConfig.from_params(
-            validate(SIM_PARAMETERS, load_parameter_files(files, SIM_NODE), SIM_NODE)
-        )
+    def from_files(
+        cls,
+        files: list[str],
+        controller_overrides: dict | None = None,
+        sim_overrides: dict | None = None,
+    ) -> Scenario:
+        """The scenario of ``files`` (layered in order), then each node's overrides."""
+        sim_values = {**load_parameter_files(files, SIM_NODE), **(sim_overrides or {})}
+        sim = SimConfig.from_params(validate(SIM_PARAMETERS, sim_values, SIM_NODE))
         values = {**load_parameter_files(files, CONTROLLER_NODE), **(controller_overrides or {})}
         config = ControllerConfig.from_params(
             validate(CONTROLLER_PARAMETERS, values, CONTROLLER_NODE)
@@ -229,8 +243,8 @@ class Scenario:
         )
 
     def run(self, duration: float, sensor: str = "causal") -> ClosedLoopResult:
-        """The closed loop with the simulator's sensor model (``sensor.*`` parameters),
-        continued from where the last run stopped."""
+        """The closed loop with the simulator's sensor model (``sensor.*`` parameters) from
+        the contact state, after the pre-contact phase of ``grasp.contact_time``."""
         return run_closed_loop(
             self.plant,
             self.controller,
@@ -239,6 +253,7 @@ class Scenario:
             self.sim.values["control_period"],
             sensor,
             self.sim.sensor,
+            self.sim.values["grasp.contact_time"],
         )
 
     def stability(self) -> StabilityReport:

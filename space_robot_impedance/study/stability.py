@@ -129,7 +129,11 @@ def stability_report(
     def controller_torque(state: RobotState, tau_prev: np.ndarray) -> np.ndarray:
         plant.set_state(state)
         return controller.step(
-            state, hold.reference(0.0), plant.internal_wrench(tau_prev), tau_prev, adapt=False
+            state,
+            hold.reference(0.0),
+            plant.internal_wrench(tau_prev, frame="ee"),
+            tau_prev,
+            adapt=False,
         ).tau
 
     def one_period(z: np.ndarray) -> np.ndarray:

@@ -25,7 +25,7 @@ class VerdictBands:
 
     Attributes:
         window: the final window of the error criteria [s].
-        twist_linear, twist_angular: RMS relative twist error [m/s, rad/s].
+        twist_linear, twist_angular: RMS of the norm of the relative twist error [m/s, rad/s].
         pose_linear, pose_angular: largest relative pose error in the window [m, rad].
         sigma_ratio_margin: smallest allowed sigma_min / sigma_max over the run.
         momentum_drift: largest relative momentum change for a converged run.
@@ -116,12 +116,12 @@ def judge(
     criteria = (
         Criterion(
             "rms_twist_error_linear",
-            float(np.sqrt(np.mean(twist[:, :3] ** 2))),
+            float(np.sqrt(np.mean(np.sum(twist[:, :3] ** 2, axis=1)))),
             bands.twist_linear,
         ),
         Criterion(
             "rms_twist_error_angular",
-            float(np.sqrt(np.mean(twist[:, 3:] ** 2))),
+            float(np.sqrt(np.mean(np.sum(twist[:, 3:] ** 2, axis=1)))),
             bands.twist_angular,
         ),
         Criterion(

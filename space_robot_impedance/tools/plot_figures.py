@@ -1,6 +1,9 @@
 """``plot_figures``: the paper's Figs. 4–7 from recorded bags, as PNG files.
 
-plot_figures --case1 BAG --case2 BAG --impact BAG --out DIR [--title TEXT]
+plot_figures --case1 BAG --case2 BAG --impact BAG --out DIR [--title TEXT] [--contact-time S]
+
+Time counts from the contact: the pre-contact phase (``grasp.contact_time``, by default the
+package's common.yaml value) is left out.
 """
 
 from __future__ import annotations
@@ -12,8 +15,11 @@ from pathlib import Path
 from rosbags.highlevel import AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
+from ..params.resources import config_path
+from ..params.schema import load_parameter_files
 from ..study.bag_analysis import read_run
 from ..study.figures import plot_figures
+from ..topics import SIM_NODE
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -22,7 +28,18 @@ def main(argv: list[str] | None = None) -> int:
         parser.add_argument(f"--{case}", help=f"rosbag2 directory of the {case} run")
     parser.add_argument("--out", required=True, help="folder for the PNG files")
     parser.add_argument("--title", default="", help="prefix of the figure titles")
+    parser.add_argument(
+        "--contact-time",
+        type=float,
+        default=None,
+        help="sim time of the grasp in the bags [s] (default: grasp.contact_time of the "
+        "package's common.yaml)",
+    )
     args = parser.parse_args(argv)
+    contact_time = args.contact_time
+    if contact_time is None:
+        common = load_parameter_files([config_path("common.yaml")], SIM_NODE)
+        contact_time = common.get("grasp.contact_time", 0.0)
     bags = {
         case: getattr(args, case) for case in ("case1", "case2", "impact") if getattr(args, case)
     }
@@ -41,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
             )
             parser.error(f"--{case} {path}: not a rosbag2 directory, no metadata.yaml{hint}")
         try:
-            runs[case] = read_run(folder)
+            runs[case] = read_run(folder, contact_time)
         except (AnyReaderError, ReaderError, OSError, ValueError) as error:
             parser.error(f"--{case} {path}: cannot read the bag: {error}")
     for written in plot_figures(runs, args.out, args.title):

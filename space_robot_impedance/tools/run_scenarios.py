@@ -4,8 +4,9 @@
 
 For each scenario it starts ``free_floating_sim``, ``impedance_controller`` and
 ``bag_recorder`` as separate processes, the way ``ros2 run`` does (the installed
-executables with ``--ros-args --params-file``), runs ``--duration`` seconds of simulation
-time in lock-step, stops them cleanly (recorder first, so the bag holds every message),
+executables with ``--ros-args --params-file``), runs the pre-contact phase
+(``grasp.contact_time``) and then ``--duration`` seconds of simulation time from the contact in
+lock-step, stops them cleanly (recorder first, so the bag holds every message),
 and leaves in ``<out>/<family>_<case>/``: the parameter files used, the bag, the nodes'
 logs. Then the figures of each family (``<out>/figures/<family>/``), ``summary.json`` and
 a results table.
@@ -143,10 +144,16 @@ def run_one(
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
     files = scenario_files(family, case, sensor)
+    # the run lasts `duration` from the contact: the pre-contact phase comes first
+    contact_time = load_parameter_files(files, topics.SIM_NODE).get("grasp.contact_time", 0.0)
     overrides = os.path.join(folder, "overrides.yaml")
     with open(overrides, "w") as handle:
         handle.write("# written by run_scenarios, layered last\n")
-        yaml.safe_dump(runner_overrides(duration, force_feedback, record), handle, sort_keys=False)
+        yaml.safe_dump(
+            runner_overrides(contact_time + duration, force_feedback, record),
+            handle,
+            sort_keys=False,
+        )
     controller_values = validate(
         CONTROLLER_PARAMETERS,
         load_parameter_files([*files, overrides], topics.CONTROLLER_NODE),
@@ -203,7 +210,8 @@ def run_one(
                 shown = status.get("step")
                 wall = time.monotonic() - first_step
                 print(
-                    f"\r[{scenario}] t = {status['sim_time']:6.1f} / {duration:g} s   "
+                    f"\r[{scenario}] t = {status['sim_time'] - contact_time:6.1f} / "
+                    f"{duration:g} s   "
                     "real-time factor "
                     f"{status['sim_time'] / max(wall, 1e-9):5.2f}   timeouts "
                     f"{status.get('timeouts', 0)}",
@@ -230,6 +238,7 @@ def run_one(
         "real_time_factor": duration / wall,
         **{name: status.get(name, 0) for name in (*COUNTERS, *PLANT_COUNTERS)},
         "folder": folder,
+        "contact_time": contact_time,
     }
     if record:
         sim = SimConfig.from_params(
@@ -239,7 +248,7 @@ def run_one(
                 topics.SIM_NODE,
             )
         )
-        run = read_run(bag)
+        run = read_run(bag, contact_time)
         result.update(summarize(run, sim.robot, sim.target))
         result["bag"] = bag
         return result, run
