@@ -231,6 +231,10 @@ CONTROLLER_PARAMETERS = (
 )
 
 
+class PlanRefused(ParameterError):
+    """The planner refused the plan: its nominal prediction violates a limit or a margin."""
+
+
 def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
     """ControllerSettings from the live-settable rows (and the fixed ones)."""
     try:
@@ -308,9 +312,9 @@ class ControllerConfig:
                 v["planner.effort_fraction"],
             )
         except ValueError as error:
-            raise ParameterError(str(error)) from None
+            raise PlanRefused(str(error)) from None
         if self.plan_violations and v["planner.on_infeasible"] == "refuse":
-            raise ParameterError(
+            raise PlanRefused(
                 "infeasible plan: "
                 + "; ".join(self.plan_violations)
                 + " (planner.duration: 0.0 picks the shortest feasible one; "

@@ -1,6 +1,7 @@
 """The robustness envelope: one factor at a time around recommended/case1 with the realistic
 sensor (docs/design.md, "Envelope"). Each row either converges by the verdict
 (:func:`.verdict.judge`) or is refused before it runs by the planner's feasibility check.
+:data:`CASES` are the paper's cases with each sensor profile, judged the same way.
 """
 
 from __future__ import annotations
@@ -12,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
+from ..params.controller import PlanRefused
 from ..params.resources import default_urdf
 from ..params.scenarios import scenario_files
-from ..params.schema import ParameterError
 from .closed_loop import Scenario
 from .verdict import Verdict, judge
 
@@ -54,6 +55,7 @@ class EnvelopeRow:
         name: what changed.
         sim, controller: parameter overrides of each node; ``both`` goes to both (``/**``).
         controller_urdf_factor: the control model's link masses times this (1 = the plant's).
+        family, case, sensor: the scenario the row starts from.
     """
 
     name: str
@@ -61,10 +63,13 @@ class EnvelopeRow:
     controller: dict = field(default_factory=dict)
     both: dict = field(default_factory=dict)
     controller_urdf_factor: float = 1.0
+    family: str = "recommended"
+    case: str = "case1"
+    sensor: str = "realistic"
 
 
 def _axis(*v: float) -> dict:
-    return {"grasp.tumble_axis": list(np.asarray(v, dtype=float) / np.linalg.norm(v))}
+    return {"grasp.tumble_axis": (np.asarray(v, dtype=float) / np.linalg.norm(v)).tolist()}
 
 
 ENVELOPE = (
@@ -89,14 +94,25 @@ ENVELOPE = (
 )
 
 
+# the paper's cases with each sensor profile (the README's results table)
+CASES = tuple(
+    EnvelopeRow(f"{family}/{case}, {sensor} sensor", family=family, case=case, sensor=sensor)
+    for family in ("recommended", "paper")
+    for case in ("case1", "case2", "impact")
+    for sensor in ("ideal", "realistic")
+)
+
+
 @dataclass
 class EnvelopeResult:
-    """A row's outcome: refused by the planner (``refusal``) or run (``verdict``)."""
+    """A row's outcome: refused by the planner (``refusal``) or run (``verdict``, and the
+    stability report's verdict at the contact configuration, ``report_stable``)."""
 
     row: EnvelopeRow
     refusal: str | None = None
     verdict: Verdict | None = None
     plan_duration: float | None = None
+    report_stable: bool | None = None
 
     @property
     def outcome(self) -> str:
@@ -111,15 +127,18 @@ def scenario_for(row: EnvelopeRow) -> Scenario:
     if row.controller_urdf_factor != 1.0:
         controller["urdf_path"] = scaled_urdf(row.controller_urdf_factor)
     return Scenario.from_files(
-        scenario_files("recommended", "case1", "realistic"), controller, {**row.both, **row.sim}
+        scenario_files(row.family, row.case, row.sensor), controller, {**row.both, **row.sim}
     )
 
 
 def run_row(row: EnvelopeRow, duration: float = 35.0) -> EnvelopeResult:
     try:
         scenario = scenario_for(row)
-    except ParameterError as error:
+    except PlanRefused as error:  # any other parameter error is a bug of the row: raised
         return EnvelopeResult(row, refusal=str(error))
+    report = scenario.stability()
     result = scenario.run(duration)
     verdict = judge(result, scenario.sim.robot.velocity_limit, duration)
-    return EnvelopeResult(row, verdict=verdict, plan_duration=scenario.plan.duration)
+    return EnvelopeResult(
+        row, verdict=verdict, plan_duration=scenario.plan.duration, report_stable=report.stable
+    )

@@ -1,0 +1,48 @@
+"""The robustness envelope (issue 13): one factor at a time around recommended/case1 with the
+realistic sensor, 35 s runs. Every row converges by the verdict or is refused by the planner
+before it runs; none runs away unflagged; the stability report agrees with every run. The
+README's envelope table is this one."""
+
+from __future__ import annotations
+
+import pytest
+
+from space_robot_impedance.params.controller import PlanRefused
+from space_robot_impedance.study.envelope import ENVELOPE, run_row, scaled_urdf, scenario_for
+
+pytestmark = pytest.mark.slow
+
+
+@pytest.mark.parametrize("row", ENVELOPE, ids=[row.name for row in ENVELOPE])
+def test_each_row_converges_or_is_refused_before_it_runs(row):
+    result = run_row(row, 35.0)
+    if result.refusal is None:
+        assert result.verdict.converged, f"{row.name}\n{result.verdict.table()}"
+        # the stability report at the contact configuration agrees with the run
+        assert result.report_stable
+    else:
+        assert "infeasible plan" in result.refusal or "no feasible plan" in result.refusal
+
+
+def test_the_planner_refuses_the_fast_tumble_with_the_long_plan_and_says_when():
+    """0.1 rad/s with the 20 s plan stretches the elbow (the nominal prediction turns
+    singular at about 6.7 s); with planner.duration auto the shortest feasible plan runs."""
+    fast = next(row for row in ENVELOPE if row.name == "tumble 0.1 rad/s, 20 s plan")
+    with pytest.raises(PlanRefused, match=r"20 s plan: .*singular after t = 6\.\d\d s"):
+        scenario_for(fast)
+    auto = next(row for row in ENVELOPE if "auto" in row.name)
+    assert scenario_for(auto).plan.duration <= 10.0
+
+
+def test_the_control_model_of_the_mass_row_is_heavier(tmp_path):
+    """The +10 % row's controller really uses other link masses than the plant."""
+    import pinocchio as pin
+
+    from space_robot_impedance.core.model import FreeFloatingRobot
+    from space_robot_impedance.params.resources import default_urdf
+
+    plant = FreeFloatingRobot.from_urdf(default_urdf(), ee_frame="ee")
+    heavier = FreeFloatingRobot.from_urdf(scaled_urdf(1.1, tmp_path), ee_frame="ee")
+    mass = [sum(i.mass for i in robot.model.inertias) for robot in (plant, heavier)]
+    assert mass[1] == pytest.approx(1.1 * mass[0], rel=1e-12)
+    assert isinstance(heavier.model, pin.Model)
