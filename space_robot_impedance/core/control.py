@@ -343,24 +343,29 @@ class ImpedanceController:
         tau_held: np.ndarray | None,
         adapt: bool,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """The remedy: estimate updated with this sample, then tau solved with
-        F = F_hat0 + c + W_hat tau (module docstring of :mod:`.wrist`). Restores the estimate
-        and the predictor when the torque comes out non-finite."""
+        """The remedy: tau solved with F = F_hat0 + c + W_hat tau (module docstring of
+        :mod:`.wrist`), then the estimate updated with this sample (it serves the next
+        step). A torque that comes out non-finite reaches neither the estimate nor the
+        predictor."""
         period = self.settings.control_period
         tau_held = np.zeros(self.robot.n_joints) if tau_held is None else np.asarray(tau_held)
+        if not np.all(np.isfinite(tau_held)):
+            raise ValueError(f"non-finite held torque {tau_held.tolist()}")
         inv = law.inverted
         R = inv.ee_pose.rotation
-        before = self.estimator.snapshot(), self.predictor.snapshot()
-        if adapt:
-            self.estimator.update(rotate6(R.T, inv.x_e_dot), reading, period)
         F0, W = self.predicted_wrench(law)
-        held = rotate6(R.T, F0 + W @ tau_held)
-        F0 = F0 + rotate6(R, self.predictor.correction(reading, held, period))
+        before = None
+        if self.predictor.correction_bandwidth > 0:
+            before = self.predictor.snapshot()
+            held = rotate6(R.T, F0 + W @ tau_held)
+            F0 = F0 + rotate6(R, self.predictor.correction(reading, held, period))
         tau, F_used = self.solve_with_wrench_model(law, F0, W)
         if not np.all(np.isfinite(tau)):
-            self.estimator.restore(before[0])
-            self.predictor.restore(before[1])
+            if before is not None:
+                self.predictor.restore(before)
             raise ValueError("non-finite torque: the sample is refused, the estimate kept")
+        if adapt:
+            self.estimator.update(rotate6(R.T, inv.x_e_dot), reading, period)
         return tau, F_used
 
     def step(

@@ -29,8 +29,6 @@ Nothing here uses the true target.
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 import pinocchio as pin
 
@@ -121,13 +119,6 @@ class GraspedInertiaEstimator:
         self._window_start: np.ndarray | None = None
         self._window_wrench, self._window_time = 0.0, 0.0
         self.samples = self.updates = 0
-
-    def snapshot(self) -> dict:
-        """The estimate's state, for :meth:`restore`."""
-        return copy.deepcopy(self.__dict__)
-
-    def restore(self, snapshot: dict) -> None:
-        self.__dict__.update(copy.deepcopy(snapshot))
 
     @staticmethod
     def _dynamic_parameters(theta: np.ndarray) -> np.ndarray:
