@@ -139,6 +139,25 @@ def test_recorded_bag_has_every_message_in_sim_time(
     assert error < (1e-5 if force_feedback else 5e-3), error
 
 
+def test_the_recorded_run_is_judged_by_every_criterion(node, tmp_path_factory):
+    """summary.json and the results table carry the verdict of the bag: the telemetry's
+    pose and twist errors, the stops and speed limits from the status, the singular-value
+    ratio and the momentum from the joint states."""
+    from space_robot_impedance.study.verdict import VerdictBands
+    from space_robot_impedance.tools.run_scenarios import results_table
+
+    result, _ = recorded(node, tmp_path_factory, "recommended/case1", True)
+    verdict = result["verdict"]
+    assert verdict["converged"] and result["failed"] == []
+    for name in ("max_pose_error_linear", "stop_contacts", "min_sigma_ratio", "momentum_drift"):
+        assert f"{name}_ok" in verdict
+    assert verdict["max_pose_error_linear"] < 1e-6  # the ideal sensor tracks the plan exactly
+    assert VerdictBands().sigma_ratio_margin < verdict["min_sigma_ratio"] < 0.2
+    assert verdict["momentum_drift"] < 1e-9
+    row = results_table([result]).splitlines()[-1]
+    assert row.endswith("| yes |  |"), row
+
+
 def test_dds_run_equals_the_in_process_closed_loop(node, tmp_path_factory):
     """Same files, same law: the ROS plumbing loses, reorders and distorts nothing."""
     _, run = recorded(node, tmp_path_factory, "recommended/case1", True)

@@ -8,16 +8,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pinocchio as pin
 from rosbags.highlevel import AnyReader
 
 from .. import topics
+from ..core.control import pose_error
 from ..core.frames import rotate6
+from ..core.kinematics import relative_kinematics
 from ..core.model import Compound, RobotState, TargetParams
 from ..protocol import parse_command_tag
 from ..protocol import stamp_ns as _ns
+from .verdict import Verdict, VerdictBands, judge
 
 SERIES = {
     topics.JOINT_STATES.name: "joints",
@@ -30,6 +34,8 @@ SERIES = {
     topics.NOMINAL_WRENCH.name: "nominal_wrench",
     topics.BASE_POSE_NOMINAL.name: "base_nominal",
     topics.WRENCH_USED.name: "wrench_used",
+    topics.POSE.name: "pose",
+    topics.POSE_DESIRED.name: "pose_desired",
 }
 
 
@@ -58,7 +64,7 @@ def _row(kind: str, msg) -> tuple[int | None, list[float]]:
         return _ns(msg.header.stamp), [*_vector3(msg.wrench.force), *_vector3(msg.wrench.torque)]
     if kind in ("twist", "twist_desired"):
         return _ns(msg.header.stamp), [*_vector3(msg.twist.linear), *_vector3(msg.twist.angular)]
-    if kind == "base_nominal":
+    if kind in ("base_nominal", "pose", "pose_desired"):
         p, o = msg.pose.position, msg.pose.orientation
         return _ns(msg.header.stamp), [p.x, p.y, p.z, o.x, o.y, o.z, o.w]
     if kind == "command":
@@ -163,3 +169,43 @@ def summarize(run: RunData, robot=None, target: TargetParams | None = None) -> d
             np.max(np.linalg.norm(h - h[0], axis=1)) / np.linalg.norm(h[0])
         )
     return summary
+
+
+def judge_run(
+    run: RunData,
+    robot,
+    target: TargetParams,
+    counters: dict,
+    duration: float,
+    singularity_threshold: float = 1e-3,
+    bands: VerdictBands = VerdictBands(),
+) -> Verdict:
+    """The verdict (:func:`.verdict.judge`) of a recorded run: the task errors from the
+    controller's telemetry (``/impedance/pose``, ``twist`` and their desired values, what
+    the controller measured), the joint rates, the singular-value ratio of J and the momentum
+    from the joint states and the base odometry, the stop and speed-limit events from the
+    simulator's final status ``counters``."""
+    n = min(len(run.data["pose"]), len(run.data["pose_desired"]), len(run.data["twist"]))
+    poses = [pin.XYZQUATToSE3(row) for row in run.data["pose"][:n]]
+    desired = [pin.XYZQUATToSE3(row) for row in run.data["pose_desired"][:n]]
+    joints = run.data["joints"]
+    k = robot.n_joints
+    ratio = []
+    for row in joints[::10]:
+        sigma = np.linalg.svd(
+            relative_kinematics(robot, row[:k], row[k : 2 * k]).J, compute_uv=False
+        )
+        ratio.append(sigma[-1] / sigma[0])
+    series = SimpleNamespace(
+        time=run.time["twist"][:n],
+        true_twist_error=run.data["twist"][:n] - run.data["twist_desired"][:n],
+        true_pose_error=np.array([pose_error(a, b) for a, b in zip(poses, desired, strict=True)]),
+        stop_contacts=np.array([counters.get("stop_contacts", 0)]),
+        speed_limit_events=np.array([counters.get("speed_limit_events", 0)]),
+        sigma_ratio=np.array(ratio),
+        damped=np.array(ratio) < singularity_threshold,
+        momentum=momentum_series(run, robot, target),
+        joint_velocities=joints[:, k : 2 * k],
+        diverged=bool(counters.get("diverged", False)),
+    )
+    return judge(series, robot.velocity_limit, duration, bands)

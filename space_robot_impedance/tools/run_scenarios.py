@@ -41,7 +41,7 @@ from ..params.controller import CONTROLLER_PARAMETERS
 from ..params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, parse_scenario, scenario_files
 from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
-from ..study.bag_analysis import RunData, read_run, summarize
+from ..study.bag_analysis import RunData, judge_run, read_run, summarize
 from ..study.figures import plot_figures
 from ..topics import PLANT_COUNTERS
 from ..topics import SIM_COUNTERS as COUNTERS
@@ -250,6 +250,16 @@ def run_one(
         )
         run = read_run(bag, contact_time)
         result.update(summarize(run, sim.robot, sim.target))
+        verdict = judge_run(
+            run,
+            sim.robot,
+            sim.target,
+            status,
+            duration,
+            controller_values["singularity_threshold"],
+        )
+        result["verdict"] = verdict.as_dict()
+        result["failed"] = verdict.failed + ([verdict.why_diverged] if verdict.diverged else [])
         result["bag"] = bag
         return result, run
     return result, None
@@ -261,12 +271,18 @@ def results_table(results: list[dict]) -> str:
     lines = [
         "| scenario | force feedback | final v error [m/s] | final ω error [rad/s] | peak / final "
         "force [N] | peak / final torque [N m] | peak joint torque [N m] | momentum drift | "
-        "zero-torque / late / rejected steps | wall [s] | RTF |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "zero-torque / late / rejected steps | wall [s] | RTF | converged | failed criteria |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|",
     ]
     for r in results:
         counters = " / ".join(str(r.get(name, 0)) for name in UNCLEAN)
-        tail = f"{counters} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |"
+        verdict = r.get("verdict")
+        judged = (
+            f" {'yes' if verdict['converged'] else 'no'} | {', '.join(r['failed'])} |"
+            if verdict
+            else " | |"
+        )
+        tail = f"{counters} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |{judged}"
         feedback = "on" if r["force_feedback"] else "off"
         if "final_velocity_error_linear" not in r:
             lines.append(f"| {r['scenario']} | {feedback} | | | | | | | {tail}")
