@@ -21,6 +21,7 @@ EXECUTABLES = (
     "plot_figures",
     "bag_reindex",
     "stability_report",
+    "envelope_report",
 )
 
 

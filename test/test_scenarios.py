@@ -132,3 +132,26 @@ def test_the_reading_fed_back_at_full_rate_fails_with_the_realistic_sensor():
     assert not verdict.converged, verdict.table()
     assert "rms_twist_error_angular" in verdict.failed, verdict.table()
     assert scenario.controller.estimator.physical  # the estimate is not what fails
+
+
+def test_the_stability_along_the_plan_has_every_point_and_says_where_it_is_worst():
+    """Frozen-time linearizations at rest and along the plan (with the contact's momentum) for
+    the true target and the four corners. The rest point is the report; at the plan's end the
+    arm holds the end-effector and every mode decays; at contact, with the tumble's momentum,
+    the frozen-time modulus exceeds 1 by a few 1e-5 for every target: a conservative test for
+    this time-varying loop (the runs converge), so it is a margin, not the verdict."""
+    scenario = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
+    along = scenario.stability_along_plan(fractions=(0.0, 1.0))
+    assert len(along.points) == 5 * 3
+    true = {p.time: p for p in along.points if p.target == "true"}
+    rest = scenario.stability()
+    np.testing.assert_allclose(
+        np.sort(np.abs(true[None].report.eigenvalues)),
+        np.sort(np.abs(rest.eigenvalues)),
+        atol=1e-9,
+    )
+    assert true[scenario.plan.duration].report.stable
+    assert 1.0 < true[0.0].largest_modulus < 1.0 + 1e-4
+    worst = along.worst()
+    assert worst.largest_modulus == max(p.largest_modulus for p in along.points)
+    assert not along.robust and worst.time == 0.0

@@ -11,22 +11,22 @@ is computing, the paper's "no error on the force measurement", solved exactly.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..core.control import ImpedanceController, TaskReference, pose_error
-from ..core.grasp import pre_contact_steps
+from ..core.grasp import contact_state, pre_contact_steps
 from ..core.kinematics import relative_kinematics
 from ..core.model import RobotState
-from ..core.planner import StabilizationPlan, task_pose_twist
+from ..core.planner import StabilizationPlan, predict_nominal, task_pose_twist
 from ..core.plant import FreeFloatingPlant, PlantDiverged
 from ..core.sensor import SensorModel
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig
 from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
 from ..topics import CONTROLLER_NODE, SIM_NODE
-from .stability import StabilityReport, stability_report
+from .stability import PlanStability, StabilityReport, stability_along_plan, stability_report
 
 SENSORS = ("causal", "ideal")
 
@@ -258,3 +258,45 @@ class Scenario:
 
     def stability(self) -> StabilityReport:
         return stability_report(self.plant, self.controller, self.sim.values["control_period"])
+
+    def stability_along_plan(
+        self,
+        fractions: tuple[float, ...] = (0.0, 0.25, 0.5, 0.75, 1.0),
+        mass_factor: float = 3.0,
+        offset: float = 0.3,
+    ) -> PlanStability:
+        """:func:`.stability.stability_along_plan` at these fractions of the plan, for the
+        true target and the four corners of an uncertainty set around the estimated one:
+        mass times or divided by ``mass_factor`` (inertia scaled with it), centre of mass
+        moved by +-``offset`` m along the ee x axis."""
+        estimate = self.controller_config.estimated_target
+        targets = {"true": self.sim.target}
+        for factor in (1 / mass_factor, mass_factor):
+            for shift in (-offset, offset):
+                name = f"estimate, mass x{factor:.3g}, offset x {shift:+g} m"
+                targets[name] = replace(
+                    estimate,
+                    mass=estimate.mass * factor,
+                    inertia=tuple(i * factor for i in estimate.inertia),
+                    grasp_offset=tuple(np.add(estimate.grasp_offset, (shift, 0.0, 0.0))),
+                )
+        plants = {}
+        for name, target in targets.items():
+            plant = FreeFloatingPlant(self.sim.robot, target, dt=self.plant.dt)
+            plant.set_state(contact_state(self.sim.robot, target, self.sim.grasp))
+            plants[name] = plant
+        config = self.controller_config
+        T = self.plan.duration
+        nominal = predict_nominal(
+            config.robot,
+            config.estimated_target,
+            config.grasp,
+            self.plan,
+            T,
+            min(0.02, T / 50),
+            config.settings.nullspace_damping,
+        )
+        times = tuple(f * T for f in fractions)
+        return stability_along_plan(
+            plants, self.controller, self.plan, nominal, times, self.sim.values["control_period"]
+        )

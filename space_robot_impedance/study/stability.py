@@ -1,5 +1,7 @@
 """Eigenvalues of the sampled closed loop (plant + controller over one control period),
-linearized at a rest configuration (docs/design.md, "Stability report")."""
+linearized at a rest configuration, or frozen at points of the plan with the contact's momentum,
+for the true target and the corners of an uncertainty set (docs/design.md, "Stability
+report")."""
 
 from __future__ import annotations
 
@@ -9,10 +11,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..core.control import ImpedanceController
+from ..core.control import ImpedanceController, TaskReference
 from ..core.kinematics import relative_kinematics
 from ..core.model import RobotState
-from ..core.planner import StabilizationPlan
+from ..core.planner import NominalPrediction, StabilizationPlan
 from ..core.plant import FreeFloatingPlant
 
 
@@ -80,20 +82,27 @@ class StabilityReport:
         return "\n".join(lines)
 
 
-def _rest_state(
+def _state_with_momentum(
     plant: FreeFloatingPlant,
     base_offset: np.ndarray,
     phi: np.ndarray,
     phi_dot: np.ndarray,
     base_placement: pin.SE3,
+    momentum: np.ndarray,
 ) -> RobotState:
-    """A state with zero total momentum of the compound: the base velocity is solved from
-    the centroidal momentum matrix for the given joint rates."""
+    """A state with the given centroidal momentum of the compound (zero: at rest): the base
+    velocity is solved from the centroidal momentum matrix for the given joint rates."""
     moved = base_placement * pin.exp6(base_offset)
     q = np.concatenate([pin.SE3ToXYZQUAT(moved), phi])
     A_g = pin.computeCentroidalMap(plant.model, plant.data, q)
-    v_base = -np.linalg.solve(A_g[:, :6], A_g[:, 6:] @ phi_dot)
+    v_base = np.linalg.solve(A_g[:, :6], momentum - A_g[:, 6:] @ phi_dot)
     return plant.robot.state_from_forward(q, np.concatenate([v_base, phi_dot]))
+
+
+def _centroidal_momentum(plant: FreeFloatingPlant) -> np.ndarray:
+    state = plant.state()
+    q, v = plant.robot.q_forward(state), plant.robot.v_forward(state)
+    return pin.computeCentroidalMap(plant.model, plant.data, q) @ v
 
 
 def stability_report(
@@ -101,9 +110,13 @@ def stability_report(
     controller: ImpedanceController,
     control_period: float = 1e-3,
     epsilon: float = 1e-7,
+    reference: TaskReference | None = None,
 ) -> StabilityReport:
-    """Linearize plant + controller over one control period at the plant's configuration
-    at rest, holding the end-effector where it is (central differences).
+    """Linearize plant + controller over one control period (central differences).
+
+    ``reference`` None: at the plant's configuration at rest with zero momentum, holding the
+    end-effector where it is. Given: at the plant's state as it is, with its momentum, the
+    controller tracking ``reference`` (frozen-time eigenvalues of a point of a run).
 
     Uses copies: neither the plant nor the controller is changed. The inertia estimate,
     if any, is frozen at its current value.
@@ -115,14 +128,25 @@ def stability_report(
     state0 = plant.state()
     base0 = pin.XYZQUATToSE3(np.concatenate([state0.base_position, state0.base_orientation]))
     phi0 = state0.joint_positions.copy()
-    plant.set_state(_rest_state(plant, np.zeros(6), phi0, np.zeros(n), base0))
-    if frame == "inertial":
-        pose = plant.robot.ee_placement(plant.state())
+    if reference is None:
+        momentum, phi_dot0 = np.zeros(6), np.zeros(n)
+        plant.set_state(_state_with_momentum(plant, np.zeros(6), phi0, phi_dot0, base0, momentum))
+        if frame == "inertial":
+            pose = plant.robot.ee_placement(plant.state())
+        else:
+            pose = relative_kinematics(plant.robot, phi0, np.zeros(n)).pose
+        reference = StabilizationPlan(
+            task_frame=frame, duration=1.0, start_pose=pose, start_twist=np.zeros(6)
+        ).reference(0.0)
     else:
-        pose = relative_kinematics(plant.robot, phi0, np.zeros(n)).pose
-    hold = StabilizationPlan(
-        task_frame=frame, duration=1.0, start_pose=pose, start_twist=np.zeros(6)
-    )
+        momentum, phi_dot0 = _centroidal_momentum(plant), state0.joint_velocities.copy()
+
+    def point_state(base_offset: np.ndarray, phi: np.ndarray, phi_dot: np.ndarray) -> RobotState:
+        """The linearization point moved by (base_offset, phi, phi_dot), momentum kept."""
+        return _state_with_momentum(
+            plant, base_offset, phi0 + phi, phi_dot0 + phi_dot, base0, momentum
+        )
+
     n_base = 6 if frame == "inertial" else 0
     substeps = int(round(control_period / plant.dt))
 
@@ -130,7 +154,7 @@ def stability_report(
         plant.set_state(state)
         return controller.step(
             state,
-            hold.reference(0.0),
+            reference,
             plant.internal_wrench(tau_prev, frame="ee"),
             tau_prev,
             adapt=False,
@@ -143,7 +167,7 @@ def stability_report(
             z[n_base + n : n_base + 2 * n],
             z[n_base + 2 * n :],
         )
-        state = _rest_state(plant, base_offset, phi0 + phi, phi_dot, base0)
+        state = point_state(base_offset, phi, phi_dot)
         tau = controller_torque(state, tau_prev)
         plant.set_state(state)
         for _ in range(substeps):
@@ -163,7 +187,7 @@ def stability_report(
         jacobian[:, i] = (one_period(dz) - one_period(-dz)) / (2 * epsilon)
     sensor_loop = np.empty(0)
     if controller.settings.force_feedback:
-        rest = _rest_state(plant, np.zeros(6), phi0, np.zeros(n), base0)
+        rest = point_state(np.zeros(6), np.zeros(n), np.zeros(n))
         loop = np.column_stack(
             [
                 (
@@ -180,3 +204,92 @@ def stability_report(
         sensor_loop_eigenvalues=sensor_loop,
         control_period=control_period,
     )
+
+
+@dataclass(frozen=True)
+class PlanPoint:
+    """One linearization: of a target (``"true"``, or a corner of the uncertainty set), at
+    rest (``time`` None) or frozen at plan time ``time`` with the contact's momentum."""
+
+    target: str
+    time: float | None
+    report: StabilityReport
+
+    @property
+    def largest_modulus(self) -> float:
+        moduli = np.abs(self.report.eigenvalues[~self.report.neutral])
+        return float(moduli.max()) if moduli.size else 0.0
+
+
+@dataclass
+class PlanStability:
+    """Frozen-time stability at rest and along the plan, for the true target and the corners
+    of an uncertainty set around the estimated one."""
+
+    points: list[PlanPoint]
+
+    def worst(self, target: str | None = None) -> PlanPoint:
+        """The point with the largest non-neutral |lambda| (of ``target``; None = any)."""
+        chosen = [p for p in self.points if target is None or p.target == target]
+        return max(chosen, key=lambda p: p.largest_modulus)
+
+    @property
+    def stable(self) -> bool:
+        """Every point of the true target stable: the verdict that predicts the run."""
+        return all(p.report.stable for p in self.points if p.target == "true")
+
+    @property
+    def robust(self) -> bool:
+        """Every point of every corner stable too."""
+        return all(p.report.stable for p in self.points)
+
+    def table(self) -> str:
+        lines = [
+            "| target | at | largest non-neutral abs(lambda) | slowest decaying mode [s] "
+            "| stable |",
+            "|---|---|---:|---:|---|",
+        ]
+        for p in self.points:
+            at = "rest" if p.time is None else f"t = {p.time:g} s"
+            lines.append(
+                f"| {p.target} | {at} | {p.largest_modulus:.9f} | "
+                f"{p.report.slowest_time_constant:.4g} | {'yes' if p.report.stable else 'NO'} |"
+            )
+        return "\n".join(lines)
+
+
+def stability_along_plan(
+    plants: dict[str, FreeFloatingPlant],
+    controller: ImpedanceController,
+    plan: StabilizationPlan,
+    nominal: NominalPrediction,
+    times: tuple[float, ...],
+    control_period: float = 1e-3,
+) -> PlanStability:
+    """For each plant (at its contact state: the true target and the corners), the report at
+    rest and frozen at each plan time: the arm where the nominal prediction puts it, the base
+    velocity from the plant's own contact momentum (conserved), tracking ``plan``."""
+    points = []
+    for name, plant in plants.items():
+        points.append(PlanPoint(name, None, stability_report(plant, controller, control_period)))
+        plant = copy.deepcopy(plant)
+        contact = plant.state()
+        base = pin.XYZQUATToSE3(np.r_[contact.base_position, contact.base_orientation])
+        momentum = _centroidal_momentum(plant)
+        for t in times:
+            k = int(np.argmin(np.abs(nominal.time - t)))
+            plant.set_state(
+                _state_with_momentum(
+                    plant,
+                    np.zeros(6),
+                    nominal.joint_positions[k],
+                    nominal.joint_velocities[k],
+                    base,
+                    momentum,
+                )
+            )
+            report = stability_report(
+                plant, controller, control_period, reference=plan.reference(t)
+            )
+            points.append(PlanPoint(name, float(t), report))
+    return PlanStability(points)

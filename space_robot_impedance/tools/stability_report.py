@@ -2,11 +2,15 @@
 
     stability_report --scenario recommended/case1
     stability_report --params-file common.yaml recommended.yaml case1.yaml [-p NAME:=VALUE]
+    stability_report --scenario recommended/case1 --along-plan
 
 Linearizes plant + controller over one control period at the contact configuration at
 rest (docs/design.md, "Stability report") and prints every eigenvalue, the spectral
 radius, the slowest time constant and the causal sensor's loop eigenvalues. Exit status 0
-if stable, 1 if not, 2 for a bad parameter.
+if stable, 1 if not, 2 for a bad parameter. ``--along-plan`` also prints the frozen-time
+margins at points of the plan with the contact's momentum, for the true target and the corners
+of an uncertainty set around the estimated one (information: frozen-time eigenvalues of this
+time-varying loop are conservative, see docs/design.md; the exit status stays the rest one).
 """
 
 from __future__ import annotations
@@ -44,6 +48,9 @@ def main(argv: list[str] | None = None) -> int:
         default=[],
         help="controller parameter override name:=value",
     )
+    parser.add_argument(
+        "--along-plan", action="store_true", help="also the frozen-time margins along the plan"
+    )
     args = parser.parse_args(argv)
     try:
         files = (
@@ -73,6 +80,15 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"causal-sensor loop d tau_k / d tau_(k-1): spectral radius "
             f"{np.max(np.abs(report.sensor_loop_eigenvalues)):.6f}"
+        )
+    if args.along_plan:
+        along = scenario.stability_along_plan()
+        worst = along.worst()
+        print("\n" + along.table())
+        print(
+            f"\nworst frozen-time point: {worst.target} at "
+            f"{'rest' if worst.time is None else f't = {worst.time:g} s'}, "
+            f"|lambda| = {worst.largest_modulus:.9f}"
         )
     return 0 if report.stable else 1
 
