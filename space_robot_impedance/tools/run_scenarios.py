@@ -231,6 +231,7 @@ def run_one(
         status_node.destroy_subscription(subscription)
     result = {
         "scenario": scenario,
+        "sensor": sensor,
         "family": family,
         "case": case,
         "force_feedback": controller_values["force_feedback"],
@@ -269,10 +270,11 @@ def results_table(results: list[dict]) -> str:
     """The markdown table ``run_scenarios`` prints; the protocol counters are columns, so a
     run that lost steps never looks clean."""
     lines = [
-        "| scenario | force feedback | final v error [m/s] | final ω error [rad/s] | peak / final "
-        "force [N] | peak / final torque [N m] | peak joint torque [N m] | momentum drift | "
-        "zero-torque / late / rejected steps | wall [s] | RTF | converged | failed criteria |",
-        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|",
+        "| scenario | sensor | force feedback | final v error [m/s] | final ω error [rad/s] | "
+        "peak / final force [N] | peak / final torque [N m] | peak joint torque [N m] | "
+        "momentum drift | zero-torque / late / rejected steps | wall [s] | RTF | converged | "
+        "failed criteria |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|",
     ]
     for r in results:
         counters = " / ".join(str(r.get(name, 0)) for name in UNCLEAN)
@@ -285,10 +287,10 @@ def results_table(results: list[dict]) -> str:
         tail = f"{counters} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |{judged}"
         feedback = "on" if r["force_feedback"] else "off"
         if "final_velocity_error_linear" not in r:
-            lines.append(f"| {r['scenario']} | {feedback} | | | | | | | {tail}")
+            lines.append(f"| {r['scenario']} | {r['sensor']} | {feedback} | | | | | | | {tail}")
             continue
         lines.append(
-            f"| {r['scenario']} | {feedback} | "
+            f"| {r['scenario']} | {r['sensor']} | {feedback} | "
             f"{r['final_velocity_error_linear']:.2e} | "
             f"{r['final_velocity_error_angular']:.2e} | {r['peak_force']:.3f} / "
             f"{r['final_force']:.3f} | "
@@ -322,8 +324,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--sensor",
         choices=SENSOR_PROFILES,
-        default="ideal",
-        help="sensor profile layered last (config/sensor_<name>.yaml)",
+        default="realistic",
+        help="sensor profile layered last (config/sensor_<name>.yaml); 'ideal' is the "
+        "paper's assumption",
     )
     parser.add_argument(
         "--overwrite", action="store_true", help="remove an existing --out folder first"
