@@ -87,6 +87,11 @@ class FreeFloatingSimNode(Node):
         self._target_pub = publisher(self, topics.TARGET_ODOM)
         self._clock_pub = publisher(self, topics.CLOCK)
         self._status_pub = publisher(self, topics.SIM_STATUS, name="~/status")
+        self._true_state_pub = (
+            None
+            if self.sensor.ideal
+            else publisher(self, topics.TRUE_JOINT_STATES, name="~/ground_truth/joint_states")
+        )
         subscription(self, topics.COMMANDS, self._on_command)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/pause", lambda req, res: self._set_paused(True, res))
@@ -252,9 +257,11 @@ class FreeFloatingSimNode(Node):
             self.pairing.state_published(self._state_pub.get_subscription_count())
         if self._measured is None or self._measured[0] != self.step_index:
             self._measured = (self.step_index, self._measure(ns))
-        clock, joints, wrench, base, target = self._measured[1]
+        clock, joints, wrench, base, target, true_joints = self._measured[1]
         self._clock_pub.publish(clock)
         self._state_pub.publish(joints)
+        if self._true_state_pub is not None:
+            self._true_state_pub.publish(true_joints)
         self._wrench_pub.publish(wrench)
         self._base_pub.publish(base)
         self._target_pub.publish(target)
@@ -282,6 +289,15 @@ class FreeFloatingSimNode(Node):
                 ns, self.world_frame, self.robot.base_link, base, state.base_twist
             ),
             conv.odometry_message(ns, self.world_frame, "target", target_pose, target_twist),
+            conv.joint_state_message(
+                ns,
+                self.robot.joint_names,
+                state.joint_positions,
+                state.joint_velocities,
+                self.held_tau,
+            )
+            if self._true_state_pub is not None
+            else None,
         )
 
     def status(self) -> dict:

@@ -36,6 +36,9 @@ BASE_ODOM = Topic("/base/odom", "nav_msgs/msg/Odometry")
 TARGET_ODOM = Topic("/target/odom", "nav_msgs/msg/Odometry")
 COMMANDS = Topic("/effort_controller/commands", "std_msgs/msg/Float64MultiArray")
 SIM_STATUS = Topic(f"/{SIM_NODE}/status", "std_msgs/msg/String")
+#: The plant's exact joint state, beside the encoders' on JOINT_STATES, when the sensor model
+#: has errors: what a run is judged by (a real robot has no such topic).
+TRUE_JOINT_STATES = Topic(f"/{SIM_NODE}/ground_truth/joint_states", "sensor_msgs/msg/JointState")
 POSE = Topic("/impedance/pose", "geometry_msgs/msg/PoseStamped")
 POSE_DESIRED = Topic("/impedance/pose_desired", "geometry_msgs/msg/PoseStamped")
 TWIST = Topic("/impedance/twist", "geometry_msgs/msg/TwistStamped")
@@ -72,7 +75,13 @@ TELEMETRY_TOPICS = (
     BASE_POSE_NOMINAL,
 )
 #: Everything the package publishes; what the recorder records by default.
-PACKAGE_TOPICS = (*SIM_STATE_TOPICS, COMMANDS, SIM_STATUS, *TELEMETRY_TOPICS)
+PACKAGE_TOPICS = (
+    *SIM_STATE_TOPICS,
+    TRUE_JOINT_STATES,
+    COMMANDS,
+    SIM_STATUS,
+    *TELEMETRY_TOPICS,
+)
 
 
 def topic_type(name: str) -> str | None:

@@ -30,7 +30,7 @@ from space_robot_impedance.params.resources import config_path
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import load_parameter_files
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.study.bag_analysis import SERIES, read_run
+from space_robot_impedance.study.bag_analysis import SERIES, read_run, task_errors
 from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.tools.run_scenarios import run_one
 
@@ -103,6 +103,8 @@ def test_recorded_bag_has_every_message_in_sim_time(
     }
     for topic, msgtype in expected_types.items():
         assert run.msgtypes[topic] == msgtype
+    # the ideal sensor: the encoders are the ground truth, which is not sent twice
+    assert not run.counts.get("/free_floating_sim/ground_truth/joint_states")
     for topic in ("/joint_states", "/ft_sensor/wrench", "/base/odom", "/target/odom", "/clock"):
         # the pre-contact states, then states 0..N from the contact
         assert run.counts[topic] == CONTACT_STEPS + steps + 1, (topic, run.counts[topic])
@@ -590,3 +592,15 @@ def test_dds_run_equals_the_in_process_loop_with_a_realistic_sensor(node, tmp_pa
             rtol=0,
             atol=1e-9,
         )
+    # the ground truth beside the encoders: the plant's joint state, and the task errors
+    # the bag is judged by are the in-process run's true ones at the telemetry's stamps
+    truth = run.data["true_joints"]
+    np.testing.assert_allclose(
+        truth[: len(expected.time), n : 2 * n], expected.joint_velocities, rtol=0, atol=1e-9
+    )
+    assert np.max(np.abs(run.data["joints"][:, n : 2 * n] - truth[:, n : 2 * n])) > 1e-5
+    time, twist_error, pose_error = task_errors(run, robot, "base")
+    k = np.round(time / 1e-3).astype(int)
+    assert len(k) >= duration / 0.01 - 1
+    np.testing.assert_allclose(twist_error, expected.true_twist_error[k], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(pose_error, expected.true_pose_error[k], rtol=0, atol=1e-9)

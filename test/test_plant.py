@@ -271,6 +271,22 @@ def test_the_sensor_model_error_terms():
     assert SensorModel().ideal and not SensorModel(delay_periods=1).ideal
 
 
+def test_the_sensor_memory_carries_a_run_on():
+    """The stability report sets the sensor's state from a vector: a model given another's
+    memory reads what that one would have read, sample for sample."""
+    wrenches = [np.arange(6.0) * k for k in range(1, 9)]
+    for model in (SensorModel(bandwidth=50.0, delay_periods=3), SensorModel(delay_periods=1)):
+        reference = SensorModel(bandwidth=model.bandwidth, delay_periods=model.delay_periods)
+        for w in wrenches[:2]:  # the line not yet full: the memory pads with its oldest
+            reference.wrench(w, 1e-3)
+        model.wrench(np.full(6, 99.0), 1e-3)
+        model.set_memory(reference.memory)
+        assert model.memory.size == 6 * model.delay_periods + 6 * (model.bandwidth > 0)
+        for w in wrenches[2:]:
+            np.testing.assert_array_equal(model.wrench(w, 1e-3), reference.wrench(w, 1e-3))
+    assert SensorModel().memory.size == 0
+
+
 def test_the_in_process_runner_reads_the_sensor_model():
     """Round 1 accepted sensor.* and ignored it: torques must now depend on it, and repeat
     for the same seed."""

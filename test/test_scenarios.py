@@ -134,6 +134,28 @@ def test_the_reading_fed_back_at_full_rate_fails_with_the_realistic_sensor():
     assert scenario.controller.estimator.physical  # the estimate is not what fails
 
 
+def test_the_stability_report_carries_the_sensor_stages_and_sees_an_unknown_delay():
+    """The sensor's low-pass and delay line are states of the linearized loop. Realistic
+    profile (no correction: the reading reaches the torque only through the frozen estimate):
+    the sensor loop is the low-pass alone, its pole exp(-2 pi 200 Hz T). The ideal profile's
+    full-rate reading with a one-period delay the controller is not told of: the report says
+    unstable, and the run saturates the drives and fails, as it predicts."""
+    realistic = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
+    report = realistic.stability()
+    assert report.stable and len(report.eigenvalues) == 21 + 6 + 6
+    np.testing.assert_allclose(
+        np.max(np.abs(report.sensor_loop_eigenvalues)), np.exp(-2 * np.pi * 200 * 1e-3), 1e-6
+    )
+    late = Scenario.from_files(
+        scenario_files("recommended", "case1", "ideal"), sim_overrides={"sensor.delay_periods": 1}
+    )
+    report = late.stability()
+    assert not report.stable and np.max(np.abs(report.sensor_loop_eigenvalues)) > 10
+    result = late.run(3.0)
+    verdict = judge(result, late.sim.robot.velocity_limit, 3.0)
+    assert not verdict.converged and result.saturated.mean() > 0.5, verdict.table()
+
+
 def test_the_stability_along_the_plan_has_every_point_and_says_where_it_is_worst():
     """Frozen-time linearizations at rest and along the plan (with the contact's momentum) for
     the true target and the four corners. The rest point is the report; at the plan's end the

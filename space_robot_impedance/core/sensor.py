@@ -50,6 +50,18 @@ class FirstOrderLowPass:
             self.output = value.copy()
         return self.output
 
+    @property
+    def memory(self) -> np.ndarray:
+        """What the next call carries over from this one: the output (empty without a
+        filter), for the stability report's linearization."""
+        if self.bandwidth <= 0 or self.output is None:
+            return np.empty(0)
+        return self.output.copy()
+
+    def set_memory(self, values: np.ndarray) -> None:
+        if self.bandwidth > 0:
+            self.output = np.array(values, dtype=float)
+
 
 class DelayLine:
     """The value of ``periods`` calls ago (the oldest one until the line has filled)."""
@@ -66,6 +78,22 @@ class DelayLine:
         if len(self._line) > self.periods + 1:
             self._line.popleft()
         return self._line[0].copy()
+
+    @property
+    def memory(self) -> np.ndarray:
+        """The last ``periods`` values, oldest first, the line padded with its oldest value
+        as a call would see it (empty without a delay)."""
+        if self.periods == 0 or not self._line:
+            return np.empty(0)
+        pad = [self._line[0]] * (self.periods + 1 - len(self._line))
+        return np.concatenate((pad + list(self._line))[1:])
+
+    def set_memory(self, values: np.ndarray) -> None:
+        if self.periods == 0:
+            return
+        parts = list(np.reshape(np.array(values, dtype=float), (self.periods, -1)))
+        # a first entry that the next call drops, as after a full line
+        self._line = deque([parts[0], *parts])
 
 
 @dataclass
@@ -159,6 +187,16 @@ class SensorModel:
         if self.torque_range > 0:
             reading[3:] = np.clip(reading[3:], -self.torque_range, self.torque_range)
         return self._line(reading)
+
+    @property
+    def memory(self) -> np.ndarray:
+        """The filter's and the delay line's state (the drift is an input, not a state)."""
+        return np.concatenate([self._filter.memory, self._line.memory])
+
+    def set_memory(self, values: np.ndarray) -> None:
+        size = 6 if self.bandwidth > 0 else 0
+        self._filter.set_memory(values[:size])
+        self._line.set_memory(values[size:])
 
     def joints(
         self, positions: np.ndarray, velocities: np.ndarray

@@ -77,6 +77,23 @@ class WrenchPredictor:
     def restore(self, snapshot: dict) -> None:
         self.__dict__.update(copy.deepcopy(snapshot))
 
+    @property
+    def memory(self) -> np.ndarray:
+        """The replica's filter and delay line and L's output, after a first correction
+        (empty when there is no correction)."""
+        if self.correction_bandwidth == 0:
+            return np.empty(0)
+        return np.concatenate([stage.memory for stage in (*self._sensor, self._filter)])
+
+    def set_memory(self, values: np.ndarray) -> None:
+        if self.correction_bandwidth == 0:
+            return
+        low_pass, delay = self._sensor
+        sizes = (6 if low_pass.bandwidth > 0 else 0, 6 * delay.periods)
+        low_pass.set_memory(values[: sizes[0]])
+        delay.set_memory(values[sizes[0] : sizes[0] + sizes[1]])
+        self._filter.set_memory(values[sizes[0] + sizes[1] :])
+
     def correction(self, reading: np.ndarray, predicted: np.ndarray, period: float) -> np.ndarray:
         """c from the tared reading and ``predicted`` = F_hat(tau_held), the model's wrench
         under the torque the reading was taken with, both in the sensor frame."""

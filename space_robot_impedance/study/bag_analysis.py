@@ -19,12 +19,14 @@ from ..core.control import pose_error
 from ..core.frames import rotate6
 from ..core.kinematics import relative_kinematics
 from ..core.model import Compound, RobotState, TargetParams
+from ..core.planner import task_pose_twist
 from ..protocol import parse_command_tag
 from ..protocol import stamp_ns as _ns
 from .verdict import Verdict, VerdictBands, judge
 
 SERIES = {
     topics.JOINT_STATES.name: "joints",
+    topics.TRUE_JOINT_STATES.name: "true_joints",
     topics.BASE_ODOM.name: "base",
     topics.TARGET_ODOM.name: "target",
     topics.WRIST_WRENCH.name: "wrench",
@@ -44,7 +46,7 @@ def _vector3(v) -> list[float]:
 
 
 def _row(kind: str, msg) -> tuple[int | None, list[float]]:
-    if kind == "joints":
+    if kind in ("joints", "true_joints"):
         return _ns(msg.header.stamp), [*msg.position, *msg.velocity, *msg.effort]
     if kind in ("base", "target"):
         p, o = msg.pose.pose.position, msg.pose.pose.orientation
@@ -76,9 +78,11 @@ def _row(kind: str, msg) -> tuple[int | None, list[float]]:
 class RunData:
     """Time series of one run: ``time[name]`` in seconds (sim time), ``data[name]`` rows.
 
-    Rows: joints = (positions, velocities, efforts); base/target = (position, quaternion
-    x y z w, twist in the child frame); wrench/nominal_wrench/wrench_used = (force,
-    torque); twist/twist_desired = task-frame twist; base_nominal = (position, quaternion);
+    Rows: joints, true_joints = (positions, velocities, efforts) of the encoders and of the
+    plant (the simulator's ground truth, recorded when its sensor model has errors);
+    base/target = (position, quaternion x y z w, twist in the child frame);
+    wrench/nominal_wrench/wrench_used = (force, torque); twist/twist_desired = task-frame
+    twist; base_nominal = (position, quaternion);
     command = torques (time = the stamp of the state it answers).
     """
 
@@ -90,6 +94,41 @@ class RunData:
 
     def has(self, name: str) -> bool:
         return name in self.data and len(self.data[name]) > 0
+
+    @property
+    def plant_joints(self) -> str:
+        """The series of the plant's own joint state: the ground truth where it was
+        recorded, else the encoders (exact with the ideal sensor)."""
+        return "true_joints" if self.has("true_joints") else "joints"
+
+    def states(self, every: int = 1) -> list[tuple[float, RobotState]]:
+        """(time, plant state) every ``every`` joint states that have a base odometry of the
+        same stamp; the base twist in world axes."""
+        base_by_time = {
+            round(t * 1e9): row
+            for t, row in zip(self.time["base"], self.data["base"], strict=True)
+        }
+        kind = self.plant_joints
+        out = []
+        for t, row in list(zip(self.time[kind], self.data[kind], strict=True))[::every]:
+            base = base_by_time.get(round(t * 1e9))
+            if base is None:
+                continue
+            R_world_base = pin.Quaternion(base[3:7]).normalized().toRotationMatrix()
+            n = len(row) // 3
+            out.append(
+                (
+                    t,
+                    RobotState(
+                        base[:3],
+                        base[3:7],
+                        rotate6(R_world_base, base[7:13]),
+                        row[:n],
+                        row[n : 2 * n],
+                    ),
+                )
+            )
+        return out
 
 
 def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
@@ -122,32 +161,27 @@ def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
 
 def momentum_series(run: RunData, robot, target: TargetParams, every: int = 100) -> np.ndarray:
     """Total momentum of the compound (world, about the world origin) every ``every`` states,
-    from the recorded joint states and base odometry and the true target."""
+    from the plant's joint states and the base odometry and the true target."""
     compound = Compound(robot, target)
-    n = robot.n_joints
-    base_by_time = {
-        round(t * 1e9): row for t, row in zip(run.time["base"], run.data["base"], strict=True)
-    }
-    out = []
-    for t, row in list(zip(run.time["joints"], run.data["joints"], strict=True))[::every]:
-        base = base_by_time.get(round(t * 1e9))
-        if base is None:
-            continue
-        R_world_base = pin.Quaternion(base[3:7]).normalized().toRotationMatrix()
-        state = RobotState(
-            base[:3], base[3:7], rotate6(R_world_base, base[7:13]), row[:n], row[n : 2 * n]
-        )
-        out.append(compound.momentum(robot.q_forward(state), robot.v_forward(state)))
-    return np.array(out)
+    return np.array(
+        [
+            compound.momentum(robot.q_forward(state), robot.v_forward(state))
+            for _, state in run.states(every)
+        ]
+    )
 
 
-def summarize(run: RunData, robot=None, target: TargetParams | None = None) -> dict:
-    """The numbers the results table reports for one run."""
+def summarize(
+    run: RunData, robot=None, target: TargetParams | None = None, task_frame: str = "base"
+) -> dict:
+    """The numbers the results table reports for one run; the task errors of
+    :func:`task_errors` (the ground truth where it was recorded and ``robot`` is given)."""
     summary: dict = {"messages": dict(run.counts)}
-    if run.has("twist") and run.has("twist_desired"):
-        n = min(len(run.data["twist"]), len(run.data["twist_desired"]))
-        error = np.abs(run.data["twist"][:n] - run.data["twist_desired"][:n])
-        t = run.time["twist"][:n]
+    truth = robot is not None and run.has("true_joints") and run.has("base")
+    telemetry = all(run.has(name) for name in ("twist", "pose"))
+    if run.has("twist_desired") and run.has("pose_desired") and (truth or telemetry):
+        t, error, _ = task_errors(run, robot, task_frame) if truth else task_errors(run, None)
+        error = np.abs(error)
         tail = t >= t[-1] - 1.0
         summary["final_velocity_error_linear"] = float(error[tail, :3].max())
         summary["final_velocity_error_angular"] = float(error[tail, 3:].max())
@@ -171,6 +205,44 @@ def summarize(run: RunData, robot=None, target: TargetParams | None = None) -> d
     return summary
 
 
+def task_errors(
+    run: RunData, robot, task_frame: str = "base"
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(time, twist error, pose error) of the end-effector in the task frame against the
+    controller's desired pose and twist (``/impedance/pose_desired``, ``twist_desired``): from
+    the simulator's ground truth and the base odometry where it was recorded (and ``robot``
+    given), else the controller's own telemetry (what it measured: the plant's state with the
+    ideal sensor)."""
+    if robot is None or not run.has("true_joints"):
+        n = min(len(run.data["pose"]), len(run.data["pose_desired"]), len(run.data["twist"]))
+        poses = [pin.XYZQUATToSE3(row) for row in run.data["pose"][:n]]
+        desired = [pin.XYZQUATToSE3(row) for row in run.data["pose_desired"][:n]]
+        return (
+            run.time["twist"][:n],
+            run.data["twist"][:n] - run.data["twist_desired"][:n],
+            np.array([pose_error(a, b) for a, b in zip(poses, desired, strict=True)]),
+        )
+    desired_by_time = {
+        round(t * 1e9): (pose, twist)
+        for t, pose, twist in zip(
+            run.time["pose_desired"],
+            run.data["pose_desired"],
+            run.data["twist_desired"],
+            strict=False,  # the telemetry's last sample may lack its twist
+        )
+    }
+    time, twist_errors, pose_errors = [], [], []
+    for t, state in run.states():
+        wanted = desired_by_time.get(round(t * 1e9))
+        if wanted is None:
+            continue
+        pose, twist = task_pose_twist(robot, state, task_frame)
+        time.append(t)
+        twist_errors.append(twist - wanted[1])
+        pose_errors.append(pose_error(pose, pin.XYZQUATToSE3(wanted[0])))
+    return np.array(time), np.array(twist_errors), np.array(pose_errors)
+
+
 def judge_run(
     run: RunData,
     robot,
@@ -179,17 +251,16 @@ def judge_run(
     duration: float,
     singularity_threshold: float = 1e-3,
     bands: VerdictBands = VerdictBands(),
+    task_frame: str = "base",
 ) -> Verdict:
-    """The verdict (:func:`.verdict.judge`) of a recorded run: the task errors from the
-    controller's telemetry (``/impedance/pose``, ``twist`` and their desired values, what
-    the controller measured), the joint rates, the singular-value ratio of J and the momentum
-    from the joint states and the base odometry, the stop and speed-limit events from the
-    simulator's final status ``counters``."""
-    n = min(len(run.data["pose"]), len(run.data["pose_desired"]), len(run.data["twist"]))
-    poses = [pin.XYZQUATToSE3(row) for row in run.data["pose"][:n]]
-    desired = [pin.XYZQUATToSE3(row) for row in run.data["pose_desired"][:n]]
-    joints = run.data["joints"]
+    """The verdict (:func:`.verdict.judge`) of a recorded run, judged by the plant's own
+    state: the task errors of :func:`task_errors`; the joint rates, the singular-value ratio
+    of J and the momentum from the plant's joint states (the ground truth where recorded)
+    and the base odometry; the stop and speed-limit events from the simulator's final status
+    ``counters``."""
     k = robot.n_joints
+    time, twist_error, pose_errors = task_errors(run, robot, task_frame)
+    joints = run.data[run.plant_joints]
     ratio = []
     for row in joints[::10]:
         sigma = np.linalg.svd(
@@ -197,9 +268,9 @@ def judge_run(
         )
         ratio.append(sigma[-1] / sigma[0])
     series = SimpleNamespace(
-        time=run.time["twist"][:n],
-        true_twist_error=run.data["twist"][:n] - run.data["twist_desired"][:n],
-        true_pose_error=np.array([pose_error(a, b) for a, b in zip(poses, desired, strict=True)]),
+        time=time,
+        true_twist_error=twist_error,
+        true_pose_error=pose_errors,
         stop_contacts=np.array([counters.get("stop_contacts", 0)]),
         speed_limit_events=np.array([counters.get("speed_limit_events", 0)]),
         sigma_ratio=np.array(ratio),

@@ -257,7 +257,11 @@ class Scenario:
         )
 
     def stability(self) -> StabilityReport:
-        return stability_report(self.plant, self.controller, self.sim.values["control_period"])
+        """:func:`.stability.stability_report` at the contact configuration, with the
+        simulator's wrist sensor."""
+        return stability_report(
+            self.plant, self.controller, self.sim.values["control_period"], sensor=self.sim.sensor
+        )
 
     def stability_along_plan(
         self,
@@ -298,5 +302,11 @@ class Scenario:
         )
         times = tuple(f * T for f in fractions)
         return stability_along_plan(
-            plants, self.controller, self.plan, nominal, times, self.sim.values["control_period"]
+            plants,
+            self.controller,
+            self.plan,
+            nominal,
+            times,
+            self.sim.values["control_period"],
+            self.sim.sensor,
         )

@@ -16,6 +16,7 @@ from ..core.kinematics import relative_kinematics
 from ..core.model import RobotState
 from ..core.planner import NominalPrediction, StabilizationPlan
 from ..core.plant import FreeFloatingPlant
+from ..core.sensor import SensorModel
 
 
 @dataclass
@@ -23,12 +24,13 @@ class StabilityReport:
     """Eigenvalues of the sampled closed loop linearized at rest.
 
     Attributes:
-        eigenvalues: of the one-period map of (arm angles, arm rates, held torque) and, in
-            the inertial task frame, the base pose; the base velocity follows from zero
-            momentum, which the loop conserves.
-        sensor_loop_eigenvalues: of d tau_k / d tau_(k-1) at a fixed state: the algebraic
-            loop that a causal wrist sensor closes through the controller (empty without
-            force feedback).
+        eigenvalues: of the one-period map of (arm angles, arm rates, held torque, the
+            sensor's low-pass and delay line, the controller's replica of them and its
+            correction filter) and, in the inertial task frame, the base pose; the base
+            velocity follows from zero momentum, which the loop conserves.
+        sensor_loop_eigenvalues: of the one-period map of (held torque, sensor and
+            predictor stages) at a fixed state: the loop that a causal wrist sensor closes
+            through the controller (empty without force feedback).
         control_period: [s].
         neutral_tolerance: |lambda - 1| below which a mode counts as neutral (the arm's
             self-motion when nothing holds it).
@@ -111,18 +113,34 @@ def stability_report(
     control_period: float = 1e-3,
     epsilon: float = 1e-7,
     reference: TaskReference | None = None,
+    sensor: SensorModel | None = None,
 ) -> StabilityReport:
-    """Linearize plant + controller over one control period (central differences).
+    """Linearize plant + wrist sensor + controller over one control period (central
+    differences).
 
     ``reference`` None: at the plant's configuration at rest with zero momentum, holding the
     end-effector where it is. Given: at the plant's state as it is, with its momentum, the
     controller tracking ``reference`` (frozen-time eigenvalues of a point of a run).
 
-    Uses copies: neither the plant nor the controller is changed. The inertia estimate,
-    if any, is frozen at its current value.
+    ``sensor``: the wrist sensor whose low-pass and delay line are states of the loop, as are
+    the controller's replica of them and its correction filter (None: the reading is the
+    wrench under the held torque, as the ideal profile's). Noise, bias, drift, quantization
+    and range are left out: they are inputs and a nonlinearity, not dynamics; the tare is
+    then zero. The inertia estimate, if any, is frozen at its current value.
+
+    Uses copies: neither the plant, the controller nor the sensor is changed.
     """
     plant = copy.deepcopy(plant)
     controller = copy.deepcopy(controller)
+    controller.tare.reset()
+    controller.predictor.reset()
+    feedback = controller.settings.force_feedback
+    # without force feedback the reading reaches nothing: its stages are left out
+    chain = (
+        SensorModel(bandwidth=sensor.bandwidth, delay_periods=sensor.delay_periods)
+        if sensor is not None and feedback
+        else SensorModel()
+    )
     n = plant.robot.n_joints
     frame = controller.settings.task_frame
     state0 = plant.state()
@@ -152,23 +170,28 @@ def stability_report(
 
     def controller_torque(state: RobotState, tau_prev: np.ndarray) -> np.ndarray:
         plant.set_state(state)
-        return controller.step(
-            state,
-            reference,
-            plant.internal_wrench(tau_prev, frame="ee"),
-            tau_prev,
-            adapt=False,
-        ).tau
+        reading = chain.wrench(plant.internal_wrench(tau_prev, frame="ee"), control_period)
+        return controller.step(state, reference, reading, tau_prev, adapt=False).tau
+
+    def memory() -> np.ndarray:
+        return np.concatenate([chain.memory, controller.predictor.memory])
+
+    def set_memory(values: np.ndarray) -> None:
+        chain.set_memory(values[: chain.memory.size])
+        controller.predictor.set_memory(values[chain.memory.size :])
+
+    # the sensor's and the predictor's stages primed at the point (a constant input)
+    rest = point_state(np.zeros(6), np.zeros(n), np.zeros(n))
+    controller_torque(rest, np.zeros(n))
+    memory0 = memory()
 
     def one_period(z: np.ndarray) -> np.ndarray:
         base_offset = np.concatenate([z[:n_base], np.zeros(6 - n_base)])
-        phi, phi_dot, tau_prev = (
-            z[n_base : n_base + n],
-            z[n_base + n : n_base + 2 * n],
-            z[n_base + 2 * n :],
-        )
+        phi, phi_dot, tau_prev, held = np.split(z[n_base:], [n, 2 * n, 3 * n])
         state = point_state(base_offset, phi, phi_dot)
+        set_memory(memory0 + held)
         tau = controller_torque(state, tau_prev)
+        held_after = memory() - memory0
         plant.set_state(state)
         for _ in range(substeps):
             plant.step(tau)
@@ -176,29 +199,18 @@ def stability_report(
         placement = pin.XYZQUATToSE3(np.concatenate([after.base_position, after.base_orientation]))
         base_after = pin.log6(base0.actInv(placement)).vector[:n_base]
         return np.concatenate(
-            [base_after, after.joint_positions - phi0, after.joint_velocities, tau]
+            [base_after, after.joint_positions - phi0, after.joint_velocities, tau, held_after]
         )
 
-    size = n_base + 3 * n
+    size = n_base + 3 * n + memory0.size
     jacobian = np.empty((size, size))
     for i in range(size):
         dz = np.zeros(size)
         dz[i] = epsilon
         jacobian[:, i] = (one_period(dz) - one_period(-dz)) / (2 * epsilon)
-    sensor_loop = np.empty(0)
-    if controller.settings.force_feedback:
-        rest = point_state(np.zeros(6), np.zeros(n), np.zeros(n))
-        loop = np.column_stack(
-            [
-                (
-                    controller_torque(rest, epsilon * unit)
-                    - controller_torque(rest, -epsilon * unit)
-                )
-                / (2 * epsilon)
-                for unit in np.eye(n)
-            ]
-        )
-        sensor_loop = np.linalg.eigvals(loop)
+    # the torque and the sensor's stages at a fixed state: the loop the reading closes
+    loop = slice(n_base + 2 * n, size)
+    sensor_loop = np.linalg.eigvals(jacobian[loop, loop]) if feedback else np.empty(0)
     return StabilityReport(
         eigenvalues=np.linalg.eigvals(jacobian),
         sensor_loop_eigenvalues=sensor_loop,
@@ -265,13 +277,15 @@ def stability_along_plan(
     nominal: NominalPrediction,
     times: tuple[float, ...],
     control_period: float = 1e-3,
+    sensor: SensorModel | None = None,
 ) -> PlanStability:
     """For each plant (at its contact state: the true target and the corners), the report at
     rest and frozen at each plan time: the arm where the nominal prediction puts it, the base
     velocity from the plant's own contact momentum (conserved), tracking ``plan``."""
     points = []
     for name, plant in plants.items():
-        points.append(PlanPoint(name, None, stability_report(plant, controller, control_period)))
+        at_rest = stability_report(plant, controller, control_period, sensor=sensor)
+        points.append(PlanPoint(name, None, at_rest))
         plant = copy.deepcopy(plant)
         contact = plant.state()
         base = pin.XYZQUATToSE3(np.r_[contact.base_position, contact.base_orientation])
@@ -289,7 +303,7 @@ def stability_along_plan(
                 )
             )
             report = stability_report(
-                plant, controller, control_period, reference=plan.reference(t)
+                plant, controller, control_period, reference=plan.reference(t), sensor=sensor
             )
             points.append(PlanPoint(name, float(t), report))
     return PlanStability(points)

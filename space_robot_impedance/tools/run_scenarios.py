@@ -250,7 +250,7 @@ def run_one(
             )
         )
         run = read_run(bag, contact_time)
-        result.update(summarize(run, sim.robot, sim.target))
+        result.update(summarize(run, sim.robot, sim.target, controller_values["task_frame"]))
         verdict = judge_run(
             run,
             sim.robot,
@@ -258,6 +258,7 @@ def run_one(
             status,
             duration,
             controller_values["singularity_threshold"],
+            task_frame=controller_values["task_frame"],
         )
         result["verdict"] = verdict.as_dict()
         result["failed"] = verdict.failed + ([verdict.why_diverged] if verdict.diverged else [])

@@ -1,12 +1,13 @@
 """``stability_report``: eigenvalues of the sampled closed loop for a set of parameter files.
 
-    stability_report --scenario recommended/case1
+    stability_report --scenario recommended/case1 [--sensor realistic|ideal]
     stability_report --params-file common.yaml recommended.yaml case1.yaml [-p NAME:=VALUE]
     stability_report --scenario recommended/case1 --along-plan
+    stability_report --scenario recommended/case1 --sensor ideal -s sensor.delay_periods:=1
 
-Linearizes plant + controller over one control period at the contact configuration at
-rest (docs/design.md, "Stability report") and prints every eigenvalue, the spectral
-radius, the slowest time constant and the causal sensor's loop eigenvalues. Exit status 0
+Linearizes plant + wrist sensor + controller over one control period at the contact
+configuration at rest (docs/design.md, "Stability report") and prints every eigenvalue, the
+spectral radius, the slowest time constant and the causal sensor's loop eigenvalues. Exit status 0
 if stable, 1 if not, 2 for a bad parameter. ``--along-plan`` also prints the frozen-time
 margins at points of the plan with the contact's momentum, for the true target and the corners
 of an uncertainty set around the estimated one (information: frozen-time eigenvalues of this
@@ -21,7 +22,7 @@ import sys
 import numpy as np
 import yaml
 
-from ..params.scenarios import parse_scenario, scenario_files
+from ..params.scenarios import SENSOR_PROFILES, parse_scenario, scenario_files
 from ..params.schema import ParameterError
 from ..study.closed_loop import Scenario
 
@@ -31,7 +32,7 @@ def _overrides(pairs: list[str]) -> dict:
     for pair in pairs:
         name, sep, text = pair.partition(":=")
         if not sep:
-            raise ParameterError(f"-p {pair!r}: write name:=value")
+            raise ParameterError(f"{pair!r}: write name:=value")
         values[name] = yaml.safe_load(text)
     return values
 
@@ -49,14 +50,31 @@ def main(argv: list[str] | None = None) -> int:
         help="controller parameter override name:=value",
     )
     parser.add_argument(
+        "-s",
+        dest="sim_overrides",
+        action="append",
+        default=[],
+        help="simulator parameter override name:=value (e.g. the sensor's)",
+    )
+    parser.add_argument(
+        "--sensor",
+        choices=SENSOR_PROFILES,
+        default="realistic",
+        help="sensor profile layered last with --scenario (default: realistic)",
+    )
+    parser.add_argument(
         "--along-plan", action="store_true", help="also the frozen-time margins along the plan"
     )
     args = parser.parse_args(argv)
     try:
         files = (
-            scenario_files(*parse_scenario(args.scenario)) if args.scenario else args.params_file
+            scenario_files(*parse_scenario(args.scenario), args.sensor)
+            if args.scenario
+            else args.params_file
         )
-        scenario = Scenario.from_files(files, _overrides(args.overrides))
+        scenario = Scenario.from_files(
+            files, _overrides(args.overrides), _overrides(args.sim_overrides)
+        )
     except (ParameterError, ValueError, OSError) as error:
         print(f"stability_report: {error}", file=sys.stderr)
         return 2
@@ -78,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     if report.sensor_loop_eigenvalues.size:
         print(
-            f"causal-sensor loop d tau_k / d tau_(k-1): spectral radius "
+            f"causal-sensor loop (held torque and sensor stages at a fixed state): "
+            f"spectral radius "
             f"{np.max(np.abs(report.sensor_loop_eigenvalues)):.6f}"
         )
     if args.along_plan:
