@@ -195,7 +195,7 @@ def test_exact_closed_loop_relation(task_frame, force_feedback, sensor):
         "nullspace_damping": 0.5,
     }
     scenario = Scenario.from_files(scenario_files("paper", "impact"), overrides)
-    result = scenario.run(1.5, sensor)
+    result = scenario.run(1.5, sensor, record_every=1)
     usable = ~(result.damped | result.saturated)
     assert usable.sum() > 1000
     r, predicted = result.residual[usable], result.residual_predicted[usable]

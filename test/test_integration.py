@@ -166,7 +166,7 @@ def test_dds_run_equals_the_in_process_closed_loop(node, tmp_path_factory):
     scenario = Scenario.from_files(
         scenario_files("recommended", "case1"), {"force_feedback": True}
     )
-    result = scenario.run(DURATION + 1e-3)
+    result = scenario.run(DURATION + 1e-3, record_every=1)
     n = scenario.sim.robot.n_joints
     joints = run.data["joints"]
     assert len(joints) == len(result.time)
@@ -567,7 +567,7 @@ def test_dds_run_equals_the_in_process_loop_with_a_realistic_sensor(node, tmp_pa
     assert result["timeouts"] == 0
     scenario = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
     assert not scenario.sim.sensor.ideal
-    expected = scenario.run(duration + 1e-3)
+    expected = scenario.run(duration + 1e-3, record_every=1)
     # the tare of the pre-contact phase, the predictor's sensor replica and the estimate's
     # updates (every 0.5 s) are the same on both paths
     assert scenario.controller.estimator.samples == len(expected.time)

@@ -56,7 +56,7 @@ def test_inverted_model_reproduces_the_forward_kinematics(urdf, tmp_path):
     rng = np.random.default_rng(1)
     for _ in range(20):
         state = random_state(rng, robot.n_joints)
-        q_inv, _ = robot.inverted_configuration(state)
+        q_inv, *_ = robot.inverted_configuration(state)
         pin.framesForwardKinematics(robot.inverted_model, robot.inverted_data, q_inv)
         oMb = robot.inverted_data.oMf[robot.base_frame_id]
         np.testing.assert_allclose(oMb.translation, state.base_position, atol=1e-12)

@@ -36,7 +36,8 @@ def _final_error(result, seconds: float = 1.0):
 @pytest.mark.parametrize("case", ["case1", "case2", "impact"])
 def test_recommended_with_force_feedback_converges(case):
     scenario, result, report = run("recommended", case)
-    assert not result.diverged and len(result.time) == int(DURATION * 1000)
+    # a row every telemetry period (10 ms) to the end
+    assert not result.diverged and len(result.time) == int(DURATION * 100)
     verdict = judge(result, scenario.sim.robot.velocity_limit, DURATION)
     assert verdict.converged, verdict.table()
     linear, angular = _final_error(result)
@@ -59,7 +60,7 @@ def test_recommended_holds_with_the_realistic_sensor(case):
     quantized): over the last 10 s of 60 s the true relative twist and pose errors are in
     the issue's bands, no stop, no damped step, the estimate physical throughout."""
     scenario, result, _ = run("recommended", case, sensor="realistic")
-    assert not result.diverged and len(result.time) == int(DURATION * 1000)
+    assert not result.diverged and len(result.time) == int(DURATION * 100)
     verdict = judge(result, scenario.sim.robot.velocity_limit, DURATION)
     assert verdict.converged, verdict.table()
     last = result.time >= DURATION - 10.0

@@ -39,7 +39,9 @@ Null-space joint damping ``-k (I - A^+ A) phi_dot`` (A = H_em or J) leaves it un
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
+import eigenpy
 import numpy as np
 import pinocchio as pin
 
@@ -87,6 +89,15 @@ class ImpedanceGains:
             raise ValueError(f"K_d = {self.K_d.tolist()}: must be > 0")
         if np.any(self.D_d < 0):
             raise ValueError(f"D_d = {self.D_d.tolist()}: must be >= 0")
+        # the two ratios (17) uses, once
+        object.__setattr__(self, "_damping_ratio", self.D_d / self.Lambda_d)
+        object.__setattr__(self, "_stiffness_ratio", self.K_d / self.Lambda_d)
+
+    def commanded_acceleration(
+        self, x_d_ddot: np.ndarray, x_tilde: np.ndarray, x_tilde_dot: np.ndarray
+    ) -> np.ndarray:
+        """Eq (17): y = x_d_ddot - Lambda_d^-1 (D_d x_tilde_dot + K_d x_tilde)."""
+        return x_d_ddot - self._damping_ratio * x_tilde_dot - self._stiffness_ratio * x_tilde
 
     def impedance_residual(
         self, e: np.ndarray, e_dot: np.ndarray, e_ddot: np.ndarray
@@ -117,14 +128,20 @@ def damped_pinv(A: np.ndarray, threshold: float) -> tuple[np.ndarray, bool, floa
     squares ``A^T (A A^T + lambda^2 I)^-1`` with ``lambda^2 = (threshold sigma_max)^2 -
     sigma_min^2``, continuous at the switch. Returns (pseudo-inverse, damped?,
     sigma_min / sigma_max).
+
+    Both are ``A^T (A A^T + lambda^2 I)^-1`` (lambda = 0 above the threshold), taken from the
+    eigen-decomposition of the small symmetric A A^T, whose eigenvalues are the sigma^2: a
+    third of an SVD's cost, accurate to round-off times (sigma_max / sigma_min)^2 <= 1e6.
     """
-    U, sigma, Vt = np.linalg.svd(A, full_matrices=False)
-    floor = threshold * sigma[0]
-    ratio = float(sigma[-1] / sigma[0])
-    if sigma[-1] >= floor:
-        return (Vt.T / sigma) @ U.T, False, ratio
-    damping = floor**2 - sigma[-1] ** 2
-    return (Vt.T * (sigma / (sigma**2 + damping))) @ U.T, True, ratio
+    solver = eigenpy.SelfAdjointEigenSolver(A @ A.T)
+    sigma2 = np.maximum(solver.eigenvalues(), 0.0)  # ascending
+    V = solver.eigenvectors()
+    ratio = float(np.sqrt(sigma2[0] / sigma2[-1]))
+    floor2 = threshold**2 * sigma2[-1]
+    damped = bool(sigma2[0] < floor2)
+    if damped:
+        sigma2 = sigma2 + (floor2 - sigma2[0])
+    return A.T @ ((V / sigma2) @ V.T), damped, ratio
 
 
 @dataclass(frozen=True)
@@ -134,18 +151,19 @@ class ImpedanceLaw:
     Attributes:
         tau0: (n,) torque with no wrench used ((18), or its base-frame version).
         B: (n, 6) d tau / d F_used ((23) minus (18)).
-        G: (6, 6) task acceleration per uncancelled wrench (exact closed loop).
         pose, twist: actual end-effector pose and twist in the task frame.
         x_tilde, x_tilde_dot: task errors; y: commanded task acceleration (17).
         damped: a pseudo-inverse was damped (near a singularity).
         sigma_ratio: sigma_min / sigma_max of the inverted matrix (J or H_em): the distance
             to a singularity.
         inverted: the inverted-chain dynamics at this state.
+        task_frame: where the task is written; task_jacobian: J (base frame) or H_em.
+        G (computed when asked): (6, 6) task acceleration per uncancelled wrench (exact
+            closed loop).
     """
 
     tau0: np.ndarray
     B: np.ndarray
-    G: np.ndarray
     pose: pin.SE3
     twist: np.ndarray
     x_tilde: np.ndarray
@@ -154,6 +172,15 @@ class ImpedanceLaw:
     damped: bool
     sigma_ratio: float
     inverted: InvertedChain
+    task_frame: str
+    task_jacobian: np.ndarray
+
+    @cached_property
+    def G(self) -> np.ndarray:
+        if self.task_frame == "inertial":
+            return self.inverted.G
+        inv = self.inverted
+        return self.task_jacobian @ inv.Hm_hat_inv @ inv.generalized_jacobian.T
 
 
 def impedance_law(
@@ -169,34 +196,32 @@ def impedance_law(
     if task_frame not in TASK_FRAMES:
         raise ValueError(f"task_frame = {task_frame!r}: must be one of {list(TASK_FRAMES)}")
     inv = inverted_chain(robot, state)
-    He_inv_Hem_T = np.linalg.solve(inv.H_e, inv.H_em).T  # H_em^T H_e^-1 (H_e symmetric)
-    n = robot.n_joints
+    phi_dot = state.joint_velocities
     if task_frame == "inertial":
         pose, twist = inv.ee_pose, inv.x_e_dot
-        A, drift = inv.H_em, None
+        A = inv.H_em
     else:
-        kin = relative_kinematics(robot, state.joint_positions, state.joint_velocities)
+        kin = relative_kinematics(robot, state.joint_positions, phi_dot)
         pose, twist = kin.pose, kin.twist
-        A, drift = kin.J, kin.drift
+        A = kin.J
     x_tilde = pose_error(pose, reference.pose)
     x_tilde_dot = twist - reference.twist
-    y = reference.acceleration - (gains.D_d * x_tilde_dot + gains.K_d * x_tilde) / gains.Lambda_d
+    y = gains.commanded_acceleration(reference.acceleration, x_tilde, x_tilde_dot)
     A_pinv, damped, sigma_ratio = damped_pinv(A, singularity_threshold)
-    nullspace = -nullspace_damping * (np.eye(n) - A_pinv @ A) @ state.joint_velocities
     if task_frame == "inertial":
         F_i0 = inv.H_e @ y + inv.c_e  # (16); (21) subtracts F_used
-        phi_ddot0 = -A_pinv @ F_i0 + nullspace
-        B = inv.Hm_hat @ A_pinv + He_inv_Hem_T  # (23) - (18)
-        G = inv.G
+        phi_ddot0 = -A_pinv @ F_i0
+        B = inv.Hm_hat @ A_pinv + inv.He_inv_Hem.T  # (23) - (18)
     else:
-        phi_ddot0 = A_pinv @ (y - drift) + nullspace
-        B = He_inv_Hem_T
-        G = A @ np.linalg.solve(inv.Hm_hat, inv.generalized_jacobian.T)
+        phi_ddot0 = A_pinv @ (y - kin.drift)
+        B = inv.He_inv_Hem.T  # H_em^T H_e^-1 (H_e symmetric)
+    if nullspace_damping:
+        # -k (I - A^+ A) phi_dot, without forming the projector
+        phi_ddot0 = phi_ddot0 - nullspace_damping * (phi_dot - A_pinv @ (A @ phi_dot))
     tau0 = inv.Hm_hat @ phi_ddot0 + inv.cm_hat  # (18)
     return ImpedanceLaw(
         tau0=tau0,
         B=B,
-        G=G,
         pose=pose,
         twist=twist,
         x_tilde=x_tilde,
@@ -205,6 +230,8 @@ def impedance_law(
         damped=damped,
         sigma_ratio=sigma_ratio,
         inverted=inv,
+        task_frame=task_frame,
+        task_jacobian=A,
     )
 
 
@@ -320,9 +347,9 @@ class ImpedanceController:
         R = inv.ee_pose.rotation
         M = self.estimator.spatial_inertia_world(R)
         b = self.estimator.velocity_wrench_world(R, inv.x_e_dot)
-        A = inv.generalized_jacobian @ np.linalg.inv(inv.Hm_hat)
-        d = inv.ee_acceleration(np.zeros(self.robot.n_joints), np.zeros(6))
-        solved = -np.linalg.solve(np.eye(6) + M @ inv.G, np.column_stack([M @ d + b, M @ A]))
+        MA = M @ (inv.generalized_jacobian @ inv.Hm_hat_inv)
+        rhs = np.concatenate([(M @ inv.d + b)[:, None], MA], axis=1)
+        solved = -np.linalg.solve(np.eye(6) + M @ inv.G, rhs)
         return solved[:, 0], solved[:, 1:]
 
     def solve_with_wrench_model(
@@ -354,15 +381,13 @@ class ImpedanceController:
         inv = law.inverted
         R = inv.ee_pose.rotation
         F0, W = self.predicted_wrench(law)
-        before = None
+        before = self.predictor.memory
         if self.predictor.correction_bandwidth > 0:
-            before = self.predictor.snapshot()
             held = rotate6(R.T, F0 + W @ tau_held)
             F0 = F0 + rotate6(R, self.predictor.correction(reading, held, period))
         tau, F_used = self.solve_with_wrench_model(law, F0, W)
         if not np.all(np.isfinite(tau)):
-            if before is not None:
-                self.predictor.restore(before)
+            self.predictor.set_memory(before)
             raise ValueError("non-finite torque: the sample is refused, the estimate kept")
         if adapt:
             self.estimator.update(rotate6(R.T, inv.x_e_dot), reading, period)

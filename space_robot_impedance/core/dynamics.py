@@ -20,17 +20,15 @@ References:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
+import eigenpy
 import numpy as np
 import pinocchio as pin
 
-from .frames import (
-    root_bias_acceleration,
-    root_coordinates_transform,
-    twist_transform,
-    world_twist_from_local,
-)
+from .frames import block_rotation, root_bias_acceleration, twist_transform
 from .model import FreeFloatingRobot, RobotState
 
 
@@ -39,19 +37,27 @@ def world_mass_matrix_and_bias(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Joint-space mass matrix and bias in world-frame root coordinates.
 
-    Pinocchio's free-flyer velocity is local: ``v = T v_ours``. The kinetic energy gives
-    ``M_ours = T^T M T``; the bias is the generalized force at zero world-frame
-    acceleration, ``c_ours = T^T rnea(q, v, T_dot v_ours)`` (zero gravity).
+    Pinocchio's free-flyer velocity is local: ``v = T v_ours`` with T = diag(R^T, R^T, I).
+    The kinetic energy gives ``M_ours = T^T M T``; the bias is the generalized force at zero
+    world-frame acceleration, ``c_ours = T^T rnea(q, v, T_dot v_ours)`` (zero gravity).
+    Only the root rows and columns rotate, so the products are taken by blocks.
     """
-    R = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
-    T = root_coordinates_transform(R, model.nv)
-    M = pin.crba(model, data, q)
-    M = np.triu(M) + np.triu(M, 1).T
+    R6 = block_rotation(pin.Quaternion(q[3:7]).normalized().toRotationMatrix())
+    M = pin.crba(model, data, q)  # the full symmetric matrix (Pinocchio >= 3)
     c = pin.rnea(model, data, q, v, root_bias_acceleration(v))
-    return T.T @ M @ T, T.T @ c
+    M[:6, :6] = R6 @ M[:6, :6] @ R6.T
+    M[:6, 6:] = R6 @ M[:6, 6:]
+    M[6:, :6] = M[:6, 6:].T
+    c[:6] = R6 @ c[:6]
+    return M, c
 
 
-@dataclass(frozen=True)
+def _spd_inverse(A: np.ndarray) -> np.ndarray:
+    """Inverse of a symmetric positive-definite matrix by its Cholesky factor (a third of
+    the cost of numpy's general inverse at this size)."""
+    return eigenpy.LLT(A).solve(np.eye(len(A)))
+
+
 class InvertedChain:
     """Eqs (1)–(4): the dynamics of the model rooted at the end-effector.
 
@@ -65,27 +71,41 @@ class InvertedChain:
         H_em: (6, n) coupling inertia; H_m: (n, n) arm inertia.
         c_e: (6,), c_m: (n,) velocity-dependent terms.
         Hm_hat, cm_hat: (n, n), (n,) reduced joint-space inertia and bias of (2).
-        Jm_hat: (6, n) J_m - J_e H_e^-1 H_em, the generalized Jacobian of the *base* in
-            this chain; it maps a base wrench F_b into (2) (the paper prints ``Jm_hat F_b``
-            for ``Jm_hat^T F_b``). The generalized Jacobian of the end-effector is
-            ``-H_e^-1 H_em`` (eq 14).
+        H_e_inv, Hm_hat_inv: their inverses (both symmetric positive definite); what (2)–(4)
+            need is computed once from them.
+        He_inv_Hem: H_e^-1 H_em; its negative is the generalized Jacobian (eq 14), its
+            transpose H_em^T H_e^-1 the wrench term of (2).
         d: (6,) -H_e^-1 c_e + H_e^-1 H_em Hm_hat^-1 cm_hat, Coriolis/centrifugal term of (4).
         x_e_dot: (6,) end-effector twist; phi_dot: (n,) joint rates.
         ee_pose: pose of the end-effector in ``world`` (the root of this chain).
+        Jm_hat (computed when asked): (6, n) J_m - J_e H_e^-1 H_em, the generalized Jacobian
+            of the *base* in this chain; it maps a base wrench F_b into (2) (the paper prints
+            ``Jm_hat F_b`` for ``Jm_hat^T F_b``).
     """
 
-    H_e: np.ndarray
-    H_em: np.ndarray
-    H_m: np.ndarray
-    c_e: np.ndarray
-    c_m: np.ndarray
-    Hm_hat: np.ndarray
-    cm_hat: np.ndarray
-    Jm_hat: np.ndarray
-    d: np.ndarray
-    x_e_dot: np.ndarray
-    phi_dot: np.ndarray
-    ee_pose: pin.SE3
+    def __init__(
+        self,
+        M: np.ndarray,
+        c: np.ndarray,
+        x_e_dot: np.ndarray,
+        phi_dot: np.ndarray,
+        ee_pose: pin.SE3,
+        base_jacobian: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
+    ) -> None:
+        """From the inverted model's mass matrix and bias in world root coordinates, whose
+        joints run tip to base (the paper's phi runs base to tip: reversed views);
+        ``base_jacobian`` gives (J_e, J_m) for Jm_hat."""
+        self.H_e, self.H_em, self.H_m = M[:6, :6], M[:6, :5:-1], M[:5:-1, :5:-1]
+        self.c_e, self.c_m = c[:6], c[:5:-1]
+        self.x_e_dot, self.phi_dot, self.ee_pose = x_e_dot, phi_dot, ee_pose
+        self._base_jacobian = base_jacobian
+        self.H_e_inv = _spd_inverse(self.H_e)
+        self.He_inv_Hem = self.H_e_inv @ self.H_em
+        He_inv_ce = self.H_e_inv @ self.c_e
+        self.Hm_hat = self.H_m - self.H_em.T @ self.He_inv_Hem
+        self.cm_hat = self.c_m - self.H_em.T @ He_inv_ce
+        self.Hm_hat_inv = _spd_inverse(self.Hm_hat)
+        self.d = self.He_inv_Hem @ (self.Hm_hat_inv @ self.cm_hat) - He_inv_ce
 
     @property
     def momentum(self) -> np.ndarray:
@@ -95,67 +115,49 @@ class InvertedChain:
     @property
     def generalized_jacobian(self) -> np.ndarray:
         """-H_e^-1 H_em, equal to Jm_star (eq 14)."""
-        return -np.linalg.solve(self.H_e, self.H_em)
+        return -self.He_inv_Hem
 
-    @property
+    @cached_property
     def G(self) -> np.ndarray:
         """H_e^-1 (I + H_em Hm_hat^-1 H_em^T H_e^-1): the map F_e -> x_e_ddot of (4).
 
         It equals Lambda^-1 + Lambda_b^-1 of (11) (the inverse of the extended generalized
         inertia tensor).
         """
-        He_inv_Hem = np.linalg.solve(self.H_e, self.H_em)
-        return np.linalg.inv(self.H_e) + He_inv_Hem @ np.linalg.solve(self.Hm_hat, He_inv_Hem.T)
+        return self.H_e_inv + self.He_inv_Hem @ self.Hm_hat_inv @ self.He_inv_Hem.T
+
+    @cached_property
+    def Jm_hat(self) -> np.ndarray:
+        if self._base_jacobian is None:
+            raise ValueError("this InvertedChain was built without the base Jacobian")
+        J_e, J_m = self._base_jacobian()
+        return J_m - J_e @ self.He_inv_Hem
 
     def ee_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
         """Eq (4): x_e_ddot from joint torques and the wrench on the end-effector."""
         phi_ddot = self.joint_acceleration(tau, F_e)
-        return np.linalg.solve(self.H_e, F_e - self.c_e - self.H_em @ phi_ddot)
+        return self.H_e_inv @ (F_e - self.c_e - self.H_em @ phi_ddot)
 
     def joint_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
         """Eq (2) solved for phi_ddot."""
-        rhs = tau - self.cm_hat - self.H_em.T @ np.linalg.solve(self.H_e, F_e)
-        return np.linalg.solve(self.Hm_hat, rhs)
+        return self.Hm_hat_inv @ (tau - self.cm_hat - self.He_inv_Hem.T @ F_e)
 
 
 def inverted_chain(robot: FreeFloatingRobot, state: RobotState) -> InvertedChain:
     """Eqs (1)–(4) at ``state``, from the Pinocchio model rooted at the end-effector."""
     model, data = robot.inverted_model, robot.inverted_data
-    n = robot.n_joints
-    q, v = robot.inverted_configuration(state)
+    q, v, x_e_dot, ee_pose = robot.inverted_configuration(state)
     M, c = world_mass_matrix_and_bias(model, data, q, v)
-    # the inverted model orders its joints tip to base; the paper's phi is base to tip
-    order = np.r_[0:6, 6 + np.arange(n)[::-1]]
-    M = M[np.ix_(order, order)]
-    c = c[order]
-    H_e, H_em, H_m = M[:6, :6], M[:6, 6:], M[6:, 6:]
-    c_e, c_m = c[:6], c[6:]
-    He_inv_Hem = np.linalg.solve(H_e, H_em)
-    He_inv_ce = np.linalg.solve(H_e, c_e)
-    Hm_hat = H_m - H_em.T @ He_inv_Hem
-    cm_hat = c_m - H_em.T @ He_inv_ce
-    d = -He_inv_ce + He_inv_Hem @ np.linalg.solve(Hm_hat, cm_hat)
-    # base twist x_b_dot = J_e x_e_dot + J_m phi_dot in this chain
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacements(model, data)
-    J_base = pin.getFrameJacobian(model, data, robot.base_frame_id, pin.LOCAL_WORLD_ALIGNED)
-    J_m = J_base[:, 6:][:, ::-1]
-    J_e = twist_transform(data.oMf[robot.base_frame_id].translation - q[:3])
-    Jm_hat = J_m - J_e @ He_inv_Hem
-    return InvertedChain(
-        H_e=H_e,
-        H_em=H_em,
-        H_m=H_m,
-        c_e=c_e,
-        c_m=c_m,
-        Hm_hat=Hm_hat,
-        cm_hat=cm_hat,
-        Jm_hat=Jm_hat,
-        d=d,
-        x_e_dot=world_twist_from_local(q, v),
-        phi_dot=np.array(state.joint_velocities),
-        ee_pose=pin.XYZQUATToSE3(q[:7]),
-    )
+
+    def base_jacobian() -> tuple[np.ndarray, np.ndarray]:
+        """(J_e, J_m) of x_b_dot = J_e x_e_dot + J_m phi_dot in this chain."""
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        J_base = pin.getFrameJacobian(model, data, robot.base_frame_id, pin.LOCAL_WORLD_ALIGNED)
+        J_e = twist_transform(data.oMf[robot.base_frame_id].translation - q[:3])
+        return J_e, J_base[:, 6:][:, ::-1]
+
+    return InvertedChain(M, c, x_e_dot, np.array(state.joint_velocities), ee_pose, base_jacobian)
 
 
 @dataclass(frozen=True)

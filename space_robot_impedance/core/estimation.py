@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .frames import rotate6
+from .frames import block_rotation, cross3, rotate6
 from .sensor import DelayLine, FirstOrderLowPass
 
 ITERATIONS = 3  # Gauss-Newton steps of the iterated EKF per window
@@ -159,7 +159,7 @@ class GraspedInertiaEstimator:
             return False
         # iterated EKF: Gauss-Newton on the prior and this window (the map theta -> pi is
         # nonlinear, and a single linearization far from the optimum overshoots)
-        M = pin.Inertia.FromDynamicParameters(self.parameters).matrix()
+        M = self._inertia_matrix
         # effective variance: the acceleration's own noise seen through the estimated inertia
         R = np.diag(self.noise_std**2) + M @ np.diag(self.acceleration_std**2) @ M.T
         P, bound = self.covariance, self.prior_bound * self.prior_std
@@ -183,20 +183,33 @@ class GraspedInertiaEstimator:
         self.updates += 1
         return True
 
+    @property
+    def parameters(self) -> np.ndarray:
+        """pi = (m, m c, I_o) of the estimate, in ``ee``."""
+        return self._parameters
+
+    @parameters.setter
+    def parameters(self, values: np.ndarray) -> None:
+        self._parameters = values
+        self._inertia = pin.Inertia.FromDynamicParameters(values)
+        self._inertia_matrix = self._inertia.matrix()
+
     def spatial_inertia_world(self, R_world_ee: np.ndarray) -> np.ndarray:
         """(6, 6) M with ``wrench_on_body = M twist_rate + (velocity terms)``, world axes,
         about the ee origin: the map a change of ee acceleration makes in the wrench."""
-        M_ee = pin.Inertia.FromDynamicParameters(self.parameters).matrix()
-        return rotate6(R_world_ee, rotate6(R_world_ee, M_ee).T).T  # X M_ee X^T, X = diag(R, R)
+        X = block_rotation(R_world_ee)
+        return X @ self._inertia_matrix @ X.T
 
     def velocity_wrench_world(self, R_world_ee: np.ndarray, twist: np.ndarray) -> np.ndarray:
         """The velocity terms b of ``wrench_on_body = M twist_rate + b`` (world axes, about
-        the ee origin) at the ee twist (world: origin velocity, angular velocity)."""
+        the ee origin) at the ee twist (world: origin velocity, angular velocity): the
+        Newton–Euler wrench ``I a + v x* (I v)`` at the body acceleration a = (-omega x v, 0)
+        that a zero twist rate is, in ee axes."""
         twist_ee = rotate6(R_world_ee.T, twist)
-        v_lin, omega = twist_ee[:3], twist_ee[3:]
-        # a zero twist rate is a body acceleration of (-omega x v, 0) in ee axes
-        a = pin.Motion(-np.cross(omega, v_lin), np.zeros(3))
-        return rotate6(R_world_ee, pin.bodyRegressor(pin.Motion(twist_ee), a) @ self.parameters)
+        v = pin.Motion(twist_ee)
+        a = pin.Motion(cross3(twist_ee[:3], twist_ee[3:]), np.zeros(3))
+        wrench = (self._inertia * a).vector + self._inertia.vxiv(v).vector
+        return rotate6(R_world_ee, wrench)
 
     @property
     def mass(self) -> float:
@@ -205,5 +218,5 @@ class GraspedInertiaEstimator:
     @property
     def physical(self) -> bool:
         """Positive mass and a pseudo-inertia that is positive definite (Wensing et al.)."""
-        J = pin.Inertia.FromDynamicParameters(self.parameters).toPseudoInertia().toMatrix()
+        J = self._inertia.toPseudoInertia().toMatrix()
         return bool(self.parameters[0] > 0 and np.all(np.linalg.eigvalsh(J) > 0))

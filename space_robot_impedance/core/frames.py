@@ -19,19 +19,14 @@ import pinocchio as pin
 
 def rotate6(R_to_from: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """A twist or wrench (both 3-vector halves) re-expressed in other axes, same point."""
-    return np.concatenate([R_to_from @ vector[:3], R_to_from @ vector[3:6]])
+    return (np.reshape(vector, (2, 3)) @ R_to_from.T).ravel()
 
 
-def root_coordinates_transform(R_world_root: np.ndarray, nv: int) -> np.ndarray:
-    """T with ``v_pinocchio = T @ v_ours``: local free-flyer velocity from world twist.
-
-    ``v_ours`` = (root origin velocity in world, angular velocity in world, joint rates);
-    Pinocchio's free-flyer uses the same two vectors rotated into the root frame.
-    """
-    T = np.eye(nv)
-    T[:3, :3] = R_world_root.T
-    T[3:6, 3:6] = R_world_root.T
-    return T
+def block_rotation(R_to_from: np.ndarray) -> np.ndarray:
+    """diag(R, R): the (6, 6) matrix of :func:`rotate6`."""
+    R6 = np.zeros((6, 6))
+    R6[:3, :3] = R6[3:, 3:] = R_to_from
+    return R6
 
 
 def root_velocity_to_pinocchio(
@@ -67,15 +62,15 @@ def root_bias_acceleration(v: np.ndarray) -> np.ndarray:
     world-frame twist is constant (the angular part and the joints stay 0).
     """
     a = np.zeros_like(v)
-    a[:3] = -np.cross(v[3:6], v[:3])
+    a[:3] = cross3(v[:3], v[3:6])
     return a
 
 
-def world_twist_from_local(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """World twist of a free-flyer root from its configuration (x, y, z, quaternion, ...)
-    and Pinocchio velocity."""
-    R_world_root = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
-    return rotate6(R_world_root, v[:6])
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two 3-vectors (np.cross costs twenty times this on one pair)."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def skew(vector: np.ndarray) -> np.ndarray:

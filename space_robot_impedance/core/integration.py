@@ -17,21 +17,31 @@ def rkmk4_step(
 
     The configuration is written ``q = integrate(q0, theta)``; ``theta`` and ``v`` live in
     one vector space, where RK4 applies unchanged, with ``theta_dot = J(theta)^-1 v`` and
-    ``J = dIntegrate/dtheta``. The free-flyer stays on SE(3) (no quaternion drift) and the
-    method keeps its fourth order.
+    ``J = dIntegrate/dtheta``: SE(3)'s right Jacobian of exp (``Jexp6``) for a free-flyer root,
+    the identity for joints whose configuration is their angle, so only a 6x6 system is
+    solved (``Jlog6(exp6(theta))`` would avoid even that, but Pinocchio's small-angle branch
+    loses 1e-10 of it at a 1 ms step's angles). The free-flyer stays on SE(3) (no quaternion
+    drift) and the method keeps its fourth order.
 
     Args:
-        model: Pinocchio model (its ``integrate``/``dIntegrate`` define the group).
+        model: Pinocchio model with a free-flyer root and one-angle joints (nq = nv + 1).
         q0, v0: configuration (nq,) and velocity (nv,) at the start of the step.
         acceleration: ``a(q, v, offset)`` with ``offset`` the stage's time since the step's
             start (0, h/2, h/2, h), e.g. ABA under constant torques (offset unused).
         h: step [s]; negative steps integrate backwards.
     """
 
+    if model.nq != model.nv + 1:
+        raise ValueError(
+            f"rkmk4_step: a free-flyer root and one-angle joints expected (nq = nv + 1), "
+            f"got nq = {model.nq}, nv = {model.nv}"
+        )
+
     def rates(theta: np.ndarray, v: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
         q = pin.integrate(model, q0, theta)
-        J = pin.dIntegrate(model, q0, theta, pin.ArgumentPosition.ARG1)
-        return np.linalg.solve(J, v), acceleration(q, v, offset)
+        theta_dot = v.copy()
+        theta_dot[:6] = np.linalg.solve(pin.Jexp6(pin.Motion(theta[:6])), v[:6])
+        return theta_dot, acceleration(q, v, offset)
 
     k1 = (v0, acceleration(q0, v0, 0.0))
     k2 = rates(0.5 * h * k1[0], v0 + 0.5 * h * k1[1], 0.5 * h)

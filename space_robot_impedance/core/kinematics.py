@@ -32,19 +32,21 @@ class RelativeKinematics:
     drift: np.ndarray
 
 
+_BASE_AS_WORLD = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+
+
 def relative_kinematics(
     robot: FreeFloatingRobot, phi: np.ndarray, phi_dot: np.ndarray
 ) -> RelativeKinematics:
+    """One forward-kinematics pass of the arm with the base frame as the world."""
     model, data = robot.model, robot.data
-    q = np.concatenate([np.zeros(3), [0.0, 0.0, 0.0, 1.0], phi])  # base frame as the world
+    q = np.concatenate([_BASE_AS_WORLD, phi])
     v = np.concatenate([np.zeros(6), phi_dot])
-    pin.computeJointJacobians(model, data, q)
     pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
-    pin.updateFramePlacements(model, data)
+    pin.computeJointJacobians(model, data)  # from the placements of that pass
+    pose = pin.updateFramePlacement(model, data, robot.ee_frame_id).copy()
     J = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 6:]
     drift = pin.getFrameClassicalAcceleration(
         model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
     ).vector
-    return RelativeKinematics(
-        pose=data.oMf[robot.ee_frame_id].copy(), twist=J @ phi_dot, J=J, drift=drift.copy()
-    )
+    return RelativeKinematics(pose=pose, twist=J @ phi_dot, J=J, drift=drift.copy())

@@ -15,6 +15,7 @@ The robot is held twice as a Pinocchio model, built from one :class:`SerialChain
 
 from __future__ import annotations
 
+import math
 import os
 from dataclasses import dataclass, field
 
@@ -118,6 +119,15 @@ class SerialChain:
         return model
 
 
+_STATE_FIELDS = (
+    "base_position",
+    "base_orientation",
+    "base_twist",
+    "joint_positions",
+    "joint_velocities",
+)
+
+
 @dataclass
 class RobotState:
     """State of the free-floating robot.
@@ -138,14 +148,8 @@ class RobotState:
     joint_velocities: np.ndarray
 
     def __post_init__(self) -> None:
-        for name in (
-            "base_position",
-            "base_orientation",
-            "base_twist",
-            "joint_positions",
-            "joint_velocities",
-        ):
-            setattr(self, name, np.asarray(getattr(self, name), dtype=float).copy())
+        for name in _STATE_FIELDS:
+            setattr(self, name, np.array(getattr(self, name), dtype=float))
         for name, size in (("base_position", 3), ("base_orientation", 4), ("base_twist", 6)):
             if getattr(self, name).shape != (size,):
                 raise ValueError(
@@ -161,8 +165,8 @@ class RobotState:
                 f"length, got {self.joint_positions.shape} and "
                 f"{self.joint_velocities.shape}"
             )
-        norm = np.linalg.norm(self.base_orientation)
-        if not np.isfinite(norm) or norm < 1e-9:
+        norm = math.sqrt(float(self.base_orientation @ self.base_orientation))
+        if not (math.isfinite(norm) and norm >= 1e-9):
             raise ValueError(
                 f"RobotState.base_orientation is not a rotation: {self.base_orientation}"
             )
@@ -414,11 +418,14 @@ class FreeFloatingRobot:
     def ee_pose_twist(self, state: RobotState) -> tuple[pin.SE3, np.ndarray]:
         """End-effector pose in ``world`` and twist x_e_dot (origin velocity, angular
         velocity) in ``world``, from one forward-kinematics pass."""
+        oMe, local = self._ee_placement_and_local_twist(state)
+        return oMe, rotate6(oMe.rotation, local)
+
+    def _ee_placement_and_local_twist(self, state: RobotState) -> tuple[pin.SE3, np.ndarray]:
         pin.forwardKinematics(self.model, self.data, self.q_forward(state), self.v_forward(state))
         oMe = pin.updateFramePlacement(self.model, self.data, self.ee_frame_id).copy()
-        return oMe, pin.getFrameVelocity(
-            self.model, self.data, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
-        ).vector.copy()
+        local = pin.getFrameVelocity(self.model, self.data, self.ee_frame_id, pin.LOCAL)
+        return oMe, local.vector.copy()
 
     def ee_twist(self, state: RobotState) -> np.ndarray:
         """End-effector twist x_e_dot (origin velocity, angular velocity) in ``world``."""
@@ -429,13 +436,16 @@ class FreeFloatingRobot:
         to ``world`` axes (same point), with the end-effector orientation at ``state``."""
         return rotate6(self.ee_placement(state).rotation, np.asarray(wrench_ee, dtype=float))
 
-    def inverted_configuration(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
-        """(q, v) of the inverted-chain model: free-flyer at ``ee``, joints tip to base."""
-        oMe, twist = self.ee_pose_twist(state)
+    def inverted_configuration(
+        self, state: RobotState
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, pin.SE3]:
+        """(q, v) of the inverted-chain model (free-flyer at ``ee``, joints tip to base), and
+        the end-effector twist in ``world`` and pose, from one forward-kinematics pass."""
+        oMe, local = self._ee_placement_and_local_twist(state)
         quat = pin.Quaternion(oMe.rotation).coeffs()
         q = np.concatenate([oMe.translation, quat, state.joint_positions[::-1]])
-        v = root_velocity_to_pinocchio(oMe.rotation, twist, state.joint_velocities[::-1])
-        return q, v
+        v = np.concatenate([local, state.joint_velocities[::-1]])
+        return q, v, rotate6(oMe.rotation, local), oMe
 
 
 class Compound:

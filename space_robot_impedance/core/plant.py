@@ -174,17 +174,21 @@ class FreeFloatingPlant:
         substeps = LIMIT_SUBSTEPS if in_zone else 1
         h = self.dt / substeps
         q, v = self.q, self.v
+        model, data = self.model, self.data
+        if in_zone:
+
+            def acceleration(q: np.ndarray, v: np.ndarray, _: float) -> np.ndarray:
+                return pin.aba(model, data, q, v, self.joint_torque(q, v, tau))
+
+        else:
+            force = np.concatenate([np.zeros(6), tau])  # the limits' torques are zero here
+
+            def acceleration(q: np.ndarray, v: np.ndarray, _: float) -> np.ndarray:
+                return pin.aba(model, data, q, v, force)
+
         try:
             for _ in range(substeps):
-                q, v = rkmk4_step(
-                    self.model,
-                    q,
-                    v,
-                    lambda q, v, _: pin.aba(
-                        self.model, self.data, q, v, self._generalized_force(q, v, tau, in_zone)
-                    ),
-                    h,
-                )
+                q, v = rkmk4_step(model, q, v, acceleration, h)
         except (np.linalg.LinAlgError, ArithmeticError, RuntimeError, ValueError) as error:
             raise PlantDiverged(
                 f"the integrator failed at t = {self.time:.6f} s under torque "
@@ -227,12 +231,14 @@ class FreeFloatingPlant:
         only there do the limits' torques act (and need substeps)."""
         if not self.limits.enabled:
             return False
-        robot, phi, rate = self.robot, self.q[7:], self.v[6:]
-        reach = np.abs(rate) * self.dt * 2.0 + 1e-9
+        robot, phi, speed = self.robot, self.q[7:], np.abs(self.v[6:])
+        reach = speed * (2.0 * self.dt) + 1e-9
         return bool(
-            np.any(phi > robot.position_upper - reach)
-            or np.any(phi < robot.position_lower + reach)
-            or np.any(np.abs(rate) > 0.85 * robot.velocity_limit)
+            np.any(
+                (phi > robot.position_upper - reach)
+                | (phi < robot.position_lower + reach)
+                | (speed > 0.85 * robot.velocity_limit)
+            )
         )
 
     def _generalized_force(

@@ -60,7 +60,7 @@ class FirstOrderLowPass:
 
     def set_memory(self, values: np.ndarray) -> None:
         if self.bandwidth > 0:
-            self.output = np.array(values, dtype=float)
+            self.output = np.array(values, dtype=float) if len(values) else None
 
 
 class DelayLine:
@@ -90,6 +90,9 @@ class DelayLine:
 
     def set_memory(self, values: np.ndarray) -> None:
         if self.periods == 0:
+            return
+        if len(values) == 0:
+            self._line.clear()
             return
         parts = list(np.reshape(np.array(values, dtype=float), (self.periods, -1)))
         # a first entry that the next call drops, as after a full line
@@ -162,31 +165,34 @@ class SensorModel:
         self._filter = FirstOrderLowPass(self.bandwidth)
         self._drift = np.zeros(6)
         self._line = DelayLine(self.delay_periods)
+        # per axis (force x3, torque x3), once
+        per_axis = {
+            "noise": (self.force_noise_std, self.torque_noise_std),
+            "drift": (self.force_drift_std, self.torque_drift_std),
+            "resolution": (self.force_resolution, self.torque_resolution),
+            "range": (self.force_range, self.torque_range),
+        }
+        self._axes = {name: np.repeat(pair, 3).astype(float) for name, pair in per_axis.items()}
+        self._range = np.where(self._axes["range"] > 0, self._axes["range"], np.inf)
+        self._bias = np.asarray(self.wrench_bias, dtype=float)
 
     def wrench(self, true_wrench: np.ndarray, period: float = 0.0) -> np.ndarray:
         """The reading for this control period of length ``period`` [s] from the true
         wrench on the end-effector, sensor frame (force, torque about its origin)."""
+        axes = self._axes
         filtered = self._filter(true_wrench, period)
-        if period > 0 and (self.force_drift_std > 0 or self.torque_drift_std > 0):
-            step = (
-                np.sqrt(period)
-                * np.r_[np.full(3, self.force_drift_std), np.full(3, self.torque_drift_std)]
+        if period > 0 and axes["drift"].any():
+            self._drift = self._drift + np.sqrt(period) * axes["drift"] * (
+                self._rng.standard_normal(6)
             )
-            self._drift = self._drift + step * self._rng.standard_normal(6)
-        noise = np.r_[
-            self.force_noise_std * self._rng.standard_normal(3),
-            self.torque_noise_std * self._rng.standard_normal(3),
-        ]
-        reading = filtered + np.asarray(self.wrench_bias) + self._drift + noise
-        reading = np.r_[
-            _quantize(reading[:3], self.force_resolution),
-            _quantize(reading[3:], self.torque_resolution),
-        ]
-        if self.force_range > 0:
-            reading[:3] = np.clip(reading[:3], -self.force_range, self.force_range)
-        if self.torque_range > 0:
-            reading[3:] = np.clip(reading[3:], -self.torque_range, self.torque_range)
-        return self._line(reading)
+        # the noise is drawn even when it is zero, so the encoders' draws keep their place
+        noise = axes["noise"] * self._rng.standard_normal(6)
+        reading = filtered + self._bias + self._drift + noise
+        if axes["resolution"].any():
+            step = axes["resolution"]
+            coarse = step * np.round(reading / np.where(step > 0, step, 1.0))
+            reading = np.where(step > 0, coarse, reading)
+        return self._line(np.clip(reading, -self._range, self._range))
 
     @property
     def memory(self) -> np.ndarray:

@@ -20,8 +20,6 @@
 
 from __future__ import annotations
 
-import copy
-
 import numpy as np
 
 from .sensor import DelayLine, FirstOrderLowPass
@@ -71,16 +69,10 @@ class WrenchPredictor:
         for stage in (*self._sensor, self._filter):
             stage.reset()
 
-    def snapshot(self) -> dict:
-        return copy.deepcopy(self.__dict__)
-
-    def restore(self, snapshot: dict) -> None:
-        self.__dict__.update(copy.deepcopy(snapshot))
-
     @property
     def memory(self) -> np.ndarray:
         """The replica's filter and delay line and L's output, after a first correction
-        (empty when there is no correction)."""
+        (empty before it, or when there is no correction); ``set_memory`` takes it back."""
         if self.correction_bandwidth == 0:
             return np.empty(0)
         return np.concatenate([stage.memory for stage in (*self._sensor, self._filter)])

@@ -52,7 +52,8 @@ def task_twist_rate(plant: FreeFloatingPlant, tau: np.ndarray, task_frame: str) 
 
 @dataclass
 class ClosedLoopResult:
-    """Time series of a closed-loop run, one row per control period (t_k, k = 0..N-1).
+    """Time series of a closed-loop run, one row every ``record_every`` control periods
+    (t_k, k = 0, r, 2r, ... < N).
 
     Twists and poses are in the task frame; wrenches in world axes about the ee origin.
     ``residual`` is Lambda_d x_tilde_ddot + D_d x_tilde_dot + K_d x_tilde from the plant's
@@ -60,7 +61,9 @@ class ClosedLoopResult:
     ``task_twist`` and ``x_tilde`` are what the law saw (measured state); ``true_twist_error``
     and ``true_pose_error`` are the plant's own, for the verdict. ``stop_contacts`` and
     ``speed_limit_events`` are the plant's counters (cumulative), ``sigma_ratio`` the law's
-    distance to a singularity.
+    distance to a singularity. Between rows nothing is lost to the verdict: ``damped`` and
+    ``saturated`` say whether any period since the last row was, ``sigma_ratio`` is the
+    smallest since, and the counters count every period.
     """
 
     time: np.ndarray
@@ -94,6 +97,51 @@ class ClosedLoopResult:
         return self.task_twist - self.task_twist_desired
 
 
+def _record(
+    rows: dict[str, list],
+    plant: FreeFloatingPlant,
+    controller: ImpedanceController,
+    state: RobotState,
+    measured: RobotState,
+    reference: TaskReference,
+    out,
+    wrench_ee: np.ndarray,
+    t: float,
+) -> None:
+    """One row of :class:`ClosedLoopResult` (but for the flags the loop keeps between rows)."""
+    gains, law = controller.settings.gains, out.law
+    F_true = plant.internal_wrench(out.tau)
+    e_ddot = (
+        task_twist_rate(plant, out.tau, controller.settings.task_frame) - reference.acceleration
+    )
+    rows["time"].append(t)
+    rows["task_twist"].append(law.twist)
+    rows["task_twist_desired"].append(reference.twist)
+    rows["x_tilde"].append(law.x_tilde)
+    rows["tau"].append(out.tau)
+    rows["F_true"].append(F_true)
+    rows["F_measured"].append(plant.robot.wrench_in_world(measured, wrench_ee))
+    rows["F_used"].append(out.F_used)
+    rows["base_position"].append(state.base_position)
+    rows["base_orientation"].append(state.base_orientation)
+    rows["base_twist"].append(state.base_twist)
+    rows["ee_twist_world"].append(law.inverted.x_e_dot)
+    rows["momentum"].append(plant.momentum())
+    rows["residual"].append(gains.impedance_residual(law.x_tilde, law.x_tilde_dot, e_ddot))
+    rows["residual_predicted"].append(gains.Lambda_d * (law.G @ (F_true - out.F_used)))
+    rows["estimated_mass"].append(controller.estimator.mass if controller.estimator else np.nan)
+    if measured is state:
+        rows["true_twist_error"].append(law.x_tilde_dot)
+        rows["true_pose_error"].append(law.x_tilde)
+    else:
+        pose, twist = task_pose_twist(plant.robot, state, controller.settings.task_frame)
+        rows["true_twist_error"].append(twist - reference.twist)
+        rows["true_pose_error"].append(pose_error(pose, reference.pose))
+    rows["joint_velocities"].append(state.joint_velocities)
+    rows["stop_contacts"].append(plant.stop_contacts)
+    rows["speed_limit_events"].append(plant.speed_limit_events)
+
+
 def run_closed_loop(
     plant: FreeFloatingPlant,
     controller: ImpedanceController,
@@ -103,9 +151,12 @@ def run_closed_loop(
     sensor: str = "causal",
     sensor_model: SensorModel | None = None,
     contact_time: float = 0.0,
+    record_every: int = 1,
 ) -> ClosedLoopResult:
     """Run ``duration`` seconds from the plant's current state. The plant's step must divide
-    the control period. Stops early (``diverged``) when the plant diverges.
+    the control period. Stops early (``diverged``) when the plant diverges. The diagnostics
+    (true wrenches, residuals, momentum, true errors) are computed for the rows only, one
+    every ``record_every`` periods.
 
     With the causal sensor the controller sees what the nodes see: the joint encoders and
     the wrist reading of ``sensor_model`` (the simulator's, read in the same order: joints,
@@ -122,7 +173,6 @@ def run_closed_loop(
             f"control_period = {control_period!r} is not a multiple of the plant step {plant.dt!r}"
         )
     substeps = int(round(substeps))
-    gains = controller.settings.gains
     n = plant.robot.n_joints
     tau_prev = np.zeros(n)
     rows: dict[str, list] = {
@@ -134,7 +184,11 @@ def run_closed_loop(
         for _ in range(pre_contact_steps(contact_time, control_period)):
             causal_model.joints(state.joint_positions, state.joint_velocities)
             controller.tare.add(causal_model.wrench(np.zeros(6), control_period))
+    if record_every < 1:
+        raise ValueError(f"record_every = {record_every!r}: must be >= 1")
     diverged = False
+    damped = saturated = False
+    sigma_ratio = np.inf
     for k in range(int(round(duration / control_period))):
         t = k * control_period
         state = plant.state()
@@ -149,7 +203,6 @@ def run_closed_loop(
                 *causal_model.joints(state.joint_positions, state.joint_velocities),
             )
             wrench_ee = causal_model.wrench(wrench_ee, control_period)
-        F_measured = plant.robot.wrench_in_world(measured, wrench_ee)
         try:
             if sensor == "ideal":
                 out = controller.step(state, reference, wrench_model=wrench_model(plant))
@@ -158,43 +211,16 @@ def run_closed_loop(
         except ValueError:  # a non-finite torque: the loop has lost physical validity
             diverged = True
             break
-        F_true = plant.internal_wrench(out.tau)
-        e_ddot = (
-            task_twist_rate(plant, out.tau, controller.settings.task_frame)
-            - reference.acceleration
-        )
         law = out.law
-        rows["time"].append(t)
-        rows["task_twist"].append(law.twist)
-        rows["task_twist_desired"].append(reference.twist)
-        rows["x_tilde"].append(law.x_tilde)
-        rows["tau"].append(out.tau)
-        rows["F_true"].append(F_true)
-        rows["F_measured"].append(F_measured)
-        rows["F_used"].append(out.F_used)
-        rows["base_position"].append(state.base_position)
-        rows["base_orientation"].append(state.base_orientation)
-        rows["base_twist"].append(state.base_twist)
-        rows["ee_twist_world"].append(law.inverted.x_e_dot)
-        rows["momentum"].append(plant.momentum())
-        rows["residual"].append(gains.impedance_residual(law.x_tilde, law.x_tilde_dot, e_ddot))
-        rows["residual_predicted"].append(gains.Lambda_d * (law.G @ (F_true - out.F_used)))
-        rows["damped"].append(law.damped)
-        rows["saturated"].append(out.saturated)
-        rows["estimated_mass"].append(
-            controller.estimator.mass if controller.estimator else np.nan
-        )
-        rows["sigma_ratio"].append(law.sigma_ratio)
-        if measured is state:
-            rows["true_twist_error"].append(law.x_tilde_dot)
-            rows["true_pose_error"].append(law.x_tilde)
-        else:
-            pose, twist = task_pose_twist(plant.robot, state, controller.settings.task_frame)
-            rows["true_twist_error"].append(twist - reference.twist)
-            rows["true_pose_error"].append(pose_error(pose, reference.pose))
-        rows["joint_velocities"].append(state.joint_velocities)
-        rows["stop_contacts"].append(plant.stop_contacts)
-        rows["speed_limit_events"].append(plant.speed_limit_events)
+        damped, saturated = damped or law.damped, saturated or out.saturated
+        sigma_ratio = min(sigma_ratio, law.sigma_ratio)
+        if k % record_every == 0:
+            _record(rows, plant, controller, state, measured, reference, out, wrench_ee, t)
+            rows["damped"].append(damped)
+            rows["saturated"].append(saturated)
+            rows["sigma_ratio"].append(sigma_ratio)
+            damped = saturated = False
+            sigma_ratio = np.inf
         tau_prev = out.tau
         try:
             for _ in range(substeps):
@@ -242,9 +268,16 @@ class Scenario:
             plan=config.make_plan(),
         )
 
-    def run(self, duration: float, sensor: str = "causal") -> ClosedLoopResult:
+    def run(
+        self, duration: float, sensor: str = "causal", record_every: int | None = None
+    ) -> ClosedLoopResult:
         """The closed loop with the simulator's sensor model (``sensor.*`` parameters) from
-        the contact state, after the pre-contact phase of ``grasp.contact_time``."""
+        the contact state, after the pre-contact phase of ``grasp.contact_time``; a row every
+        ``record_every`` periods (None: at the controller's ``telemetry_period``)."""
+        period = self.sim.values["control_period"]
+        if record_every is None:
+            telemetry = self.controller_config.values["telemetry_period"]
+            record_every = max(1, int(round(telemetry / period)))
         return run_closed_loop(
             self.plant,
             self.controller,
@@ -254,6 +287,7 @@ class Scenario:
             sensor,
             self.sim.sensor,
             self.sim.values["grasp.contact_time"],
+            record_every,
         )
 
     def stability(self) -> StabilityReport:
