@@ -125,6 +125,7 @@ class FreeFloatingSimNode(Node):
         self.substeps, self.control_period_ns = config.substeps, config.control_period_ns
         self.mode, self.command_timeout = p["mode"], p["command_timeout"]
         self.max_sim_ns = int(round(p["max_sim_time"] * 1e9))
+        self.ground_truth_ns = int(round(p["ground_truth_period"] * 1e9))
         self.contact_steps = pre_contact_steps(p["grasp.contact_time"], p["control_period"])
         self.world_frame, self.ee_frame = p["world_frame"], p["ee_frame"]
         self.urdf = p["urdf_path"] or "config/chaser.urdf"
@@ -260,7 +261,7 @@ class FreeFloatingSimNode(Node):
         clock, joints, wrench, base, target, true_joints = self._measured[1]
         self._clock_pub.publish(clock)
         self._state_pub.publish(joints)
-        if self._true_state_pub is not None:
+        if true_joints is not None:
             self._true_state_pub.publish(true_joints)
         self._wrench_pub.publish(wrench)
         self._base_pub.publish(base)
@@ -297,6 +298,7 @@ class FreeFloatingSimNode(Node):
                 self.held_tau,
             )
             if self._true_state_pub is not None
+            and (self.ground_truth_ns == 0 or ns % self.ground_truth_ns == 0)
             else None,
         )
 

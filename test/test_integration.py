@@ -594,11 +594,15 @@ def test_dds_run_equals_the_in_process_loop_with_a_realistic_sensor(node, tmp_pa
         )
     # the ground truth beside the encoders: the plant's joint state, and the task errors
     # the bag is judged by are the in-process run's true ones at the telemetry's stamps
+    # (every ground_truth_period, 10 ms)
     truth = run.data["true_joints"]
+    steps = np.round(run.time["true_joints"] / 1e-3).astype(int)
+    assert len(steps) >= duration / 0.01 and np.all(np.diff(steps) == 10)
     np.testing.assert_allclose(
-        truth[: len(expected.time), n : 2 * n], expected.joint_velocities, rtol=0, atol=1e-9
+        truth[:, n : 2 * n], expected.joint_velocities[steps], rtol=0, atol=1e-9
     )
-    assert np.max(np.abs(run.data["joints"][:, n : 2 * n] - truth[:, n : 2 * n])) > 1e-5
+    encoders = run.data["joints"][steps, n : 2 * n]
+    assert np.max(np.abs(encoders - truth[:, n : 2 * n])) > 1e-5
     time, twist_error, pose_error = task_errors(run, robot, "base")
     k = np.round(time / 1e-3).astype(int)
     assert len(k) >= duration / 0.01 - 1

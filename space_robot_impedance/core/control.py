@@ -47,7 +47,7 @@ import pinocchio as pin
 
 from .dynamics import InvertedChain, inverted_chain
 from .estimation import GraspedInertiaEstimator
-from .frames import rotate6
+from .frames import identity, rotate6
 from .kinematics import relative_kinematics
 from .model import FreeFloatingRobot, RobotState
 from .wrist import WrenchPredictor, WristTare
@@ -62,7 +62,7 @@ def _six_vector(name: str, values) -> np.ndarray:
         raise ValueError(f"{name} = {values!r}: must be 6 numbers") from None
     if array.shape != (6,):
         raise ValueError(f"{name} = {values!r}: must have 6 elements (x, y, z, roll, pitch, yaw)")
-    if not np.all(np.isfinite(array)):
+    if not np.isfinite(array).all():
         raise ValueError(f"{name} = {values!r}: must be finite")
     return array
 
@@ -144,7 +144,7 @@ def damped_pinv(A: np.ndarray, threshold: float) -> tuple[np.ndarray, bool, floa
     return A.T @ ((V / sigma2) @ V.T), damped, ratio
 
 
-@dataclass(frozen=True)
+@dataclass
 class ImpedanceLaw:
     """One evaluation of the law: ``tau = tau0 + B F_used``.
 
@@ -349,7 +349,7 @@ class ImpedanceController:
         b = self.estimator.velocity_wrench_world(R, inv.x_e_dot)
         MA = M @ (inv.generalized_jacobian @ inv.Hm_hat_inv)
         rhs = np.concatenate([(M @ inv.d + b)[:, None], MA], axis=1)
-        solved = -np.linalg.solve(np.eye(6) + M @ inv.G, rhs)
+        solved = -np.linalg.solve(identity(6) + M @ inv.G, rhs)
         return solved[:, 0], solved[:, 1:]
 
     def solve_with_wrench_model(
@@ -359,7 +359,7 @@ class ImpedanceController:
         tau = tau0 + beta B F(tau), solved exactly."""
         beta_B = self.settings.force_feedback_gain * law.B
         tau = np.linalg.solve(
-            np.eye(self.robot.n_joints) - beta_B @ W, law.tau0 + beta_B @ F_at_zero
+            identity(self.robot.n_joints) - beta_B @ W, law.tau0 + beta_B @ F_at_zero
         )
         return tau, self.settings.force_feedback_gain * (F_at_zero + W @ tau)
 
@@ -376,7 +376,7 @@ class ImpedanceController:
         predictor."""
         period = self.settings.control_period
         tau_held = np.zeros(self.robot.n_joints) if tau_held is None else np.asarray(tau_held)
-        if not np.all(np.isfinite(tau_held)):
+        if not np.isfinite(tau_held).all():
             raise ValueError(f"non-finite held torque {tau_held.tolist()}")
         inv = law.inverted
         R = inv.ee_pose.rotation
@@ -386,7 +386,7 @@ class ImpedanceController:
             held = rotate6(R.T, F0 + W @ tau_held)
             F0 = F0 + rotate6(R, self.predictor.correction(reading, held, period))
         tau, F_used = self.solve_with_wrench_model(law, F0, W)
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             self.predictor.set_memory(before)
             raise ValueError("non-finite torque: the sample is refused, the estimate kept")
         if adapt:
@@ -428,14 +428,14 @@ class ImpedanceController:
             raise ValueError("force_feedback needs wrench_sensor")
         else:
             reading = np.asarray(wrench_sensor, dtype=float) - self.tare.offset
-            if not np.all(np.isfinite(reading)):
+            if not np.isfinite(reading).all():
                 raise ValueError(f"non-finite wrist reading {reading.tolist()}")
             if s.wrench_prediction:
                 tau, F_used = self._predicted(law, reading, tau_held, adapt)
             else:
                 F_used = s.force_feedback_gain * rotate6(law.inverted.ee_pose.rotation, reading)
                 tau = law.tau0 + law.B @ F_used
-        if not np.all(np.isfinite(tau)):
+        if not np.isfinite(tau).all():
             raise ValueError("non-finite torque: check the state and the wrench")
         limit = self.robot.effort_limit
         saturated = bool(np.any(np.abs(tau) > limit))

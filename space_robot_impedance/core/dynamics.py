@@ -28,7 +28,7 @@ import eigenpy
 import numpy as np
 import pinocchio as pin
 
-from .frames import block_rotation, root_bias_acceleration, twist_transform
+from .frames import block_rotation, identity, root_bias_acceleration, twist_transform
 from .model import FreeFloatingRobot, RobotState
 
 
@@ -55,7 +55,7 @@ def world_mass_matrix_and_bias(
 def _spd_inverse(A: np.ndarray) -> np.ndarray:
     """Inverse of a symmetric positive-definite matrix by its Cholesky factor (a third of
     the cost of numpy's general inverse at this size)."""
-    return eigenpy.LLT(A).solve(np.eye(len(A)))
+    return eigenpy.LLT(A).solve(identity(len(A)))
 
 
 class InvertedChain:

@@ -133,7 +133,7 @@ class GraspedInertiaEstimator:
         sample never poisons the ones after it.
         """
         body_twist, reading = np.asarray(body_twist, float), np.asarray(reading, float)
-        if not (np.all(np.isfinite(body_twist)) and np.all(np.isfinite(reading))):
+        if not (np.isfinite(body_twist).all() and np.isfinite(reading).all()):
             raise ValueError("inertia estimator: non-finite sample refused")
         low_pass, delay = self._sensor
         velocity = self._velocity_filter(delay(low_pass(body_twist, period)), period).copy()
@@ -177,7 +177,7 @@ class GraspedInertiaEstimator:
         I_KH = np.eye(10) - K @ H
         covariance = I_KH @ P @ I_KH.T + K @ R @ K.T  # Joseph form
         parameters = self._dynamic_parameters(theta)
-        if not (np.all(np.isfinite(parameters)) and np.all(np.isfinite(covariance))):
+        if not (np.isfinite(parameters).all() and np.isfinite(covariance).all()):
             return False
         self.theta, self.covariance, self.parameters = theta, covariance, parameters
         self.updates += 1

@@ -13,6 +13,8 @@ in ``world``. Every conversion between the two goes through :func:`rotate6` here
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 import pinocchio as pin
 
@@ -20,6 +22,15 @@ import pinocchio as pin
 def rotate6(R_to_from: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """A twist or wrench (both 3-vector halves) re-expressed in other axes, same point."""
     return (np.reshape(vector, (2, 3)) @ R_to_from.T).ravel()
+
+
+@functools.cache
+def identity(size: int) -> np.ndarray:
+    """The (size, size) identity, made once and read-only (a fresh np.eye costs as much as
+    the small products it takes part in)."""
+    eye = np.eye(size)
+    eye.flags.writeable = False
+    return eye
 
 
 def block_rotation(R_to_from: np.ndarray) -> np.ndarray:

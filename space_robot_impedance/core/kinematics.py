@@ -11,7 +11,7 @@ import pinocchio as pin
 from .model import FreeFloatingRobot
 
 
-@dataclass(frozen=True)
+@dataclass
 class RelativeKinematics:
     """The end-effector relative to the base, in base axes (the ``base`` task frame).
 

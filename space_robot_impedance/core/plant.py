@@ -106,7 +106,7 @@ class FreeFloatingPlant:
         return self.robot.state_from_forward(self.q, self.v)
 
     def is_finite(self) -> bool:
-        return bool(np.all(np.isfinite(self.q)) and np.all(np.isfinite(self.v)))
+        return bool(np.isfinite(self.q).all() and np.isfinite(self.v).all())
 
     # --- dynamics -----------------------------------------------------------------
 
@@ -194,7 +194,7 @@ class FreeFloatingPlant:
                 f"the integrator failed at t = {self.time:.6f} s under torque "
                 f"{tau.tolist()}: {type(error).__name__}: {error}"
             ) from error
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+        if not (np.isfinite(q).all() and np.isfinite(v).all()):
             raise PlantDiverged(
                 f"the state became non-finite at t = {self.time:.6f} s under torque {tau.tolist()}"
             )

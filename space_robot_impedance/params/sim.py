@@ -98,6 +98,15 @@ SIM_PARAMETERS = (
             (finite, non_negative),
         ),
         ParamSpec(
+            "ground_truth_period",
+            0.01,
+            "sim-time period of ~/ground_truth/joint_states (the plant's exact joint state, "
+            "published only when the sensor model has errors) [s]; 0 = every step",
+            (finite,),
+            low=0.0,
+            high=1.0,
+        ),
+        ParamSpec(
             "grasp.tumble_rate_error",
             0.0,
             "actual minus expected tumble rate [rad/s] (0.05 for the impact case, Fig. 7)",

@@ -5,9 +5,12 @@ from __future__ import annotations
 import re
 import sys
 import time
+from collections.abc import Callable
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
+from rclpy.experimental import EventsExecutor
+from rclpy.node import Node
 
 from ..params.schema import ParameterError, check_parameter_files, parameter_files_in
 
@@ -47,6 +50,28 @@ def usage(node_class) -> str:
     return "\n".join(lines)
 
 
+#: How long one wait of the executor may last [s]: the longest a stop request waits.
+SPIN_TIMEOUT = 0.1
+
+
+def spin(node: Node, stop: Callable[[], bool] = lambda: False) -> None:
+    """Run the node's callbacks until the context shuts down (SIGINT, SIGTERM) or ``stop()``.
+
+    rclpy's C++ ``EventsExecutor`` dispatches a message for about a sixth of what the
+    ``SingleThreadedExecutor`` costs (which rebuilds its wait set in Python on every
+    wake-up). In rclpy 7.1 it runs callbacks only when driven by ``spin_once`` *with* a
+    timeout: its ``spin()`` runs none, and ``spin_once()`` without one never returns
+    (``test_node_main.py`` pins both).
+    """
+    executor = EventsExecutor(context=node.context)
+    executor.add_node(node)
+    try:
+        while node.context.ok() and not stop():
+            executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+    finally:
+        executor.shutdown()
+
+
 def run_node(node_class, args: list[str] | None = None) -> int:
     """Init, spin, clean shutdown on SIGINT/SIGTERM (no traceback).
 
@@ -72,7 +97,7 @@ def run_node(node_class, args: list[str] | None = None) -> int:
     node = None
     try:
         node = node_class()
-        rclpy.spin(node)
+        spin(node)
     except ParameterError as error:
         print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
         return 2

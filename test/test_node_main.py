@@ -1,0 +1,93 @@
+"""The nodes' spin loop (``ros.node_main.spin``) on rclpy's EventsExecutor: it delivers
+timers and messages, stops when asked or when the context shuts down, and the pitfall it
+works around stays pinned (if rclpy fixes it, the docstring and this test are to change)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+rclpy = pytest.importorskip("rclpy")
+from std_msgs.msg import String  # noqa: E402
+
+from space_robot_impedance.ros.node_main import SPIN_TIMEOUT, spin  # noqa: E402
+
+
+@pytest.fixture
+def context():
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=140)
+    yield context
+    rclpy.try_shutdown(context=context)
+
+
+def _talking_node(context, name: str):
+    """A node whose 100 Hz timer publishes to its own subscription; counts both."""
+    node = rclpy.create_node(name, context=context)
+    counts = {"timer": 0, "message": 0}
+    publisher = node.create_publisher(String, f"/{name}_chat", 10)
+
+    def tick() -> None:
+        counts["timer"] += 1
+        publisher.publish(String(data="x"))
+
+    node.create_subscription(
+        String, f"/{name}_chat", lambda _: counts.__setitem__("message", counts["message"] + 1), 10
+    )
+    node.create_timer(0.01, tick)
+    return node, counts
+
+
+def test_spin_runs_timers_and_subscriptions_and_stops_when_asked(context):
+    node, counts = _talking_node(context, "spin_test")
+    deadline = time.monotonic() + 1.0
+    spin(node, stop=lambda: time.monotonic() > deadline)
+    assert time.monotonic() - deadline < 2 * SPIN_TIMEOUT + 0.1
+    assert 80 <= counts["timer"] <= 110, counts
+    assert counts["message"] >= counts["timer"] - 5, counts
+    node.destroy_node()
+
+
+def test_spin_returns_when_the_context_shuts_down(context):
+    node, _ = _talking_node(context, "shutdown_test")
+    thread = threading.Thread(target=spin, args=(node,), daemon=True)
+    thread.start()
+    time.sleep(0.3)
+    started = time.monotonic()
+    rclpy.try_shutdown(context=context)  # what the SIGINT/SIGTERM handler does
+    thread.join(timeout=2.0)
+    assert not thread.is_alive() and time.monotonic() - started < 2 * SPIN_TIMEOUT + 0.5
+
+
+PITFALL = """
+import rclpy
+from rclpy.experimental import EventsExecutor
+rclpy.init(domain_id=141)
+node = rclpy.create_node("pitfall")
+node.create_timer(0.01, lambda: print("callback", flush=True))
+print("spinning", flush=True)
+executor = EventsExecutor()
+executor.add_node(node)
+executor.spin()
+"""
+
+
+def test_the_events_executor_pitfall_spin_runs_no_callbacks():
+    """rclpy 7.1.6: EventsExecutor.spin() runs no callbacks (and busy-waits holding the
+    GIL, so it is tried in a child process): why ``spin`` drives spin_once with a timeout."""
+    child = subprocess.Popen(
+        [sys.executable, "-c", PITFALL], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL
+    )
+    try:
+        out, _ = child.communicate(timeout=3.0)
+    except subprocess.TimeoutExpired:
+        child.kill()
+        out, _ = child.communicate()
+    assert b"spinning" in out, out
+    assert b"callback" not in out, "EventsExecutor.spin() works now: simplify node_main.spin"
