@@ -1,89 +1,105 @@
-"""Median cost of the paper's two operational-space formulations, measured side by side.
+"""The paper's two operational-space formulations, side by side, and against the baseline.
 
-    python bench/bench_dynamics.py [--repeats 2000]
+    python bench/bench_dynamics.py [--repeats 4000] [--baseline COMMIT]
 
-Each route is timed at the same random states, interleaved so that both see the same
-machine load. Prints a table (µs per call) and the forward/inverted ratio.
+Both routes are timed at the same 500 random states, in worker processes for this tree and
+the baseline commit, asked in turn (bench/side_by_side.py). Each route computes what its
+equation for the end-effector acceleration needs ((4): H_e^-1, Hm_hat^-1, the generalized
+Jacobian, G, d; (11): H_b^-1, Hm_star^-1, J_m, Jm_star, Lambda^-1 + Lambda_b^-1, mu) and the
+rest of its quantities. Below the times: what each route calls, counted by wrapping the
+Pinocchio, eigenpy and numpy.linalg functions during one evaluation.
 """
 
 from __future__ import annotations
 
 import argparse
-import time
+import functools
+from collections import Counter
 
+import eigenpy
 import numpy as np
 import pinocchio as pin
+from side_by_side import BASELINE, compare, table
 
-from space_robot_impedance.core.dynamics import (
-    forward_chain,
-    inverted_chain,
-    world_mass_matrix_and_bias,
-)
+from space_robot_impedance.core.dynamics import forward_chain, inverted_chain
 from space_robot_impedance.core.model import FreeFloatingRobot, RobotState
 from space_robot_impedance.params.resources import default_urdf
 
-
-def random_state(rng: np.random.Generator, n: int) -> RobotState:
-    quat = pin.Quaternion(rng.normal(size=4))
-    quat.normalize()
-    return RobotState(
-        rng.normal(size=3),
-        quat.coeffs(),
-        0.5 * rng.normal(size=6),
-        rng.uniform(-2.0, 2.0, n),
-        0.5 * rng.normal(size=n),
-    )
-
-
-def _inverted_mass_matrix_only(robot: FreeFloatingRobot, state: RobotState) -> None:
-    q, v = robot.inverted_configuration(state)
-    world_mass_matrix_and_bias(robot.inverted_model, robot.inverted_data, q, v)
-
-
-def _forward_mass_matrix_only(robot: FreeFloatingRobot, state: RobotState) -> None:
-    world_mass_matrix_and_bias(
-        robot.model, robot.data, robot.q_forward(state), robot.v_forward(state)
-    )
+ROUTES = {
+    "inverted chain, eqs (1)-(4)": inverted_chain,
+    "forward chain, eqs (5)-(11)": forward_chain,
+}
+COUNTED = {
+    pin: (
+        "crba",
+        "rnea",
+        "forwardKinematics",
+        "computeJointJacobians",
+        "updateFramePlacement",
+        "updateFramePlacements",
+        "getFrameJacobian",
+        "getFrameVelocity",
+        "getFrameClassicalAcceleration",
+    ),
+    eigenpy: ("LLT",),
+    np.linalg: ("solve", "inv", "svd"),
+}
 
 
-def _time_call(function, robot, state) -> float:
-    start = time.perf_counter()
-    function(robot, state)
-    return time.perf_counter() - start
+def operation_counts(route, robot: FreeFloatingRobot, state: RobotState) -> Counter:
+    """The library calls of one evaluation, with the size of each factorization."""
+    counts: Counter = Counter()
+    originals = {}
+
+    def counting(module, name, function):
+        @functools.wraps(function)
+        def wrapper(*args, **kwargs):
+            size = ""
+            if module is not pin and args and hasattr(args[0], "shape"):
+                size = f" {args[0].shape[0]}x{args[0].shape[1]}"
+            counts[f"{name}{size}"] += 1
+            return function(*args, **kwargs)
+
+        return wrapper
+
+    for module, names in COUNTED.items():
+        for name in names:
+            originals[(module, name)] = getattr(module, name)
+            setattr(module, name, counting(module, name, originals[(module, name)]))
+    try:
+        route(robot, state)
+    finally:
+        for (module, name), function in originals.items():
+            setattr(module, name, function)
+    return counts
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--repeats", type=int, default=2000)
+    parser.add_argument("--repeats", type=int, default=4000)
+    parser.add_argument("--baseline", default=BASELINE)
     args = parser.parse_args()
+    results = compare(list(ROUTES), args.repeats, baseline=args.baseline)
+    print(f"operational-space dynamics, 7-joint chaser, {args.repeats} random states, µs per call")
+    print(table(results))
+    medians = {name: np.median(by_tree["new"]) for name, by_tree in results.items()}
+    inverted, forward = medians.values()
+    print(f"\nthis tree: forward / inverted (medians) = {forward / inverted:.2f}")
     robot = FreeFloatingRobot.from_urdf(default_urdf())
     rng = np.random.default_rng(0)
-    states = [random_state(rng, robot.n_joints) for _ in range(args.repeats)]
-    routes = {
-        "inverted chain, eqs (1)-(4)": inverted_chain,
-        "forward chain, eqs (5)-(11)": forward_chain,
-        "  of which: inverted model pose + M, c": _inverted_mass_matrix_only,
-        "  of which: forward model M, c": _forward_mass_matrix_only,
-    }
-    for function in routes.values():  # warm-up
-        for state in states[:50]:
-            function(robot, state)
-    samples = {name: [] for name in routes}
-    for state in states:
-        for name, function in routes.items():
-            samples[name].append(_time_call(function, robot, state))
-    medians = {name: 1e6 * float(np.median(values)) for name, values in samples.items()}
-    p90 = {name: 1e6 * float(np.percentile(values, 90)) for name, values in samples.items()}
-    print(
-        f"operational-space dynamics of the {robot.n_joints}-joint chaser, "
-        f"{args.repeats} random states, interleaved"
+    quat = pin.Quaternion(rng.normal(size=4)).normalized()
+    state = RobotState(
+        rng.normal(size=3),
+        quat.coeffs(),
+        rng.normal(size=6),
+        rng.normal(size=7),
+        rng.normal(size=7),
     )
-    print("| route | median µs/call | p90 µs/call |")
-    print("|---|---:|---:|")
-    for name in routes:
-        print(f"| {name} | {medians[name]:.1f} | {p90[name]:.1f} |")
-    inverted, forward = list(medians.values())[:2]
-    print(f"\nratio forward / inverted (medians): {forward / inverted:.2f}")
+    print("\n| route | library calls of one evaluation (this tree) |")
+    print("|---|---|")
+    for name, route in ROUTES.items():
+        counts = operation_counts(route, robot, state)
+        print(f"| {name} | {', '.join(f'{k} ×{v}' for k, v in sorted(counts.items()))} |")
 
 
 if __name__ == "__main__":

@@ -1,11 +1,12 @@
-"""Real-time factor of the plant: the core alone, and the node in lock-step.
+"""Real-time factor of the plant: the core alone (against the baseline commit), and the
+node in lock-step.
 
-    python bench/bench_plant.py [--seconds 5]
+    python bench/bench_plant.py [--seconds 5] [--repeats 5000] [--baseline COMMIT]
 
-Core: RK4 steps of the 13-DOF compound (7 joints + free base) at 1 ms, per wall second.
-Node: free_floating_sim as its own process in lock-step against a minimal responder that
-answers every state with zero torque (this process), over DDS on localhost.
-Both measured in this run, one after the other.
+Core: RK4 steps of the 13-DOF compound (7 joints + free base) at 1 ms, in worker processes
+for this tree and the baseline, asked in turn (bench/side_by_side.py).
+Node: free_floating_sim of this tree as its own process in lock-step against a minimal
+responder that answers every state with zero torque (this process), over DDS on localhost.
 """
 
 from __future__ import annotations
@@ -17,22 +18,7 @@ import sys
 import time
 
 import numpy as np
-
-from space_robot_impedance.params.scenarios import scenario_files
-from space_robot_impedance.study.closed_loop import Scenario
-
-
-def core_rate(seconds: float) -> tuple[float, float]:
-    plant = Scenario.from_files(scenario_files("recommended", "case1")).plant
-    tau = np.zeros(7)
-    samples = []
-    for _ in range(5):
-        steps = int(seconds * 1000 / 5)
-        start = time.perf_counter()
-        for _ in range(steps):
-            plant.step(tau)
-        samples.append(steps / (time.perf_counter() - start))
-    return float(np.median(samples)), 1e6 / float(np.median(samples))
+from side_by_side import BASELINE, compare, table
 
 
 def node_rate(seconds: float) -> float:
@@ -83,20 +69,23 @@ def node_rate(seconds: float) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument(
-        "--seconds", type=float, default=5.0, help="simulated seconds per measurement"
+        "--seconds", type=float, default=5.0, help="simulated seconds of the node measurement"
     )
+    parser.add_argument("--repeats", type=int, default=5000, help="core steps per tree")
+    parser.add_argument("--baseline", default=BASELINE)
     args = parser.parse_args()
-    steps, us = core_rate(args.seconds)
+    core = compare(["plant step"], args.repeats, baseline=args.baseline)
+    print("plant core, 13-DOF compound, one RK4 step of 1 ms, µs")
+    print(table(core))
     lockstep = node_rate(args.seconds)
-    print("plant, 13-DOF compound, RK4 at 1 ms (median of 5)")
-    print("| what | steps per wall second | real-time factor | µs per step |")
+    us = 1e6 * float(np.median(core["plant step"]["new"]))
+    print("\n| what (this tree) | steps per wall second | real-time factor | µs per step |")
     print("|---|---:|---:|---:|")
-    print(f"| core (FreeFloatingPlant.step) | {steps:.0f} | {steps / 1000:.1f} | {us:.0f} |")
+    print(f"| core (FreeFloatingPlant.step) | {1e6 / us:.0f} | {1e3 / us:.1f} | {us:.0f} |")
     print(
         f"| node, lock-step vs zero-torque responder | {lockstep:.0f} | {lockstep / 1000:.2f} "
         f"| {1e6 / lockstep:.0f} |"
     )
-    print(f"\nratio core / node: {steps / lockstep:.1f}")
 
 
 if __name__ == "__main__":

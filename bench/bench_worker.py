@@ -13,7 +13,8 @@ import sys
 import time
 from collections.abc import Callable
 
-sys.path.insert(0, sys.argv[1])  # the tree under test, ahead of any installed copy
+if __name__ == "__main__":
+    sys.path.insert(0, sys.argv[1])  # the tree under test, ahead of any installed copy
 
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
@@ -50,7 +51,7 @@ def _controller_case(sensor: str, overrides: dict, frame: str) -> Callable[[], N
     return lambda: scenario.controller.step(state, reference, wrench, held)
 
 
-def _random_states(robot, count: int = 500) -> list[RobotState]:
+def _random_states(robot, count: int = 500) -> list:
     rng = np.random.default_rng(0)
     states = []
     for _ in range(count):
@@ -75,10 +76,17 @@ def _chain_case(route) -> Callable[[], None]:
     return lambda: route(robot, states[next(index) % len(states)])
 
 
-def _plant_case() -> Callable[[], None]:
+def _plant_case() -> tuple[Callable[[], None], Callable[[], None]]:
+    """A step from the contact state (back there every 200 steps, before the free arm
+    reaches a joint stop: the stop's substeps are another case)."""
     plant = Scenario.from_files(scenario_files("recommended", "case1")).plant
-    tau = np.zeros(7)
-    return lambda: plant.step(tau)
+    contact, tau, count = plant.state(), np.zeros(7), iter(range(10**9))
+
+    def back_to_contact() -> None:
+        if next(count) % 200 == 0:
+            plant.set_state(contact)
+
+    return lambda: plant.step(tau), back_to_contact
 
 
 def make_case(name: str) -> tuple[Callable[[], None], Callable[[], None] | None]:
@@ -91,7 +99,7 @@ def make_case(name: str) -> tuple[Callable[[], None], Callable[[], None] | None]
     if name == "forward chain, eqs (5)-(11)":
         return _chain_case(forward_chain), None
     if name == "plant step":
-        return _plant_case(), None
+        return _plant_case()
     if name.startswith("closed loop"):
         holder = {}
 
@@ -111,7 +119,9 @@ def main() -> None:
         try:
             if request["case"] not in cases:
                 call, setup = cases[request["case"]] = make_case(request["case"])
-                for _ in range(20 if setup is None else 0):  # warm-up
+                for _ in range(0 if request["case"].startswith("closed loop") else 20):
+                    if setup is not None:  # warm-up
+                        setup()
                     call()
             call, setup = cases[request["case"]]
             seconds = []

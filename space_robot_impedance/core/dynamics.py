@@ -21,7 +21,6 @@ References:
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from functools import cached_property
 
 import eigenpy
@@ -160,7 +159,6 @@ def inverted_chain(robot: FreeFloatingRobot, state: RobotState) -> InvertedChain
     return InvertedChain(M, c, x_e_dot, np.array(state.joint_velocities), ee_pose, base_jacobian)
 
 
-@dataclass(frozen=True)
 class ForwardChain:
     """Eqs (5)–(11): the textbook dynamics of the model rooted at the base.
 
@@ -180,31 +178,57 @@ class ForwardChain:
         H_b: (6, 6), H_bm: (6, n), H_m: (n, n) blocks of the joint-space inertia.
         c_b: (6,), c_m: (n,) velocity-dependent terms of the base and the joints.
         Hm_star, cm_star: (n, n), (n,) generalized inertia and bias of (5).
+        H_b_inv, Hm_star_inv: their inverses (symmetric positive definite).
         J_m: (6, n) end-effector Jacobian of the joints with the base held still.
         Jm_star: (6, n) generalized Jacobian J_m - J_b H_b^-1 H_bm.
         J_b: (6, 6) eq (8), [[E, -r_be x], [0, E]].
-        Lambda_b: (6, 6) (J_b H_b^-1 J_b^T)^-1, the base inertia projected on the end-effector.
-        Lambda: (6, 6) (Jm_star Hm_star^-1 Jm_star^T)^-1; it exists for n >= 6 only, so
-            (11) needs an arm that spans the 6-D task, while (4) does not.
+        Lambda_b_inv: (6, 6) J_b H_b^-1 J_b^T; Lambda_inv: Jm_star Hm_star^-1 Jm_star^T:
+            what (9) and (11) use. Their inverses ``Lambda_b`` (the base inertia projected on
+            the end-effector) and ``Lambda`` are computed when asked; Lambda exists for
+            n >= 6 only, so (11) needs an arm that spans the 6-D task, while (4) does not.
         mu: (6,) Coriolis/centrifugal term of (11).
         x_b_dot: (6,) base twist; phi_dot: (n,) joint rates.
     """
 
-    H_b: np.ndarray
-    H_bm: np.ndarray
-    H_m: np.ndarray
-    c_b: np.ndarray
-    c_m: np.ndarray
-    Hm_star: np.ndarray
-    cm_star: np.ndarray
-    J_m: np.ndarray
-    Jm_star: np.ndarray
-    J_b: np.ndarray
-    Lambda_b: np.ndarray
-    Lambda: np.ndarray
-    mu: np.ndarray
-    x_b_dot: np.ndarray
-    phi_dot: np.ndarray
+    def __init__(
+        self,
+        M: np.ndarray,
+        c: np.ndarray,
+        J_m: np.ndarray,
+        ee_drift: np.ndarray,
+        r_be: np.ndarray,
+        x_b_dot: np.ndarray,
+        phi_dot: np.ndarray,
+    ) -> None:
+        """From the mass matrix and bias in world root coordinates, the joints' end-effector
+        Jacobian J_m, its classical acceleration at zero world-frame q_ddot ``ee_drift``, and
+        r_be, the base-to-end-effector vector (world)."""
+        self.H_b, self.H_bm, self.H_m = M[:6, :6], M[:6, 6:], M[6:, 6:]
+        self.c_b, self.c_m = c[:6], c[6:]
+        self.J_m, self.x_b_dot, self.phi_dot = J_m, x_b_dot, phi_dot
+        self.H_b_inv = _spd_inverse(self.H_b)
+        Hb_inv_Hbm = self.H_b_inv @ self.H_bm
+        Hb_inv_cb = self.H_b_inv @ self.c_b
+        self.Hm_star = self.H_m - self.H_bm.T @ Hb_inv_Hbm
+        self.cm_star = self.c_m - self.H_bm.T @ Hb_inv_cb
+        self.Hm_star_inv = _spd_inverse(self.Hm_star)
+        self.J_b = twist_transform(r_be)
+        self.Jm_star = J_m - self.J_b @ Hb_inv_Hbm
+        self.Lambda_b_inv = self.J_b @ self.H_b_inv @ self.J_b.T
+        self.Lambda_inv = self.Jm_star @ self.Hm_star_inv @ self.Jm_star.T
+        # Jm_star_dot phi_dot + d/dt(Lambda_b^-1) [P; L] + Lambda_b^-1 [0; -v_e x P] is the
+        # rate of (9) at phi_ddot = 0, F_e = 0: the end-effector drift with the base moving
+        # under its own bias, x_b_ddot = -H_b^-1 c_b.
+        drift = ee_drift - self.J_b @ Hb_inv_cb
+        self.mu = drift - self.Jm_star @ (self.Hm_star_inv @ self.cm_star)
+
+    @cached_property
+    def Lambda_b(self) -> np.ndarray:
+        return _spd_inverse(self.Lambda_b_inv)
+
+    @cached_property
+    def Lambda(self) -> np.ndarray:
+        return _spd_inverse(self.Lambda_inv)
 
     @property
     def momentum_about_base(self) -> np.ndarray:
@@ -219,19 +243,19 @@ class ForwardChain:
     @property
     def x_e_dot(self) -> np.ndarray:
         """Eq (9)."""
-        return self.Jm_star @ self.phi_dot + np.linalg.solve(self.Lambda_b, self.momentum_about_ee)
+        return self.Jm_star @ self.phi_dot + self.Lambda_b_inv @ self.momentum_about_ee
 
     def ee_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
         """Eq (11): x_e_ddot from joint torques and the wrench on the end-effector."""
         return (
-            self.Jm_star @ np.linalg.solve(self.Hm_star, tau)
-            + (np.linalg.inv(self.Lambda) + np.linalg.inv(self.Lambda_b)) @ F_e
+            self.Jm_star @ (self.Hm_star_inv @ tau)
+            + (self.Lambda_inv + self.Lambda_b_inv) @ F_e
             + self.mu
         )
 
     def joint_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
         """Eq (5) solved for phi_ddot."""
-        return np.linalg.solve(self.Hm_star, tau + self.Jm_star.T @ F_e - self.cm_star)
+        return self.Hm_star_inv @ (tau + self.Jm_star.T @ F_e - self.cm_star)
 
 
 def forward_chain(robot: FreeFloatingRobot, state: RobotState) -> ForwardChain:
@@ -239,44 +263,21 @@ def forward_chain(robot: FreeFloatingRobot, state: RobotState) -> ForwardChain:
     model, data = robot.model, robot.data
     q, v = robot.q_forward(state), robot.v_forward(state)
     M, c = world_mass_matrix_and_bias(model, data, q, v)
-    H_b, H_bm, H_m = M[:6, :6], M[:6, 6:], M[6:, 6:]
-    c_b, c_m = c[:6], c[6:]
-    H_b_inv = np.linalg.inv(H_b)
-    Hm_star = H_m - H_bm.T @ H_b_inv @ H_bm
-    cm_star = c_m - H_bm.T @ H_b_inv @ c_b
-    # end-effector twist Jacobian and the classical acceleration at zero world-frame q_ddot
-    a_bias = root_bias_acceleration(v)
-    pin.computeJointJacobians(model, data, q)
-    pin.forwardKinematics(model, data, q, v, a_bias)
-    pin.updateFramePlacements(model, data)
+    # end-effector twist Jacobian and the classical acceleration at zero world-frame q_ddot,
+    # from one kinematics pass (the Jacobians from its placements)
+    pin.forwardKinematics(model, data, q, v, root_bias_acceleration(v))
+    pin.computeJointJacobians(model, data)
+    oMe = pin.updateFramePlacement(model, data, robot.ee_frame_id)
     J_m = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 6:]
     ee_drift = pin.getFrameClassicalAcceleration(
         model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
     ).vector
-    J_b = twist_transform(data.oMf[robot.ee_frame_id].translation - q[:3])
-    Jm_star = J_m - J_b @ H_b_inv @ H_bm
-    Lambda_b = np.linalg.inv(J_b @ H_b_inv @ J_b.T)
-    Hm_star_inv = np.linalg.inv(Hm_star)
-    Lambda = np.linalg.inv(Jm_star @ Hm_star_inv @ Jm_star.T)
-    # Jm_star_dot phi_dot + d/dt(Lambda_b^-1) [P; L] + Lambda_b^-1 [0; -v_e x P] is the
-    # rate of (9) at phi_ddot = 0, F_e = 0: the end-effector drift with the base moving
-    # under its own bias, x_b_ddot = -H_b^-1 c_b.
-    drift = ee_drift - J_b @ H_b_inv @ c_b
-    mu = -Jm_star @ Hm_star_inv @ cm_star + drift
     return ForwardChain(
-        H_b=H_b,
-        H_bm=H_bm,
-        H_m=H_m,
-        c_b=c_b,
-        c_m=c_m,
-        Hm_star=Hm_star,
-        cm_star=cm_star,
-        J_m=J_m,
-        Jm_star=Jm_star,
-        J_b=J_b,
-        Lambda_b=Lambda_b,
-        Lambda=Lambda,
-        mu=mu,
-        x_b_dot=np.array(state.base_twist),
-        phi_dot=np.array(state.joint_velocities),
+        M,
+        c,
+        J_m,
+        ee_drift,
+        oMe.translation - q[:3],
+        np.array(state.base_twist),
+        np.array(state.joint_velocities),
     )

@@ -12,6 +12,7 @@ so the free-flyer stays on SE(3) and the method keeps its fourth order.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -85,6 +86,11 @@ class FreeFloatingPlant:
             raise ValueError(f"dt must be finite and > 0, got {dt!r}")
         self.robot, self.target, self.dt = robot, target, float(dt)
         self.limits = JointLimits() if limits is None else limits
+        self._zone_limits = (
+            robot.position_lower.tolist(),
+            robot.position_upper.tolist(),
+            (0.85 * robot.velocity_limit).tolist(),
+        )
         self.stop_contacts = self.speed_limit_events = 0
         self.compound = Compound(robot, target)
         self.model, self.data = self.compound.model, self.compound.data
@@ -194,7 +200,7 @@ class FreeFloatingPlant:
                 f"the integrator failed at t = {self.time:.6f} s under torque "
                 f"{tau.tolist()}: {type(error).__name__}: {error}"
             ) from error
-        if not (np.isfinite(q).all() and np.isfinite(v).all()):
+        if not math.isfinite(float(q.sum()) + float(v.sum())):  # a nan or inf anywhere
             raise PlantDiverged(
                 f"the state became non-finite at t = {self.time:.6f} s under torque {tau.tolist()}"
             )
@@ -231,15 +237,15 @@ class FreeFloatingPlant:
         only there do the limits' torques act (and need substeps)."""
         if not self.limits.enabled:
             return False
-        robot, phi, speed = self.robot, self.q[7:], np.abs(self.v[6:])
-        reach = speed * (2.0 * self.dt) + 1e-9
-        return bool(
-            np.any(
-                (phi > robot.position_upper - reach)
-                | (phi < robot.position_lower + reach)
-                | (speed > 0.85 * robot.velocity_limit)
-            )
-        )
+        # on floats: ten numpy operations on 7-vectors cost five times this loop
+        reach_per_rate = 2.0 * self.dt
+        for phi, rate, lower, upper, fast in zip(
+            self.q[7:].tolist(), self.v[6:].tolist(), *self._zone_limits, strict=True
+        ):
+            reach = abs(rate) * reach_per_rate + 1e-9
+            if phi > upper - reach or phi < lower + reach or abs(rate) > fast:
+                return True
+        return False
 
     def _generalized_force(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, in_zone: bool
