@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import json
 import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -56,11 +57,13 @@ from std_srvs.srv import Trigger
 from space_robot_impedance import topics
 from space_robot_impedance.core.grasp import pre_contact_steps
 from space_robot_impedance.core.plant import PlantDiverged
+from space_robot_impedance.core.visual import CaptureShapes, description_with_target
+from space_robot_impedance.params.common import urdf_file
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.node_main import ThrottledWarnings, run_node
 from space_robot_impedance.ros.params import declare_and_read
-from space_robot_impedance.ros.qos import publisher, subscription
+from space_robot_impedance.ros.qos import LATCHED_QOS, publisher, subscription
 
 from .lockstep import CommandPairing, Overdue
 
@@ -87,6 +90,9 @@ class FreeFloatingSimNode(Node):
         self._target_pub = publisher(self, topics.TARGET_ODOM)
         self._clock_pub = publisher(self, topics.CLOCK)
         self._status_pub = publisher(self, topics.SIM_STATUS, name="~/status")
+        self._markers_pub = publisher(self, topics.MARKERS, name="~/markers")
+        description = publisher(self, topics.ROBOT_DESCRIPTION, LATCHED_QOS)
+        description.publish(String(data=self.description))
         self._true_state_pub = (
             None
             if self.sensor.ideal
@@ -128,8 +134,19 @@ class FreeFloatingSimNode(Node):
         self.ground_truth_ns = int(round(p["ground_truth_period"] * 1e9))
         self.contact_steps = pre_contact_steps(p["grasp.contact_time"], p["control_period"])
         self.world_frame, self.ee_frame = p["world_frame"], p["ee_frame"]
-        self.urdf = p["urdf_path"] or "config/chaser.urdf"
+        self.urdf = urdf_file(p)
         self.plant = config.make_plant()
+        self.shapes = CaptureShapes(self.plant.compound)
+        target = config.target
+        self.description = description_with_target(
+            Path(self.urdf).read_text(),
+            self.ee_frame,
+            target.grasp_offset,
+            target.grasp_orientation,
+            self.shapes.target_box,
+        )
+        rate = p["markers_rate"]
+        self.markers_ns = int(round(1e9 / rate)) if rate > 0 else 0
         self.initial_state = config.initial_state()
 
     # --- stepping -----------------------------------------------------------------
@@ -138,6 +155,7 @@ class FreeFloatingSimNode(Node):
         self.plant.set_state(self.initial_state)
         self.plant.stop_contacts = self.plant.speed_limit_events = 0
         self.sensor.reset()
+        self._next_markers_ns = 0
         self._measured = None
         self.step_index = 0
         self.held_tau = np.zeros(self.robot.n_joints)
@@ -263,6 +281,10 @@ class FreeFloatingSimNode(Node):
         self._state_pub.publish(joints)
         if true_joints is not None:
             self._true_state_pub.publish(true_joints)
+        if self.markers_ns and ns >= self._next_markers_ns and not again:
+            self._next_markers_ns = ns + self.markers_ns
+            shapes = self.shapes.shapes(self.plant.q)
+            self._markers_pub.publish(conv.marker_array_message(ns, self.world_frame, shapes))
         self._wrench_pub.publish(wrench)
         self._base_pub.publish(base)
         self._target_pub.publish(target)

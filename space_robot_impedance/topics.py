@@ -39,6 +39,11 @@ SIM_STATUS = Topic(f"/{SIM_NODE}/status", "std_msgs/msg/String")
 #: The plant's exact joint state, beside the encoders' on JOINT_STATES, when the sensor model
 #: has errors: what a run is judged by (a real robot has no such topic).
 TRUE_JOINT_STATES = Topic(f"/{SIM_NODE}/ground_truth/joint_states", "sensor_msgs/msg/JointState")
+#: The URDF the simulator simulates, with the grasped target as a link (transient local:
+#: robot_state_publisher, RViz and Foxglove get it whenever they join).
+ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String")
+#: The base, arm and target as shapes in ``world`` at ``markers_rate`` of sim time.
+MARKERS = Topic(f"/{SIM_NODE}/markers", "visualization_msgs/msg/MarkerArray")
 POSE = Topic("/impedance/pose", "geometry_msgs/msg/PoseStamped")
 POSE_DESIRED = Topic("/impedance/pose_desired", "geometry_msgs/msg/PoseStamped")
 TWIST = Topic("/impedance/twist", "geometry_msgs/msg/TwistStamped")
@@ -78,10 +83,16 @@ TELEMETRY_TOPICS = (
 PACKAGE_TOPICS = (
     *SIM_STATE_TOPICS,
     TRUE_JOINT_STATES,
+    MARKERS,
     COMMANDS,
     SIM_STATUS,
     *TELEMETRY_TOPICS,
 )
+
+
+#: What the recorder records by default: the package's topics, and the description, which it
+#: subscribes once its publisher is there, with that publisher's (transient local) QoS.
+RECORDED_TOPICS = (*PACKAGE_TOPICS, ROBOT_DESCRIPTION)
 
 
 def topic_type(name: str) -> str | None:

@@ -10,6 +10,7 @@ import sys
 import time
 
 import numpy as np
+import pinocchio as pin
 import pytest
 import rclpy
 import rclpy.executors
@@ -157,6 +158,50 @@ def test_lockstep_topics_frames_stamps_and_causal_wrench(controller):
     R = state.R_world_base
     local = conv.twist_from_message(ctl.msgs["base"][10].twist.twist)
     np.testing.assert_allclose(R @ local[3:], state.base_twist[3:])
+
+
+def test_robot_description_and_markers_show_the_capture(controller):
+    """/robot_description (transient local: a viewer that joins late gets it) is the URDF
+    with the target as a link Pinocchio reads back; ~/markers come at markers_rate of sim
+    time with the base and the target where their odometry puts them, drawn as boxes of
+    the target's mass and inertia."""
+    from visualization_msgs.msg import MarkerArray
+
+    from space_robot_impedance.core.visual import equivalent_box
+    from space_robot_impedance.ros.qos import LATCHED_QOS
+
+    ctl = controller(_sine)
+    markers: list = []
+    ctl.node.create_subscription(MarkerArray, "/free_floating_sim/markers", markers.append, QOS)
+    with node_process(SIM, *params(max_sim_time=0.3, markers_rate=50.0)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("finished"), 30.0), sim.output()
+        ctl.spin_until(lambda: len(markers) >= 16, 5.0)
+        late: list = []
+        ctl.node.create_subscription(
+            String, "/robot_description", late.append, LATCHED_QOS
+        )  # after the run: only the durability delivers it
+        assert ctl.spin_until(lambda: late, 10.0), sim.output()
+    urdf = late[0].data
+    model = pin.buildModelFromXML(urdf)
+    assert model.existFrame("target") and model.nq == 7  # fixed base here: the 7 joints
+    # every 20 ms of sim time from t = 0 to 0.3 s
+    stamps = np.array([conv.nanoseconds(m.markers[0].header.stamp) for m in markers])
+    np.testing.assert_array_equal(stamps, np.arange(16) * 20_000_000)
+    by_stamp = {conv.nanoseconds(m.header.stamp): m for m in ctl.msgs["target"]}
+    for array in markers[::5]:
+        base, arm, target = array.markers
+        assert (base.ns, arm.ns, target.ns) == ("base", "arm", "target")
+        assert target.header.frame_id == "world" and len(arm.points) == 9  # 8 joints + ee
+        odom = by_stamp[conv.nanoseconds(target.header.stamp)]
+        np.testing.assert_allclose(
+            conv.pose_from_message(target.pose)[0],
+            conv.pose_from_message(odom.pose.pose)[0],
+            atol=1e-12,
+        )
+    box = equivalent_box(140.0, np.array([18.0, 20.0, 22.0]))
+    np.testing.assert_allclose([target.scale.x, target.scale.y, target.scale.z], box, rtol=1e-12)
+    # the box has the target's moments: I_1 = m (b^2 + c^2) / 12
+    assert 140.0 * (box[1] ** 2 + box[2] ** 2) / 12 == pytest.approx(18.0, rel=1e-12)
 
 
 def test_waits_for_a_late_controller_then_pairs_every_step(controller):
@@ -311,11 +356,15 @@ def test_free_running_paces_in_real_time(controller):
 
 
 def test_divergence_stops_stepping_and_keeps_services(controller):
-    """Huge steps with torques at the limits blow the integrator up on purpose."""
+    """Huge steps with torques at the limits on a 10 rad/s tumble blow the integrator up on
+    purpose (within ten control periods; at Table I's rate it takes 490, too slow for a
+    loaded machine)."""
     ctl = controller(
         lambda k, m: (-1.0) ** k * np.array([170.0, 170.0, 100.0, 100.0, 50.0, 50.0, 50.0])
     )
-    with node_process(SIM, *params(control_period=0.1, physics_dt=0.01)) as sim:
+    with node_process(
+        SIM, *params(control_period=0.1, physics_dt=0.01, grasp__tumble_rate=10.0)
+    ) as sim:
         assert ctl.spin_until(lambda: ctl.status.get("diverged"), 30.0), (ctl.status, sim.output())
         assert "the plant diverged" in sim.output()
         step = ctl.status["step"]

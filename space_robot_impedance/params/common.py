@@ -109,10 +109,15 @@ def target_parameters(
     )
 
 
+def urdf_file(values: dict[str, Any]) -> str:
+    """The URDF file ``urdf_path`` names (a package config file, or the chaser by default)."""
+    return config_path(values["urdf_path"]) if values["urdf_path"] else default_urdf()
+
+
 def robot_from_params(values: dict[str, Any]) -> FreeFloatingRobot:
     """The robot of ``urdf_path``, with ``grasp.joint_positions`` checked against it (count
     and URDF position limits)."""
-    path = config_path(values["urdf_path"]) if values["urdf_path"] else default_urdf()
+    path = urdf_file(values)
     try:
         robot = FreeFloatingRobot.from_urdf(path, ee_frame=values["ee_frame"])
     except (FileNotFoundError, ValueError) as error:

@@ -107,6 +107,15 @@ SIM_PARAMETERS = (
             high=1.0,
         ),
         ParamSpec(
+            "markers_rate",
+            30.0,
+            "sim-time rate of ~/markers (base, arm and target as shapes in the world frame, "
+            "for RViz and Foxglove) [Hz]; 0 = none",
+            (finite,),
+            low=0.0,
+            high=1000.0,
+        ),
+        ParamSpec(
             "grasp.tumble_rate_error",
             0.0,
             "actual minus expected tumble rate [rad/s] (0.05 for the impact case, Fig. 7)",

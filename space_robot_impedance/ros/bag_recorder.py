@@ -43,7 +43,7 @@ from .node_main import run_node
 from .params import declare_and_read
 from .qos import message_class
 
-DEFAULT_TOPICS = [topic.name for topic in topics.PACKAGE_TOPICS]
+DEFAULT_TOPICS = [topic.name for topic in topics.RECORDED_TOPICS]
 
 PARAMETERS = (
     ParamSpec(

@@ -16,10 +16,12 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Pose, PoseStamped, Twist, TwistStamped, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
+from visualization_msgs.msg import Marker, MarkerArray
 
 from ..core.frames import rotate6
 from ..core.model import RobotState
+from ..core.visual import BodyShape
 from ..protocol import command_label, parse_command_tag, split_ns, stamp_ns
 
 
@@ -138,6 +140,35 @@ def odometry_message(
     msg.pose.pose = pose_message(placement)
     msg.twist.twist = twist_message(rotate6(placement.rotation.T, twist_world))
     return msg
+
+
+#: RGBA of each drawn body
+COLORS = {
+    "base": (0.6, 0.65, 0.75, 0.9),
+    "arm": (0.2, 0.3, 0.9, 1.0),
+    "target": (0.85, 0.45, 0.1, 0.8),
+}
+
+
+def marker_array_message(ns: int, frame: str, shapes: list[BodyShape]) -> MarkerArray:
+    """One marker per body (id in order, namespace = the body's name), replacing the last."""
+    out = MarkerArray()
+    for index, shape in enumerate(shapes):
+        marker = _header(Marker(), ns, frame)
+        marker.ns, marker.id, marker.action = shape.name, index, Marker.ADD
+        marker.pose = pose_message(shape.pose)
+        r, g, b, a = COLORS.get(shape.name, (1.0, 1.0, 1.0, 1.0))
+        marker.color = ColorRGBA(r=r, g=g, b=b, a=a)
+        if shape.kind == "box":
+            marker.type = Marker.CUBE
+            marker.scale.x, marker.scale.y, marker.scale.z = (float(v) for v in shape.size)
+        else:
+            marker.type = Marker.LINE_STRIP
+            marker.scale.x = 0.05  # line width [m]
+            for point in shape.points:
+                marker.points.append(pose_message(pin.SE3(np.eye(3), point)).position)
+        out.markers.append(marker)
+    return out
 
 
 # --- the robot state ---------------------------------------------------------------

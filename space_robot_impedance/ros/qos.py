@@ -8,13 +8,17 @@ import importlib
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.node import Node
 from rclpy.publisher import Publisher
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 
 from ..topics import QUEUE_DEPTH, Topic
 
 # State, command and telemetry topics: reliable (rosbag and late joiners see every
 # message) and deep, so that a recorder that falls behind for a moment loses nothing.
 STATE_QOS = QoSProfile(depth=QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE)
+# Published once, kept for whoever joins later (robot_state_publisher's convention).
+LATCHED_QOS = QoSProfile(
+    depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 # A controller's inputs: reliable, newest sample only.
 INPUT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 
