@@ -72,9 +72,9 @@ class ExactStampSync:
         entry = self.latest[kind]
         return None if entry is None else entry[1]
 
-    def ready(self, needs_wrench: bool) -> tuple[int | None, list[int]]:
+    def ready(self, needs_wrench: bool, now_ns: int = 0) -> tuple[int | None, list[int]]:
         """(stamp of a complete input set to answer or None, the lagging stamps if any input
-        is stale)."""
+        is stale); ``now_ns`` is not needed here (the stamps pair the inputs)."""
         wanted = ("joints", "base", "wrench") if needs_wrench else ("joints", "base")
         if not self.fresh or any(self.latest[kind] is None for kind in wanted):
             return None, []
@@ -97,3 +97,46 @@ class ExactStampSync:
     def answered(self, t_ns: int) -> None:
         self.answered_ns = int(t_ns)
         self.fresh = False
+
+
+class LatestSync(ExactStampSync):
+    """``sync: latest``: the controller's inputs from separate sources at their own rates
+    (ros2_control, Gazebo, a robot driver). Each control period the newest sample of each is
+    used if it is at most its ``max_age_ns`` old on the node's clock; the state answered is
+    the newest joint state's stamp. A joint state is used for as many periods as it stays
+    fresh (a driver slower than the controller); a stale input means no command.
+
+    Args:
+        max_age_ns: {kind: the oldest sample still used [ns]} for joints, base, wrench.
+    """
+
+    def __init__(self, max_age_ns: dict[str, int]) -> None:
+        super().__init__(stale_ns=0)
+        missing = set(self.KINDS) - set(max_age_ns)
+        if missing:
+            raise ValueError(f"max_age for {sorted(missing)} missing")
+        self.max_age_ns = {kind: int(age) for kind, age in max_age_ns.items()}
+
+    def ready(self, needs_wrench: bool, now_ns: int = 0) -> tuple[int | None, list[int]]:
+        """(the newest joint state's stamp if every input is fresh at ``now_ns``, else None;
+        the stamps of the stale inputs)."""
+        wanted = ("joints", "base", "wrench") if needs_wrench else ("joints", "base")
+        if any(self.latest[kind] is None for kind in wanted):
+            return None, []
+        stale = [
+            self.latest[kind][0]
+            for kind in wanted
+            if now_ns - self.latest[kind][0] > self.max_age_ns[kind]
+        ]
+        if stale:
+            return None, stale
+        return self.latest["joints"][0], []
+
+    @property
+    def repeat(self) -> bool:
+        """Never: each period computes its own command, the same joint state or not."""
+        return False
+
+    def went_back(self, t_ns: int) -> bool:
+        """The joint state's stamp went back in time (a reset simulator, a new driver)."""
+        return self.answered_ns is not None and t_ns < self.answered_ns

@@ -283,3 +283,58 @@ def test_the_controller_says_when_the_states_stop(peer, reference):
         assert peer.wait_for_controller(), ctl.output()
         peer.publish(reference, 0, np.zeros(7), np.zeros(6))
         assert peer.spin(lambda: "no joint state for" in ctl.output(), 5.0), ctl.output()
+
+
+def test_sync_latest_commands_at_its_rate_from_inputs_at_their_own(peer, reference):
+    """sync: latest against separate sources: joint states at ~1 kHz with jitter, odometry at
+    100 Hz, the wrench at 500 Hz, stamped on the wall clock like a driver's. Commands come at
+    the control rate (200 Hz here), each answering the newest joint state, equal to the core
+    controller's for those inputs at that plan time; with the inputs stopped, commands stop."""
+    import time
+
+    sync_file = Path(tempfile.mkdtemp()) / "sync_latest.yaml"
+    sync_file.write_text(
+        "/**:\n  ros__parameters:\n    control_period: 0.005\n"
+        "impedance_controller:\n  ros__parameters:\n    sync: latest\n"
+    )
+    effort = np.linspace(-0.3, 0.3, 7)
+    wrench_ee = reference.plant.internal_wrench(effort, frame="ee")
+    rng = np.random.default_rng(3)
+    published: list[int] = []
+    with node_process(CONTROLLER, *_params_files(), "--params-file", str(sync_file)) as ctl:
+        assert peer.wait_for_controller(), ctl.output()
+        clock = peer.node.get_clock()
+        start = time.monotonic()
+        last = {"base": -1.0, "wrench": -1.0}
+        while time.monotonic() - start < 1.5:
+            ns = clock.now().nanoseconds
+            parts = ["joints"]
+            for kind, period in (("base", 0.01), ("wrench", 0.002)):
+                if time.monotonic() - last[kind] >= period:
+                    parts.append(kind)
+                    last[kind] = time.monotonic()
+            peer.publish(reference, ns, effort, wrench_ee, parts=tuple(parts))
+            published.append(ns)
+            deadline = time.monotonic() + rng.uniform(0.0006, 0.0012)
+            while time.monotonic() < deadline:
+                rclpy.spin_once(peer.node, timeout_sec=0.0)
+        peer.spin(lambda: False, 0.3)
+        count = len(peer.commands)
+        peer.spin(lambda: False, 0.5)  # nothing fresh any more: no command
+        assert len(peer.commands) - count <= 2, "commanded on stale inputs"
+        assert "Traceback" not in ctl.output()
+    tags = np.array([conv.parse_command(c)[1] for c in peer.commands])
+    assert 0.6 * 1.5 / 0.005 <= len(tags) <= 1.2 * 1.5 / 0.005 + 5, len(tags)
+    assert set(tags) <= set(published) and np.all(np.diff(tags) >= 0)
+    assert 0.004 <= np.median(np.diff(tags)) * 1e-9 <= 0.006
+    scenario = Scenario.from_files(FILES)
+    for command in peer.commands[:: max(1, len(peer.commands) // 20)]:
+        tau, tag = conv.parse_command(command)
+        expected = scenario.controller.step(
+            reference.plant.state(),
+            scenario.plan.reference((tag - tags[0]) * 1e-9),
+            wrench_ee,
+            effort,
+            adapt=False,
+        ).tau
+        np.testing.assert_allclose(tau, expected, rtol=1e-10, atol=1e-10)

@@ -289,14 +289,16 @@ def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
 
 
 @contextmanager
-def _sim_and_controller(node, *extra: str, scenario=("recommended", "case1")):
+def _sim_and_controller(node, *extra: str, scenario=("recommended", "case1"), controller_args=()):
     """The sim, then -- once this test's readers have matched it, so that they see every
     state from state 0 on -- the controller."""
     files = [arg for path in scenario_files(*scenario) for arg in ("--params-file", path)]
     with node_process("sim_node.free_floating_sim", *files, *extra) as sim:
         assert spin_until(node, lambda: node.count_publishers("/joint_states") > 0, 30.0)
         spin_until(node, lambda: False, 0.5)
-        with node_process("space_robot_impedance.ros.impedance_controller", *files) as ctl:
+        with node_process(
+            "space_robot_impedance.ros.impedance_controller", *files, *controller_args
+        ) as ctl:
             yield sim, ctl
 
 
@@ -355,13 +357,25 @@ def test_pause_reset_reset_resume_with_the_real_controller_neither_freezes_nor_l
         np.testing.assert_array_equal(disturbed[stamp], row, err_msg=f"t = {stamp} ns")
 
 
-def test_free_running_at_1_khz_applies_the_real_controllers_commands(node):
+@pytest.mark.parametrize("sync", ["exact", "latest"])
+def test_free_running_at_1_khz_applies_the_real_controllers_commands(node, sync, tmp_path):
+    """The simulator free-running at real time; the controller with exact stamps, or with
+    sync: latest on the simulator's clock (a timer every control period of simulation time,
+    the newest inputs within their ages). The overrides are a parameter file layered last:
+    with Jazzy's rcl a ``-p`` does not override what a ``--params-file`` sets."""
+    layer = tmp_path / "free_running.yaml"
+    layer.write_text(
+        "free_floating_sim:\n  ros__parameters:\n    mode: free_running\n"
+        "    max_sim_time: 10.0\n"  # the controller starts a few seconds after it
+        f"impedance_controller:\n  ros__parameters:\n    sync: {sync}\n"
+        f"    use_sim_time: {'true' if sync == 'latest' else 'false'}\n"
+    )
     seen, status = _collect_joints(node), _status(node)
-    with _sim_and_controller(node, "-p", "mode:=free_running", "-p", "max_sim_time:=3.0") as (
-        sim,
-        ctl,
-    ):
+    with _sim_and_controller(
+        node, "--params-file", str(layer), controller_args=("--params-file", str(layer))
+    ) as (sim, ctl):
         assert spin_until(node, lambda: status.get("finished"), 120.0), sim.output() + ctl.output()
+        assert "free_running" in sim.output()
         _drain(node, seen)
     efforts = np.array([seen[t][7:] for t in sorted(seen)])
     applied = np.any(efforts != 0.0, axis=1)

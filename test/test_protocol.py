@@ -9,6 +9,7 @@ import pytest
 from sim_node.lockstep import CommandPairing, Overdue
 from space_robot_impedance.protocol import (
     ExactStampSync,
+    LatestSync,
     command_label,
     parse_command_tag,
     split_ns,
@@ -178,6 +179,32 @@ def test_exact_sync_answers_a_complete_stamp_once():
     assert sync.went_back(1_000_000) and not sync.went_back(5_000_000)
     with pytest.raises(ValueError, match="input kind 'imu'"):
         sync.put("imu", 0, None)
+
+
+def test_latest_sync_uses_the_newest_of_each_input_within_its_age():
+    """Separate sources at their own rates: joints at 1 kHz, odometry at 100 Hz, the wrench at
+    500 Hz; each input is judged by its own age on the node's clock."""
+    ms = 1_000_000
+    sync = LatestSync({"joints": 5 * ms, "base": 50 * ms, "wrench": 10 * ms})
+    sync.put("joints", 100 * ms, "j100")
+    assert sync.ready(needs_wrench=False, now_ns=101 * ms) == (None, [])  # no odometry yet
+    sync.put("base", 90 * ms, "b90")  # 11 ms old: fine for a 100 Hz source
+    assert sync.ready(needs_wrench=False, now_ns=101 * ms) == (100 * ms, [])
+    assert sync.ready(needs_wrench=True, now_ns=101 * ms) == (None, [])
+    sync.put("wrench", 98 * ms, "w98")
+    assert sync.ready(needs_wrench=True, now_ns=101 * ms) == (100 * ms, [])
+    sync.answered(100 * ms)
+    # the same joint state serves the next period while it is fresh, never as a repeat
+    assert sync.ready(needs_wrench=True, now_ns=102 * ms) == (100 * ms, []) and not sync.repeat
+    # each bound on its own: the joints go stale first, then the wrench, then the odometry
+    assert sync.ready(needs_wrench=True, now_ns=106 * ms) == (None, [100 * ms])
+    sync.put("joints", 106 * ms, "j106")
+    assert sync.ready(needs_wrench=True, now_ns=109 * ms) == (None, [98 * ms])
+    assert sync.ready(needs_wrench=False, now_ns=109 * ms) == (106 * ms, [])
+    assert sync.ready(needs_wrench=False, now_ns=141 * ms) == (None, [106 * ms, 90 * ms])
+    assert sync.went_back(50 * ms) and not sync.went_back(100 * ms)
+    with pytest.raises(ValueError, match="max_age for \\['wrench'\\] missing"):
+        LatestSync({"joints": 1, "base": 1})
 
 
 def test_a_state_is_published_again_to_a_reader_that_joined_after_it(pairing, clock):

@@ -227,6 +227,29 @@ CONTROLLER_PARAMETERS = (
             "warn when no joint state has come for this long, wall clock [s]",
             (finite, positive),
         ),
+        ParamSpec(
+            "sync",
+            "exact",
+            "'exact': answer each state once its joint state, odometry and wrench of one stamp "
+            "are in (lock-step); 'latest': a timer every control_period on the node's clock "
+            "uses the newest of each, each within its max_age (separate sources: "
+            "ros2_control, Gazebo, hardware)",
+            (one_of("exact", "latest"),),
+        ),
+        *(
+            ParamSpec(
+                f"max_age.{kind}",
+                default,
+                f"sync 'latest': the newest {what} may be at most this old on the node's clock "
+                "when a command is computed, else no command is sent [s]",
+                (finite, positive),
+            )
+            for kind, what, default in (
+                ("joints", "joint state", 0.005),
+                ("base", "base odometry", 0.05),
+                ("wrench", "wrist wrench", 0.01),
+            )
+        ),
     )
 )
 

@@ -46,7 +46,7 @@ from ..core.planner import predict_nominal
 from ..core.wrist import WristTare
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
 from ..params.schema import ParameterError
-from ..protocol import ExactStampSync
+from ..protocol import ExactStampSync, LatestSync
 from . import conversions as conv
 from .node_main import ThrottledWarnings, run_node
 from .params import declare_and_read, live_update_validator
@@ -87,16 +87,27 @@ class ImpedanceControllerNode(Node):
         self.task_frame_id = (
             self.robot.base_link if self.config.settings.task_frame == "base" else "world"
         )
-        self.sync = ExactStampSync(int(self.values["state_timeout"] * 1e9))
+        self.latest_mode = self.values["sync"] == "latest"
+        self.sync = (
+            LatestSync(
+                {kind: int(self.values[f"max_age.{kind}"] * 1e9) for kind in LatestSync.KINDS}
+            )
+            if self.latest_mode
+            else ExactStampSync(int(self.values["state_timeout"] * 1e9))
+        )
         self.telemetry_ns = int(round(self.values["telemetry_period"] * 1e9))
         self._tau_prev = np.zeros(self.robot.n_joints)
         self.contact_ns = pre_contact_steps(
             self.values["grasp.contact_time"], self.values["control_period"]
         ) * int(round(self.values["control_period"] * 1e9))
         self._phase_seen: str | None = None  # "pre-contact" or "untared"
+        # where t = 0 is on the inputs' clock: the simulator starts at 0; in 'latest' (a real
+        # stack, stamps on its own clock) the first state answered
+        self._origin_ns: int | None = None if self.latest_mode else 0
         self._tare_requested: WristTare | None = None
         self.create_service(Trigger, "~/tare", self._on_tare)
         self._last_command = None
+        self._last_telemetry_ns: int | None = None
         self._last_state_wall, self._silence_reported = 0.0, False
         # inputs keep only their newest sample: a controller that falls behind (free-running)
         # answers the newest state instead of working through a backlog
@@ -108,7 +119,10 @@ class ImpedanceControllerNode(Node):
         self._command_pub = publisher(self, topics.COMMANDS)
         self._matched = False
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(0.01, self._try_answer, clock=steady)
+        if self.latest_mode:  # the node's clock: simulation time with use_sim_time
+            self.create_timer(self.values["control_period"], self._try_answer)
+        else:
+            self.create_timer(0.01, self._try_answer, clock=steady)
         self.create_timer(0.5, self._watch_inputs, clock=steady)
         self.add_on_set_parameters_callback(
             live_update_validator(
@@ -153,12 +167,17 @@ class ImpedanceControllerNode(Node):
 
     def _on_joints(self, msg) -> None:
         self._last_state_wall = time.monotonic()
-        self.sync.put("joints", conv.nanoseconds(msg.header.stamp), msg)
-        self._try_answer()
+        self._put("joints", msg)
 
     def _on_base(self, msg) -> None:
-        self.sync.put("base", conv.nanoseconds(msg.header.stamp), msg)
-        self._try_answer()
+        self._put("base", msg)
+
+    def _put(self, kind: str, msg) -> None:
+        """Keep the input; in lock-step, answer as soon as a state is complete (in 'latest'
+        the control timer answers)."""
+        self.sync.put(kind, conv.nanoseconds(msg.header.stamp), msg)
+        if not self.latest_mode:
+            self._try_answer()
 
     def _on_wrench(self, msg) -> None:
         if msg.header.frame_id != self.ee_frame:
@@ -177,8 +196,7 @@ class ImpedanceControllerNode(Node):
                 "dropped (not a sensor reading)"
             )
             return
-        self.sync.put("wrench", conv.nanoseconds(msg.header.stamp), msg)
-        self._try_answer()
+        self._put("wrench", msg)
 
     def _ready_to_publish(self) -> bool:
         """The simulator and everyone who records the telemetry are matched (checked once)."""
@@ -205,11 +223,13 @@ class ImpedanceControllerNode(Node):
     def _try_answer(self) -> None:
         if not self._ready_to_publish():
             return
-        t_ns, lagging = self.sync.ready(self.controller.settings.force_feedback)
+        t_ns, lagging = self.sync.ready(
+            self.controller.settings.force_feedback, self.get_clock().now().nanoseconds
+        )
         if lagging:
             self._warn(
                 f"inputs stale at t = {self.sync.latest['joints'][0] * 1e-9:.3f} s "
-                f"(stamps {[s * 1e-9 for s in lagging]})"
+                f"(stamps {[s * 1e-9 for s in lagging]}): no command"
             )
         if t_ns is None:
             return
@@ -237,6 +257,10 @@ class ImpedanceControllerNode(Node):
             self.controller.reset()
             self._tau_prev = np.zeros(self.robot.n_joints)
             self._phase_seen = None
+            if self.latest_mode:
+                self._origin_ns = None
+        if self._origin_ns is None:
+            self._origin_ns = t_ns
         self._answer(t_ns, state, self._held_torque(efforts, t_ns))
 
     def _held_torque(self, efforts: np.ndarray | None, t_ns: int) -> np.ndarray:
@@ -269,7 +293,7 @@ class ImpedanceControllerNode(Node):
                 self.controller.tare = self._tare_requested
                 self._tare_requested = None
                 self.get_logger().info(f"tared: offset {self.controller.tare.offset.tolist()}")
-        if t_ns < self.contact_ns:
+        if t_ns - self._origin_ns < self.contact_ns:
             if reading is not None:
                 self.controller.tare.add(reading)
             self._phase_seen = self._phase_seen or "pre-contact"
@@ -291,7 +315,7 @@ class ImpedanceControllerNode(Node):
         if self._tare(t_ns, reading):
             self._publish_command(t_ns, np.zeros(self.robot.n_joints))
             return
-        t = (t_ns - self.contact_ns) * 1e-9
+        t = (t_ns - self._origin_ns - self.contact_ns) * 1e-9
         reference = self.plan.reference(t)
         try:
             out = self.controller.step(state, reference, reading, tau_prev)
@@ -306,8 +330,24 @@ class ImpedanceControllerNode(Node):
             )
         if out.law.damped:
             self._warn(f"near a singularity at t = {t:.3f} s: damped least squares")
-        if self.telemetry_ns == 0 or t_ns % self.telemetry_ns == 0:
+        if self._telemetry_due(t_ns):
             self._publish_telemetry(t_ns, t, out, reference)
+
+    def _telemetry_due(self, t_ns: int) -> bool:
+        """Every telemetry_period: on its multiples of simulation time in lock-step (the
+        simulator's ground truth comes on the same stamps); in 'latest', whose stamps are
+        another clock's, once that much has passed since the last."""
+        if self.telemetry_ns == 0:
+            return True
+        if not self.latest_mode:
+            return t_ns % self.telemetry_ns == 0
+        if (
+            self._last_telemetry_ns is not None
+            and t_ns - self._last_telemetry_ns < self.telemetry_ns
+        ):
+            return False
+        self._last_telemetry_ns = t_ns
+        return True
 
     def _publish_command(self, t_ns: int, tau: np.ndarray) -> None:
         self._last_command = conv.command_message(tau, t_ns)
