@@ -199,7 +199,9 @@ def test_two_lockstep_runs_give_identical_payloads(node, tmp_path_factory):
     assert runs[0] == runs[1]
 
 
-def test_controller_killed_and_restarted_mid_run(node):
+def test_controller_killed_and_restarted_mid_run(node, tmp_path):
+    layer = tmp_path / "short_timeout.yaml"  # a file: -p would not override common.yaml's
+    layer.write_text("free_floating_sim:\n  ros__parameters:\n    command_timeout: 0.2\n")
     files = [
         arg for path in scenario_files("recommended", "case1") for arg in ("--params-file", path)
     ]
@@ -219,8 +221,8 @@ def test_controller_killed_and_restarted_mid_run(node):
     with node_process(
         "sim_node.free_floating_sim",
         *files,
-        "-p",
-        "command_timeout:=0.2",
+        "--params-file",
+        str(layer),
         "-p",
         "max_sim_time:=1.5",
     ) as sim:
