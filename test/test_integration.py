@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import rclpy
+import yaml
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_harness import node_process, spin_until
 from rosbags.highlevel import AnyReader
@@ -137,6 +138,21 @@ def test_recorded_bag_has_every_message_in_sim_time(
         "/impedance/twist": ("base_link", None),
     }
     assert result["momentum_drift"] < 1e-10
+    # a bag like ros2 bag record's: zstd chunks, ros_distro jazzy, log time = header stamp,
+    # readable by the mcap + mcap-ros2-support readers as by rosbags
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    bag = Path(result["bag"])
+    info = yaml.safe_load((bag / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+    assert info["ros_distro"] == "jazzy" and info["storage_identifier"] == "mcap"
+    with open(next(bag.glob("*.mcap")), "rb") as handle:
+        reader = make_reader(handle, decoder_factories=[DecoderFactory()])
+        assert {chunk.compression for chunk in reader.get_summary().chunk_indexes} == {"zstd"}
+        decoded = list(reader.iter_decoded_messages(topics=["/base/odom"]))
+    assert len(decoded) == run.counts["/base/odom"]
+    for _, _, message, odom in decoded:
+        assert message.log_time == conv.nanoseconds(odom.header.stamp)
     error = max(result["final_velocity_error_linear"], result["final_velocity_error_angular"])
     assert error < (1e-5 if force_feedback else 5e-3), error
 

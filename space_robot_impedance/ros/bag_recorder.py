@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 import struct
 import sys
+from pathlib import Path
 
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
@@ -33,11 +34,12 @@ from rosbags.interfaces import (
     QosReliability,
     QosTime,
 )
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from .. import topics
 from ..params.schema import ParameterError, ParamSpec, finite, positive
+from ..study.bag_analysis import mark_jazzy
 from ..topics import QUEUE_DEPTH
 from .node_main import run_node
 from .params import declare_and_read
@@ -109,6 +111,8 @@ class BagRecorderNode(Node):
         self.topics = list(values["topics"])
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
         self.writer = Writer(self.output, version=8, storage_plugin=StoragePlugin.MCAP)
+        # zstd chunks, as ros2 bag record's default MCAP profile writes them
+        self.writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         self.writer.open()
         self.connections: dict[str, object] = {}
         self.stamped: dict[str, bool] = {}
@@ -187,6 +191,7 @@ class BagRecorderNode(Node):
 
     def destroy_node(self) -> None:
         self.writer.close()
+        mark_jazzy(Path(self.output))
         # after SIGINT the context is gone, and with it /rosout: plain stderr
         print(
             f"[bag_recorder] bag closed: {sum(self.counts.values())} messages on "

@@ -25,7 +25,7 @@ import yaml
 from mcap.exceptions import McapError
 from mcap.records import Channel, Message, Schema
 from mcap.stream_reader import StreamReader
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_typestore
 
@@ -76,6 +76,7 @@ def reindex(bag: str | Path) -> Reindexed:
     with tempfile.TemporaryDirectory(dir=bag.parent, prefix=".reindex-") as scratch:
         staging = Path(scratch) / bag.name
         writer = Writer(staging, version=8, storage_plugin=StoragePlugin.MCAP)
+        writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         writer.open()
         connections = {}
         for channel_id, channel in sorted(channels.items()):
@@ -93,6 +94,7 @@ def reindex(bag: str | Path) -> Reindexed:
         # the rebuilt file takes the damaged one's name, in the metadata too
         metadata = yaml.safe_load((staging / "metadata.yaml").read_text())
         info = metadata["rosbag2_bagfile_information"]
+        info["ros_distro"] = "jazzy"  # as the recorder marks its bags (bag_analysis.mark_jazzy)
         built = info["relative_file_paths"][0]
         info["relative_file_paths"] = [mcap_path.name]
         for entry in info.get("files", []):
