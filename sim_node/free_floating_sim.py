@@ -249,14 +249,14 @@ class FreeFloatingSimNode(Node):
             self._advance(np.zeros(self.robot.n_joints))
 
     def _controller_matched(self) -> bool:
-        return self.count_publishers(topics.COMMANDS.name) > 0
+        return self.count_publishers(topics.COMMANDS.relative) > 0
 
     def _subscribers_ready(self) -> bool:
         """A controller is there, and everyone who waits for state 0 is matched."""
         wanted = self.config.values["wait_for_subscribers"]
         others = (self._wrench_pub, self._base_pub, self._target_pub, self._clock_pub)
         return (
-            self.count_publishers(topics.COMMANDS.name) > 0
+            self.count_publishers(topics.COMMANDS.relative) > 0
             and self._state_pub.get_subscription_count() >= wanted
             and all(pub.get_subscription_count() >= wanted - 1 for pub in others)
         )

@@ -28,6 +28,12 @@ class Topic:
     name: str
     type: str
 
+    @property
+    def relative(self) -> str:
+        """The name the nodes use: relative, so that a namespace (``__ns``) or a remap moves
+        it (several robots on one graph); ``/clock`` stays global, ROS time has one source."""
+        return self.name if self.name == "/clock" else self.name.lstrip("/")
+
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock")
 JOINT_STATES = Topic("/joint_states", "sensor_msgs/msg/JointState")

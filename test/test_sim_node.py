@@ -204,6 +204,32 @@ def test_robot_description_and_markers_show_the_capture(controller):
     assert 140.0 * (box[1] ** 2 + box[2] ** 2) / 12 == pytest.approx(18.0, rel=1e-12)
 
 
+def test_a_namespace_moves_every_topic_but_the_clock():
+    """``-r __ns:=/robot1``: the state, command and private topics move under /robot1 (two
+    robots can share a graph); /clock stays global; the simulator answers its own
+    namespace's commands only."""
+    node = rclpy.create_node("namespace_probe")
+    try:
+        with node_process(SIM, "-r", "__ns:=/robot1", *params(max_sim_time=0.05)) as sim:
+            wanted = {
+                "/robot1/joint_states",
+                "/robot1/base/odom",
+                "/robot1/ft_sensor/wrench",
+                "/robot1/free_floating_sim/status",
+                "/robot1/robot_description",
+                "/clock",
+            }
+            assert spin_until(
+                node, lambda: wanted <= {n for n, _ in node.get_topic_names_and_types()}, 20.0
+            ), (node.get_topic_names_and_types(), sim.output())
+            names = {n for n, _ in node.get_topic_names_and_types()}
+            assert "/joint_states" not in names and "/robot1/clock" not in names
+            assert node.count_subscribers("/robot1/effort_controller/commands") == 1
+            assert node.count_subscribers("/effort_controller/commands") == 0
+    finally:
+        node.destroy_node()
+
+
 def test_waits_for_a_late_controller_then_pairs_every_step(controller):
     """State 0 is held until a controller answers it, and offered again while unanswered
     (every 10 x command_timeout), so a reader that joins late gets it too."""

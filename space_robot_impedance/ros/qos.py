@@ -37,11 +37,11 @@ def publisher(
     the control law. The subscriptions keep theirs, so incompatible QoS is still reported."""
     return node.create_publisher(
         message_class(topic.type),
-        name or topic.name,
+        name or topic.relative,
         qos,
         event_callbacks=PublisherEventCallbacks(use_default_callbacks=False),
     )
 
 
 def subscription(node: Node, topic: Topic, callback, qos: QoSProfile = STATE_QOS):
-    return node.create_subscription(message_class(topic.type), topic.name, callback, qos)
+    return node.create_subscription(message_class(topic.type), topic.relative, callback, qos)
