@@ -7,6 +7,7 @@
   ros__parameters:
     urdf_path: ""                 # '' = the package's config/chaser.urdf
     ee_frame: ee
+    world_frame: world            # the inertial frame id, of both nodes' messages
     grasp:                        # the contact state (t = 0), docs/design.md
       base_position: [0.0, 0.0, 0.0]
       base_orientation: [0.0, 0.0, 0.0, 1.0]

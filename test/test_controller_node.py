@@ -338,3 +338,19 @@ def test_sync_latest_commands_at_its_rate_from_inputs_at_their_own(peer, referen
             adapt=False,
         ).tau
         np.testing.assert_allclose(tau, expected, rtol=1e-10, atol=1e-10)
+
+
+def test_world_frame_names_the_controllers_world_axes_telemetry(peer, reference):
+    """One world_frame for both nodes (common.yaml's /**): the controller stamps its
+    world-axes telemetry with it."""
+    layer = Path(tempfile.mkdtemp()) / "map_frame.yaml"
+    layer.write_text("/**:\n  ros__parameters:\n    world_frame: map\n")
+    used: list[WrenchStamped] = []
+    peer.node.create_subscription(WrenchStamped, "/impedance/wrench_used", used.append, QOS)
+    effort = np.zeros(7)
+    wrench_ee = reference.plant.internal_wrench(effort, frame="ee")
+    with node_process(CONTROLLER, *_params_files(), "--params-file", str(layer)) as ctl:
+        assert peer.wait_for_controller(), ctl.output()
+        peer.publish(reference, 0, effort, wrench_ee)
+        assert peer.spin(lambda: used), ctl.output()
+    assert used[0].header.frame_id == "map"

@@ -133,7 +133,7 @@ def test_lockstep_topics_frames_stamps_and_causal_wrench(controller):
     assert list(joints[0].name) == [f"joint{i}" for i in range(1, 8)]
     assert ctl.msgs["wrench"][0].header.frame_id == "ee"
     base, target = ctl.msgs["base"][0], ctl.msgs["target"][0]
-    assert (base.header.frame_id, base.child_frame_id) == ("world", "base_link")
+    assert (base.header.frame_id, base.child_frame_id) == ("world", "base_link")  # world_frame
     assert (target.header.frame_id, target.child_frame_id) == ("world", "target")
     assert ctl.status["timeouts"] == 0 and ctl.status["step"] == 300
     # lock-step pairing: the effort of state k is the command that answered state k-1

@@ -32,6 +32,12 @@ COMMON_PARAMETERS = (
     ),
     ParamSpec("ee_frame", "ee", "end-effector frame of the URDF, also the wrist sensor frame"),
     ParamSpec(
+        "world_frame",
+        "world",
+        "inertial frame id: of the simulator's odometry and markers, of the controller's "
+        "inertial task frame and world-axes telemetry",
+    ),
+    ParamSpec(
         "grasp.base_position",
         [0.0, 0.0, 0.0],
         "base origin at contact, world [m]",

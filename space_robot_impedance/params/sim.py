@@ -56,7 +56,6 @@ SIM_PARAMETERS = (
     COMMON_PARAMETERS
     + target_parameters("target", "true target (Table I)", 140.0, [18.0, 20.0, 22.0])
     + (
-        ParamSpec("world_frame", "world", "inertial frame id of the odometry"),
         ParamSpec(
             "mode",
             "lockstep",

@@ -83,9 +83,9 @@ class ImpedanceControllerNode(Node):
             NOMINAL_HORIZON,
             NOMINAL_DT,
         )
-        self.ee_frame = self.values["ee_frame"]
+        self.ee_frame, self.world_frame = self.values["ee_frame"], self.values["world_frame"]
         self.task_frame_id = (
-            self.robot.base_link if self.config.settings.task_frame == "base" else "world"
+            self.robot.base_link if self.config.settings.task_frame == "base" else self.world_frame
         )
         self.latest_mode = self.values["sync"] == "latest"
         self.sync = (
@@ -368,7 +368,7 @@ class ImpedanceControllerNode(Node):
             conv.twist_stamped_message(t_ns, frame, reference.twist)
         )
         pubs[topics.WRENCH_USED.name].publish(
-            conv.wrench_stamped_message(t_ns, "world", out.F_used)
+            conv.wrench_stamped_message(t_ns, self.world_frame, out.F_used)
         )
         t = min(t, self.nominal.time[-1])
         pubs[topics.NOMINAL_WRENCH.name].publish(
@@ -378,7 +378,9 @@ class ImpedanceControllerNode(Node):
         base = pin.XYZQUATToSE3(
             np.concatenate([self.nominal.base_position[k], self.nominal.base_orientation[k]])
         )
-        pubs[topics.BASE_POSE_NOMINAL.name].publish(conv.pose_stamped_message(t_ns, "world", base))
+        pubs[topics.BASE_POSE_NOMINAL.name].publish(
+            conv.pose_stamped_message(t_ns, self.world_frame, base)
+        )
 
 
 def main(args: list[str] | None = None) -> None:
