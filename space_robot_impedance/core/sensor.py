@@ -25,8 +25,13 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 
-def _quantize(values: np.ndarray, step: float) -> np.ndarray:
-    return values if step <= 0 else step * np.round(values / step)
+def _quantize(values: np.ndarray, step) -> np.ndarray:
+    """``values`` rounded to multiples of ``step`` (a number, or one per axis); 0 = as is."""
+    step = np.asarray(step, dtype=float)
+    if not step.any():
+        return values
+    coarse = step * np.round(values / np.where(step > 0, step, 1.0))
+    return np.where(step > 0, coarse, values)
 
 
 class FirstOrderLowPass:
@@ -188,10 +193,7 @@ class SensorModel:
         # the noise is drawn even when it is zero, so the encoders' draws keep their place
         noise = axes["noise"] * self._rng.standard_normal(6)
         reading = filtered + self._bias + self._drift + noise
-        if axes["resolution"].any():
-            step = axes["resolution"]
-            coarse = step * np.round(reading / np.where(step > 0, step, 1.0))
-            reading = np.where(step > 0, coarse, reading)
+        reading = _quantize(reading, axes["resolution"])
         return self._line(np.clip(reading, -self._range, self._range))
 
     @property

@@ -223,9 +223,9 @@ class ImpedanceControllerNode(Node):
     def _try_answer(self) -> None:
         if not self._ready_to_publish():
             return
-        t_ns, lagging = self.sync.ready(
-            self.controller.settings.force_feedback, self.get_clock().now().nanoseconds
-        )
+        # only 'latest' judges the inputs by the clock (exact pairs them by their stamps)
+        now_ns = self.get_clock().now().nanoseconds if self.latest_mode else 0
+        t_ns, lagging = self.sync.ready(self.controller.settings.force_feedback, now_ns)
         if lagging:
             self._warn(
                 f"inputs stale at t = {self.sync.latest['joints'][0] * 1e-9:.3f} s "
