@@ -56,13 +56,22 @@ def test_spin_runs_timers_and_subscriptions_and_stops_when_asked(context):
 
 def test_spin_returns_when_the_context_shuts_down(context):
     node, _ = _talking_node(context, "shutdown_test")
-    thread = threading.Thread(target=spin, args=(node,), daemon=True)
+    raised: list[BaseException] = []
+
+    def run() -> None:
+        try:
+            spin(node)
+        except BaseException as error:  # noqa: BLE001 - the test reports whatever escaped
+            raised.append(error)
+
+    thread = threading.Thread(target=run, daemon=True)
     thread.start()
     time.sleep(0.3)
     started = time.monotonic()
     rclpy.try_shutdown(context=context)  # what the SIGINT/SIGTERM handler does
     thread.join(timeout=2.0)
     assert not thread.is_alive() and time.monotonic() - started < 2 * SPIN_TIMEOUT + 0.5
+    assert raised == []  # the shutdown ends the loop; it does not escape as an exception
 
 
 PITFALL = """

@@ -68,6 +68,8 @@ def spin(node: Node, stop: Callable[[], bool] = lambda: False) -> None:
     try:
         while node.context.ok() and not stop():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
+    except ExternalShutdownException:
+        pass  # the context shut down while waiting: that is the end, not an error
     finally:
         executor.shutdown()
 
