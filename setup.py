@@ -12,7 +12,8 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
-        ("share/" + package_name + "/config", glob("config/*")),
+        ("share/" + package_name + "/config", glob("config/*.*")),
+        ("share/" + package_name + "/config/sweeps", glob("config/sweeps/*.yaml")),
     ],
     install_requires=["setuptools"],
     zip_safe=True,
@@ -31,6 +32,7 @@ setup(
             "envelope_report = space_robot_impedance.tools.envelope_report:main",
             "plot_figures = space_robot_impedance.tools.plot_figures:main",
             "bag_reindex = space_robot_impedance.tools.bag_reindex:main",
+            "sweep = space_robot_impedance.tools.sweep:main",
         ],
     },
 )

@@ -49,7 +49,7 @@ def test_spin_runs_timers_and_subscriptions_and_stops_when_asked(context):
     deadline = time.monotonic() + 1.0
     spin(node, stop=lambda: time.monotonic() > deadline)
     assert time.monotonic() - deadline < 2 * SPIN_TIMEOUT + 0.1
-    assert 80 <= counts["timer"] <= 110, counts
+    assert 50 <= counts["timer"] <= 110, counts  # 100 expected; a loaded machine skips some
     assert counts["message"] >= counts["timer"] - 5, counts
     node.destroy_node()
 

@@ -59,6 +59,20 @@ class Criterion:
         return bool(self.value >= self.bound if self.at_least else self.value <= self.bound)
 
 
+#: the names of :func:`judge`'s criteria, in order (a results file's columns)
+CRITERION_NAMES = (
+    "rms_twist_error_linear",
+    "rms_twist_error_angular",
+    "max_pose_error_linear",
+    "max_pose_error_angular",
+    "stop_contacts",
+    "speed_limit_events",
+    "damped_steps",
+    "min_sigma_ratio",
+    "momentum_drift",
+)
+
+
 @dataclass(frozen=True)
 class Verdict:
     """The outcome of :func:`judge`."""
