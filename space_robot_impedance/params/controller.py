@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import os
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -17,6 +19,7 @@ from .common import (
     robot_from_params,
     target_from_params,
     target_parameters,
+    urdf_file,
 )
 from .schema import ParameterError, ParamSpec, each, finite, length, non_negative, one_of, positive
 
@@ -276,6 +279,18 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
         raise ParameterError(str(error)) from None
 
 
+#: plans already checked in this process, by everything they depend on (:func:`_plan_key`):
+#: a sweep's points, or a test's scenarios, that differ only in the plant share one
+_PLANS: dict[str, tuple[StabilizationPlan, list[str]] | PlanRefused] = {}
+
+
+def _plan_key(values: dict[str, Any]) -> str:
+    """The planner's inputs: every parameter (a superset), and the URDF file's identity."""
+    urdf = urdf_file(values)
+    stat = os.stat(urdf)
+    return json.dumps([values, urdf, stat.st_size, stat.st_mtime_ns], sort_keys=True)
+
+
 @dataclass
 class ControllerConfig:
     """Everything the controller node builds from its parameters."""
@@ -323,19 +338,25 @@ class ControllerConfig:
         ``planner.on_infeasible`` is 'warn'.
         """
         v = self.values
-        try:
-            plan, self.plan_violations = feasible_plan(
-                self.robot,
-                self.estimated_target,
-                self.grasp,
-                v["planner.duration"],
-                self.settings.task_frame,
-                v["planner.sigma_margin"],
-                self.settings.nullspace_damping,
-                v["planner.effort_fraction"],
-            )
-        except ValueError as error:
-            raise PlanRefused(str(error)) from None
+        key = _plan_key(v)
+        if key not in _PLANS:
+            try:
+                _PLANS[key] = feasible_plan(
+                    self.robot,
+                    self.estimated_target,
+                    self.grasp,
+                    v["planner.duration"],
+                    self.settings.task_frame,
+                    v["planner.sigma_margin"],
+                    self.settings.nullspace_damping,
+                    v["planner.effort_fraction"],
+                )
+            except ValueError as error:
+                _PLANS[key] = PlanRefused(str(error))
+        if isinstance(_PLANS[key], PlanRefused):
+            raise PlanRefused(str(_PLANS[key]))
+        plan, violations = _PLANS[key]
+        self.plan_violations = list(violations)
         if self.plan_violations and v["planner.on_infeasible"] == "refuse":
             raise PlanRefused(
                 "infeasible plan: "
