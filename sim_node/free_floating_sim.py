@@ -61,11 +61,18 @@ from space_robot_impedance.core.visual import CaptureShapes, description_with_ta
 from space_robot_impedance.params.common import urdf_file
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.ros import conversions as conv
+from space_robot_impedance.ros.diagnostics import Diagnostics, Health
 from space_robot_impedance.ros.node_main import ThrottledWarnings, run_node
 from space_robot_impedance.ros.params import declare_and_read
 from space_robot_impedance.ros.qos import LATCHED_QOS, publisher, subscription
 
 from .lockstep import CommandPairing, Overdue
+
+#: the counters whose growth is a WARN on /diagnostics (late answers are waited for: normal
+#: on a loaded machine, and logged)
+DIAGNOSTIC_WARNINGS = tuple(c for c in topics.SIM_COUNTERS if c != "late_answers") + (
+    topics.PLANT_COUNTERS
+)
 
 
 class FreeFloatingSimNode(Node):
@@ -112,6 +119,7 @@ class FreeFloatingSimNode(Node):
         else:
             self.create_timer(self.control_period_ns * 1e-9, self._free_running_tick, clock=steady)
         self.create_timer(1.0, self._publish_status, clock=steady)
+        self._diagnostics = Diagnostics(self, self._health, DIAGNOSTIC_WARNINGS)
         self.get_logger().info(
             f"{self.mode}, control period {self.control_period_ns * 1e-6:g} ms, "
             f"{self.substeps} RK4 step(s) per period, robot {self.robot.n_joints} joints from "
@@ -337,6 +345,16 @@ class FreeFloatingSimNode(Node):
             "stop_contacts": self.plant.stop_contacts,
             "speed_limit_events": self.plant.speed_limit_events,
         }
+
+    def _health(self) -> Health:
+        """For /diagnostics: the status's counters and state; ERROR once the plant diverged."""
+        status = self.status()
+        counters = {k: status.pop(k) for k in (*topics.SIM_COUNTERS, *topics.PLANT_COUNTERS)}
+        return Health(
+            counters=counters,
+            values=status,
+            error="the plant diverged: stepping stopped, call ~/reset" if self.diverged else None,
+        )
 
     def _publish_status(self) -> None:
         self._status_pub.publish(String(data=json.dumps(self.status())))

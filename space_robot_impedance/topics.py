@@ -31,8 +31,9 @@ class Topic:
     @property
     def relative(self) -> str:
         """The name the nodes use: relative, so that a namespace (``__ns``) or a remap moves
-        it (several robots on one graph); ``/clock`` stays global, ROS time has one source."""
-        return self.name if self.name == "/clock" else self.name.lstrip("/")
+        it (several robots on one graph); ``/clock`` stays global (ROS time has one source),
+        and ``/diagnostics`` (the aggregator's one input; each status names its node)."""
+        return self.name if self.name in ("/clock", "/diagnostics") else self.name.lstrip("/")
 
 
 CLOCK = Topic("/clock", "rosgraph_msgs/msg/Clock")
@@ -50,6 +51,8 @@ TRUE_JOINT_STATES = Topic(f"/{SIM_NODE}/ground_truth/joint_states", "sensor_msgs
 ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String")
 #: The base, arm and target as shapes in ``world`` at ``markers_rate`` of sim time.
 MARKERS = Topic(f"/{SIM_NODE}/markers", "visualization_msgs/msg/MarkerArray")
+#: Each node's health once a second (ros/diagnostics.py).
+DIAGNOSTICS = Topic("/diagnostics", "diagnostic_msgs/msg/DiagnosticArray")
 POSE = Topic("/impedance/pose", "geometry_msgs/msg/PoseStamped")
 POSE_DESIRED = Topic("/impedance/pose_desired", "geometry_msgs/msg/PoseStamped")
 TWIST = Topic("/impedance/twist", "geometry_msgs/msg/TwistStamped")
@@ -67,6 +70,16 @@ SIM_COUNTERS = (
     "stale_commands",  # tagged with another state's stamp (lock-step) or too old (free-running)
     "duplicate_answers",  # a second answer to a state already answered: two controllers?
     "unanswered_steps",  # free-running steps with no command fresh enough: zero torque
+)
+
+#: The controller's counters on /diagnostics, what each one counts.
+CONTROLLER_COUNTERS = (
+    "commands",  # torque commands published
+    "stale_inputs",  # answers withheld: an input beyond its age bound (or its stamp's lag)
+    "dropped_inputs",  # non-finite, incomplete, in another frame or beyond wrench_limit
+    "saturated_commands",  # torques clipped at the URDF effort limits
+    "damped_steps",  # near a singularity: damped least squares
+    "failed_steps",  # the law refused the state: no command for it
 )
 
 #: The plant's limit counters in the status: plant steps begun with a joint on an end stop,

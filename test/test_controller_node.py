@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
@@ -27,6 +28,7 @@ pytestmark = pytest.mark.ros
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 CONTROLLER = "space_robot_impedance.ros.impedance_controller"
+CONTROLLER_NAME = "impedance_controller"
 FILES = scenario_files("recommended", "case1")
 
 
@@ -64,6 +66,15 @@ class Peer:
         self.commands: list[Float64MultiArray] = []
         self.node.create_subscription(
             Float64MultiArray, "/effort_controller/commands", self.commands.append, QOS
+        )
+        self.diagnostics: list[DiagnosticStatus] = []
+        self.node.create_subscription(
+            DiagnosticArray,
+            "/diagnostics",
+            lambda m: self.diagnostics.extend(
+                s for s in m.status if s.hardware_id == CONTROLLER_NAME
+            ),
+            QOS,
         )
 
     def wait_for_controller(self, timeout=30.0):
@@ -176,6 +187,22 @@ def test_bad_inputs_are_dropped_and_warned(peer, reference, bad, warning):
         assert peer.spin(lambda: warning in ctl.output(), 5.0), ctl.output()
         peer.publish(reference, 1_000_000, effort, wrench_ee)  # a good state is answered
         assert peer.spin(lambda: peer.commands), ctl.output()
+        # /diagnostics: the drop counted and warned, or a non-finite state an error while it
+        # lasts; then, with good states only, back to OK
+        level = DiagnosticStatus.ERROR if "state" in warning else DiagnosticStatus.WARN
+        assert peer.spin(
+            lambda: any(
+                d.level == level and "dropped inputs" in d.message for d in peer.diagnostics
+            ),
+            5.0,
+        ), [(d.level, d.message) for d in peer.diagnostics]
+        seen = len(peer.diagnostics)
+        peer.publish(reference, 2_000_000, effort, wrench_ee)
+        assert peer.spin(
+            lambda: any(d.level == DiagnosticStatus.OK for d in peer.diagnostics[seen:]), 5.0
+        ), [(d.level, d.message) for d in peer.diagnostics]
+        last = {kv.key: kv.value for kv in peer.diagnostics[-1].values}
+        assert int(last["dropped_inputs"]) == 1 and int(last["commands"]) == 2, last
 
 
 def test_joint_state_with_missing_fields_is_dropped(peer, reference):

@@ -14,6 +14,7 @@ import pinocchio as pin
 import pytest
 import rclpy
 import rclpy.executors
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -65,6 +66,21 @@ class Controller:
                 kind, topic, lambda m, n=name: self.msgs[n].append(m), QOS
             )
         self.node.create_subscription(String, "/free_floating_sim/status", self._on_status, QOS)
+        self.diagnostics: list[DiagnosticStatus] = []
+        self.node.create_subscription(
+            DiagnosticArray,
+            "/diagnostics",
+            lambda m: self.diagnostics.extend(
+                s for s in m.status if s.hardware_id == "free_floating_sim"
+            ),
+            QOS,
+        )
+
+    def diagnosed(self, level, text, timeout=5.0) -> bool:
+        """A /diagnostics status of this level whose message has ``text`` comes."""
+        return self.spin_until(
+            lambda: any(d.level == level and text in d.message for d in self.diagnostics), timeout
+        )
 
     def _on_status(self, msg):
         self.status.update(json.loads(msg.data))
@@ -206,7 +222,7 @@ def test_robot_description_and_markers_show_the_capture(controller):
 
 def test_a_namespace_moves_every_topic_but_the_clock():
     """``-r __ns:=/robot1``: the state, command and private topics move under /robot1 (two
-    robots can share a graph); /clock stays global; the simulator answers its own
+    robots can share a graph); /clock and /diagnostics stay global; the simulator answers its own
     namespace's commands only."""
     node = rclpy.create_node("namespace_probe")
     try:
@@ -218,12 +234,14 @@ def test_a_namespace_moves_every_topic_but_the_clock():
                 "/robot1/free_floating_sim/status",
                 "/robot1/robot_description",
                 "/clock",
+                "/diagnostics",
             }
             assert spin_until(
                 node, lambda: wanted <= {n for n, _ in node.get_topic_names_and_types()}, 20.0
             ), (node.get_topic_names_and_types(), sim.output())
             names = {n for n, _ in node.get_topic_names_and_types()}
             assert "/joint_states" not in names and "/robot1/clock" not in names
+            assert "/robot1/diagnostics" not in names
             assert node.count_subscribers("/robot1/effort_controller/commands") == 1
             assert node.count_subscribers("/effort_controller/commands") == 0
     finally:
@@ -292,6 +310,11 @@ def test_bad_commands_are_rejected_or_saturated_and_counted(
         assert ctl.spin_until(lambda: ctl.status.get(counter, 0) == 1, 5.0), ctl.status
         if counter == "rejected_commands":
             assert "command rejected" in sim.output()
+        assert ctl.diagnosed(DiagnosticStatus.WARN, f"1 {counter.replace('_', ' ')}"), [
+            (d.level, d.message) for d in ctl.diagnostics
+        ]
+        values = {kv.key: kv.value for kv in ctl.diagnostics[-1].values}
+        assert int(values[counter]) == 1 and values["finished"] == "true", values
     effort = np.array(
         next(m.effort for m in ctl.msgs["joints"] if conv.nanoseconds(m.header.stamp) == 4_000_000)
     )
@@ -393,6 +416,7 @@ def test_divergence_stops_stepping_and_keeps_services(controller):
     ) as sim:
         assert ctl.spin_until(lambda: ctl.status.get("diverged"), 30.0), (ctl.status, sim.output())
         assert "the plant diverged" in sim.output()
+        assert ctl.diagnosed(DiagnosticStatus.ERROR, "the plant diverged")
         step = ctl.status["step"]
         ctl.spin_until(lambda: False, 0.5)
         assert ctl.status["step"] == step

@@ -48,6 +48,7 @@ from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, setting
 from ..params.schema import ParameterError
 from ..protocol import ExactStampSync, LatestSync
 from . import conversions as conv
+from .diagnostics import Diagnostics, Health
 from .node_main import ThrottledWarnings, run_node
 from .params import declare_and_read, live_update_validator
 from .qos import INPUT_QOS, publisher, subscription
@@ -55,6 +56,14 @@ from .qos import INPUT_QOS, publisher, subscription
 NOMINAL_HORIZON = 60.0  # s of planner prediction (the paper's figures); held constant after
 NOMINAL_DT = 0.02
 TARE_SAMPLES = 200  # readings averaged by the ~/tare service
+#: the counters whose growth is a WARN on /diagnostics
+DIAGNOSTIC_WARNINGS = (
+    "stale_inputs",
+    "dropped_inputs",
+    "saturated_commands",
+    "damped_steps",
+    "failed_steps",
+)
 
 
 class ImpedanceControllerNode(Node):
@@ -118,6 +127,10 @@ class ImpedanceControllerNode(Node):
         # the command publisher last: the simulator offers its first state once it sees it
         self._command_pub = publisher(self, topics.COMMANDS)
         self._matched = False
+        self.counts = dict.fromkeys(topics.CONTROLLER_COUNTERS, 0)
+        self._nonfinite_state = False
+        self._dropped_ns: int | None = None
+        self._diagnostics = Diagnostics(self, self._health, DIAGNOSTIC_WARNINGS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.latest_mode:  # the node's clock: simulation time with use_sim_time
             self.create_timer(self.values["control_period"], self._try_answer)
@@ -181,6 +194,7 @@ class ImpedanceControllerNode(Node):
 
     def _on_wrench(self, msg) -> None:
         if msg.header.frame_id != self.ee_frame:
+            self._count("dropped_inputs")
             self._warn(
                 f"wrench in frame '{msg.header.frame_id}' rejected: "
                 f"the sensor frame is '{self.ee_frame}'"
@@ -188,9 +202,11 @@ class ImpedanceControllerNode(Node):
             return
         wrench = conv.wrench_from_message(msg.wrench)
         if not np.all(np.isfinite(wrench)):
+            self._count("dropped_inputs")
             self._warn("non-finite wrench dropped")
             return
         if np.any(np.abs(wrench) > self.values["wrench_limit"]):
+            self._count("dropped_inputs")
             self._warn(
                 f"wrench {wrench.tolist()} beyond wrench_limit = {self.values['wrench_limit']:g} "
                 "dropped (not a sensor reading)"
@@ -206,6 +222,38 @@ class ImpedanceControllerNode(Node):
                 p.get_subscription_count() >= wanted for p in self._telemetry.values()
             )
         return self._matched
+
+    def _count(self, name: str) -> None:
+        self.counts[name] += 1
+
+    def _drop(self, t_ns: int) -> None:
+        """The state of ``t_ns`` is not answered; its inputs stay until newer ones come."""
+        self._dropped_ns = t_ns
+        self._count("dropped_inputs")
+
+    def _health(self) -> Health:
+        """For /diagnostics: the counters; ERROR while the states are non-finite (the plant
+        diverged), WARN while no joint state comes."""
+        warnings = []
+        if not self._last_state_wall:
+            warnings.append("waiting for the first joint state")
+        elif self._silence_reported:
+            warnings.append(f"no joint state for {self.values['input_timeout']:g} s or more")
+        latest = self.sync.latest.get("joints")
+        return Health(
+            counters=self.counts,
+            values={
+                "sync": self.values["sync"],
+                "force_feedback": self.controller.settings.force_feedback,
+                "task_frame": self.controller.settings.task_frame,
+                "last_state_stamp": None if latest is None else latest[0] * 1e-9,
+                "plan_duration": self.plan.duration,
+            },
+            error="the joint states are non-finite: has the plant diverged?"
+            if self._nonfinite_state
+            else None,
+            warnings=warnings,
+        )
 
     def _watch_inputs(self) -> None:
         """Say when the joint states stop (a simulator or driver that died), once per outage."""
@@ -227,6 +275,7 @@ class ImpedanceControllerNode(Node):
         now_ns = self.get_clock().now().nanoseconds if self.latest_mode else 0
         t_ns, lagging = self.sync.ready(self.controller.settings.force_feedback, now_ns)
         if lagging:
+            self._count("stale_inputs")
             self._warn(
                 f"inputs stale at t = {self.sync.latest['joints'][0] * 1e-9:.3f} s "
                 f"(stamps {[s * 1e-9 for s in lagging]}): no command"
@@ -238,6 +287,8 @@ class ImpedanceControllerNode(Node):
             self._command_pub.publish(self._last_command)
             self.sync.answered(t_ns)
             return
+        if t_ns == self._dropped_ns:
+            return  # this state was dropped already: counted and warned once
         joints = self.sync.message("joints")
         try:
             state = conv.robot_state_from_messages(
@@ -245,9 +296,12 @@ class ImpedanceControllerNode(Node):
             )
             _, _, efforts = conv.joints_from_message(joints, self.robot.joint_names)
         except ValueError as error:
+            self._drop(t_ns)
             self._warn(f"state dropped: {error}")
             return
-        if not state.is_finite():
+        self._nonfinite_state = not state.is_finite()
+        if self._nonfinite_state:
+            self._drop(t_ns)
             self._warn(f"non-finite state at t = {t_ns * 1e-9:.3f} s dropped")
             return
         if self.sync.went_back(t_ns):
@@ -320,15 +374,18 @@ class ImpedanceControllerNode(Node):
         try:
             out = self.controller.step(state, reference, reading, tau_prev)
         except ValueError as error:  # the controller's state is unchanged: later inputs work
+            self._count("failed_steps")
             self._warn(f"no command for t = {t:.3f} s: {error}")
             return
         self._publish_command(t_ns, out.tau)
         if out.saturated:
+            self._count("saturated_commands")
             self._warn(
                 "torque saturated at the URDF effort limits "
                 f"({self.controller.saturation_count} so far)"
             )
         if out.law.damped:
+            self._count("damped_steps")
             self._warn(f"near a singularity at t = {t:.3f} s: damped least squares")
         if self._telemetry_due(t_ns):
             self._publish_telemetry(t_ns, t, out, reference)
@@ -354,6 +411,7 @@ class ImpedanceControllerNode(Node):
         self._command_pub.publish(self._last_command)
         self.sync.answered(t_ns)
         self._tau_prev = tau
+        self._count("commands")
 
     def _publish_telemetry(
         self, t_ns: int, t: float, out: ControlStep, reference: TaskReference
