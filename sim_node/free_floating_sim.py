@@ -43,7 +43,6 @@ from __future__ import annotations
 
 import json
 import sys
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -57,7 +56,7 @@ from std_srvs.srv import Trigger
 from space_robot_impedance import topics
 from space_robot_impedance.core.grasp import pre_contact_steps
 from space_robot_impedance.core.plant import PlantDiverged
-from space_robot_impedance.core.visual import CaptureShapes, description_with_target
+from space_robot_impedance.core.visual import CaptureShapes
 from space_robot_impedance.params.common import urdf_file
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.ros import conversions as conv
@@ -145,14 +144,7 @@ class FreeFloatingSimNode(Node):
         self.urdf = urdf_file(p)
         self.plant = config.make_plant()
         self.shapes = CaptureShapes(self.plant.compound)
-        target = config.target
-        self.description = description_with_target(
-            Path(self.urdf).read_text(),
-            self.ee_frame,
-            target.grasp_offset,
-            target.grasp_orientation,
-            self.shapes.target_box,
-        )
+        self.description = config.robot_description(self.shapes)
         rate = p["markers_rate"]
         self.markers_ns = int(round(1e9 / rate)) if rate > 0 else 0
         self.initial_state = config.initial_state()

@@ -22,6 +22,7 @@ EXECUTABLES = (
     "bag_reindex",
     "stability_report",
     "envelope_report",
+    "sweep",
 )
 
 
@@ -63,6 +64,9 @@ def test_colcon_build_layout(tmp_path):
         "config/recommended.yaml",
         "config/case1.yaml",
         "config/impact.yaml",
+        "config/sweeps/target_uncertainty.yaml",
+        "config/sweeps/monte_carlo.yaml",
+        "launch/scenario.launch.py",
     ):
         assert (share / name).is_file(), name
     assert (

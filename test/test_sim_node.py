@@ -198,6 +198,11 @@ def test_robot_description_and_markers_show_the_capture(controller):
         )  # after the run: only the durability delivers it
         assert ctl.spin_until(lambda: late, 10.0), sim.output()
     urdf = late[0].data
+    # what scenario.launch.py gives robot_state_publisher for the same parameters
+    from space_robot_impedance.params.schema import validate
+    from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
+
+    assert urdf == SimConfig.from_params(validate(SIM_PARAMETERS, {})).robot_description()
     model = pin.buildModelFromXML(urdf)
     assert model.existFrame("target") and model.nq == 7  # fixed base here: the 7 joints
     # every 20 ms of sim time from t = 0 to 0.3 s

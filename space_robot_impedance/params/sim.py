@@ -3,18 +3,21 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from ..core.grasp import GraspConditions, contact_state
 from ..core.model import FreeFloatingRobot, RobotState, TargetParams
 from ..core.plant import FreeFloatingPlant
 from ..core.sensor import SensorModel
+from ..core.visual import CaptureShapes, description_with_target
 from .common import (
     COMMON_PARAMETERS,
     grasp_from_params,
     robot_from_params,
     target_from_params,
     target_parameters,
+    urdf_file,
 )
 from .schema import ParameterError, ParamSpec, finite, length, non_negative, one_of
 
@@ -167,3 +170,15 @@ class SimConfig:
 
     def initial_state(self) -> RobotState:
         return contact_state(self.robot, self.target, self.grasp)
+
+    def robot_description(self, shapes: CaptureShapes | None = None) -> str:
+        """The URDF simulated with the target as a box link of its mass and inertia, fixed to
+        the end-effector (``/robot_description``; robot_state_publisher's parameter)."""
+        shapes = shapes or CaptureShapes(self.make_plant().compound)
+        return description_with_target(
+            Path(urdf_file(self.values)).read_text(),
+            self.values["ee_frame"],
+            self.target.grasp_offset,
+            self.target.grasp_orientation,
+            shapes.target_box,
+        )

@@ -38,7 +38,14 @@ from std_msgs.msg import String
 
 from .. import topics
 from ..params.controller import CONTROLLER_PARAMETERS
-from ..params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, parse_scenario, scenario_files
+from ..params.scenarios import (
+    CASES,
+    FAMILIES,
+    FORCE_FEEDBACK_CHOICES,
+    SENSOR_PROFILES,
+    parse_scenario,
+    scenario_launch,
+)
 from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
 from ..study.bag_analysis import RunData, judge_run, read_run, summarize
@@ -117,19 +124,6 @@ class Child:
         return self.process.returncode
 
 
-def runner_overrides(duration: float, force_feedback: bool | None, record: bool) -> dict:
-    """The parameter file the runner layers last: run length, start-up matching, and the
-    force-feedback switch only when the command line overrides the family file."""
-    sim = {"max_sim_time": float(duration), "wait_for_subscribers": 2 if record else 1}
-    controller: dict = {"wait_for_subscribers": 1 if record else 0, "use_sim_time": True}
-    if force_feedback is not None:
-        controller["force_feedback"] = bool(force_feedback)
-    return {
-        topics.SIM_NODE: {"ros__parameters": sim},
-        topics.CONTROLLER_NODE: {"ros__parameters": controller},
-    }
-
-
 def run_one(
     scenario: str,
     out: str,
@@ -143,17 +137,15 @@ def run_one(
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
-    files = scenario_files(family, case, sensor)
+    switch = "family" if force_feedback is None else ("on" if force_feedback else "off")
+    plan = scenario_launch(family, case, sensor, duration, switch, record)
+    files = list(plan.files)
     # the run lasts `duration` from the contact: the pre-contact phase comes first
     contact_time = load_parameter_files(files, topics.SIM_NODE).get("grasp.contact_time", 0.0)
     overrides = os.path.join(folder, "overrides.yaml")
     with open(overrides, "w") as handle:
         handle.write("# written by run_scenarios, layered last\n")
-        yaml.safe_dump(
-            runner_overrides(contact_time + duration, force_feedback, record),
-            handle,
-            sort_keys=False,
-        )
+        yaml.safe_dump(plan.overrides, handle, sort_keys=False)
     controller_values = validate(
         CONTROLLER_PARAMETERS,
         load_parameter_files([*files, overrides], topics.CONTROLLER_NODE),
@@ -301,7 +293,8 @@ def results_table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> int:
+def build_parser() -> argparse.ArgumentParser:
+    """The command line (``launch/scenario.launch.py``'s arguments match it)."""
     parser = argparse.ArgumentParser(prog="run_scenarios", description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="runs/study", help="output folder")
     parser.add_argument(
@@ -316,7 +309,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--force-feedback",
-        choices=("family", "on", "off"),
+        choices=FORCE_FEEDBACK_CHOICES,
         default="family",
         help="family: as the family file says (paper off, as in the paper's figures; "
         "recommended on)",
@@ -332,6 +325,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--overwrite", action="store_true", help="remove an existing --out folder first"
     )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
     args = parser.parse_args(argv)
     try:
         for name in args.scenarios:
