@@ -58,6 +58,7 @@ from space_robot_impedance.core.grasp import pre_contact_steps
 from space_robot_impedance.core.plant import PlantDiverged
 from space_robot_impedance.core.visual import CaptureShapes
 from space_robot_impedance.params.common import urdf_file
+from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.diagnostics import Diagnostics, Health
@@ -83,7 +84,9 @@ class FreeFloatingSimNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__(self.NODE_NAME, **kwargs)
         self._warn = ThrottledWarnings(self.get_logger())
-        self.config = SimConfig.from_params(declare_and_read(self, self.PARAMETERS))
+        self.config = SimConfig.from_params(
+            declare_and_read(self, self.PARAMETERS, foreign=CONTROLLER_PARAMETERS)
+        )
         self._configure(self.config)
         self.pairing = CommandPairing(
             self.robot.effort_limit,

@@ -11,14 +11,9 @@ from pathlib import Path
 
 import pytest
 
-from space_robot_impedance.params.scenarios import (
-    CASES,
-    FAMILIES,
-    LAUNCH_ARGUMENTS,
-    scenario_files,
-    scenario_launch,
-)
+from space_robot_impedance.params.scenarios import CASES, FAMILIES, scenario_files
 from space_robot_impedance.params.schema import load_parameter_files
+from space_robot_impedance.study.scenario_launch import LAUNCH_ARGUMENTS, scenario_launch
 from space_robot_impedance.topics import CONTROLLER_NODE, RECORDED_TOPICS, SIM_NODE
 
 LAUNCH_FILE = Path(__file__).resolve().parents[1] / "launch" / "scenario.launch.py"

@@ -8,6 +8,7 @@ import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -482,6 +483,40 @@ def test_parameter_file_with_a_wrong_key(tmp_path):
         sim.process.wait(30)
         assert sim.process.returncode == 2
         assert "unknown parameter 'target.mas'" in sim.output()
+
+
+def test_robot_description_text_instead_of_urdf_path(controller, tmp_path):
+    """The URDF as text (xacro output) is simulated; with urdf_path too it is refused."""
+    import yaml
+
+    text = Path(REPO, "config", "chaser.urdf").read_text()
+    for i in range(1, 8):
+        text = text.replace(f'"joint{i}"', f'"arm_joint{i}"')
+    section = {"robot_description": text, "max_sim_time": 0.01}
+    given = tmp_path / "description.yaml"
+    given.write_text(yaml.safe_dump({"free_floating_sim": {"ros__parameters": section}}))
+    ctl = controller(lambda k, m: np.zeros(7))
+    with node_process(SIM, "--params-file", str(given)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("finished"), 30.0), sim.output()
+    assert list(ctl.msgs["joints"][0].name) == [f"arm_joint{i}" for i in range(1, 8)]
+    both = tmp_path / "both.yaml"
+    section["urdf_path"] = "chaser.urdf"
+    both.write_text(yaml.safe_dump({"free_floating_sim": {"ros__parameters": section}}))
+    with node_process(SIM, "--params-file", str(both)) as sim:
+        assert sim.process.wait(30) == 2
+        assert "'urdf_path' = 'chaser.urdf' and 'robot_description'" in sim.output()
+
+
+def test_another_nodes_key_in_a_shared_section_is_warned_about_not_fatal(tmp_path):
+    shared = tmp_path / "shared.yaml"
+    shared.write_text("/**:\n  ros__parameters:\n    sync: latest\n    max_sim_time: 0.01\n")
+    warning = "parameter 'sync' is not free_floating_sim's"
+    with node_process(SIM, "--params-file", str(shared)) as sim:
+        deadline = time.monotonic() + 30.0
+        while warning not in sim.output() and sim.alive() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        assert warning in sim.output() and sim.alive(), sim.output()
+        assert "configuration error" not in sim.output()
 
 
 @pytest.mark.parametrize(

@@ -4,6 +4,10 @@ the controller (expected grasp) read one set of numbers."""
 
 from __future__ import annotations
 
+import hashlib
+import os
+import tempfile
+from pathlib import Path
 from typing import Any
 
 from ..core.grasp import GraspConditions
@@ -29,6 +33,11 @@ COMMON_PARAMETERS = (
         "",
         "URDF of the chaser; '' = the package's config/chaser.urdf; a "
         "relative name is looked up in the package's config/",
+    ),
+    ParamSpec(
+        "robot_description",
+        "",
+        "URDF text instead of urdf_path (xacro output, as robot_state_publisher takes it)",
     ),
     ParamSpec("ee_frame", "ee", "end-effector frame of the URDF, also the wrist sensor frame"),
     ParamSpec(
@@ -116,8 +125,27 @@ def target_parameters(
 
 
 def urdf_file(values: dict[str, Any]) -> str:
-    """The URDF file ``urdf_path`` names (a package config file, or the chaser by default)."""
-    return config_path(values["urdf_path"]) if values["urdf_path"] else default_urdf()
+    """The URDF file ``urdf_path`` names (a package config file, or the chaser by default),
+    or a file holding the ``robot_description`` text (one per content, in the temporary
+    directory). Raises ParameterError when both are given."""
+    text = values.get("robot_description", "")
+    if not text:
+        return config_path(values["urdf_path"]) if values["urdf_path"] else default_urdf()
+    if values["urdf_path"]:
+        raise ParameterError(
+            f"parameters 'urdf_path' = {values['urdf_path']!r} and 'robot_description' (a URDF "
+            "text) are both set: give one"
+        )
+    digest = hashlib.sha1(text.encode()).hexdigest()[:16]
+    path = (
+        Path(tempfile.gettempdir()) / "space_robot_impedance" / f"robot_description_{digest}.urdf"
+    )
+    if not path.exists():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        partial = path.with_suffix(f".{os.getpid()}.partial")
+        partial.write_text(text)
+        partial.replace(path)  # whole or not at all, for the other node reading it too
+    return str(path)
 
 
 def robot_from_params(values: dict[str, Any]) -> FreeFloatingRobot:
@@ -127,9 +155,13 @@ def robot_from_params(values: dict[str, Any]) -> FreeFloatingRobot:
     try:
         robot = FreeFloatingRobot.from_urdf(path, ee_frame=values["ee_frame"])
     except (FileNotFoundError, ValueError) as error:
+        source = (
+            "'robot_description' (the URDF text)"
+            if values.get("robot_description")
+            else f"'urdf_path' = {values['urdf_path']!r}"
+        )
         raise ParameterError(
-            f"parameters 'urdf_path' = {values['urdf_path']!r}, 'ee_frame' = "
-            f"{values['ee_frame']!r}: {error}"
+            f"parameters {source}, 'ee_frame' = {values['ee_frame']!r}: {error}"
         ) from None
     phi = values["grasp.joint_positions"]
     if len(phi) != robot.n_joints:

@@ -110,14 +110,21 @@ def _same_type(spec: ParamSpec, value: Any) -> bool:
     return type(value) is type(default)
 
 
-def validate(specs: Iterable[ParamSpec], values: dict[str, Any], node: str = "") -> dict[str, Any]:
-    """Defaults filled in, types and values checked, unknown names refused.
+def validate(
+    specs: Iterable[ParamSpec],
+    values: dict[str, Any],
+    node: str = "",
+    foreign: Iterable[str] = (),
+) -> dict[str, Any]:
+    """Defaults filled in, types and values checked, unknown names refused; names in
+    ``foreign`` (another node's parameters, given by a shared ``/**`` section) are left out
+    (:func:`foreign_keys` lists them, for a warning).
 
     Same rules as rclpy's typed parameters: a YAML ``1`` for a ``1.0`` default is an error.
     """
     specs = list(specs)
     known = {spec.name for spec in specs}
-    unknown = sorted(set(values) - known - {"use_sim_time"})
+    unknown = sorted(set(values) - known - {"use_sim_time"} - set(foreign))
     if unknown:
         raise ParameterError(
             f"unknown parameter '{unknown[0]}'{f' for node {node!r}' if node else ''} "
@@ -137,6 +144,14 @@ def validate(specs: Iterable[ParamSpec], values: dict[str, Any], node: str = "")
             raise fail(spec.name, value, problems)
         result[spec.name] = value
     return result
+
+
+def foreign_keys(
+    values: dict[str, Any], specs: Iterable[ParamSpec], foreign: Iterable[str]
+) -> list[str]:
+    """The names in ``values`` that are not this node's but another node's."""
+    own = {spec.name for spec in specs}
+    return sorted(name for name in set(foreign) - own if name in values)
 
 
 def _flatten(tree: dict, prefix: str = "") -> dict[str, Any]:

@@ -46,6 +46,7 @@ from ..core.planner import predict_nominal
 from ..core.wrist import WristTare
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
 from ..params.schema import ParameterError
+from ..params.sim import SIM_PARAMETERS
 from ..protocol import ExactStampSync, LatestSync
 from . import conversions as conv
 from .diagnostics import Diagnostics, Health
@@ -75,7 +76,7 @@ class ImpedanceControllerNode(Node):
     def __init__(self, **kwargs) -> None:
         super().__init__(self.NODE_NAME, **kwargs)
         self._warn = ThrottledWarnings(self.get_logger())
-        self.values = declare_and_read(self, self.PARAMETERS)
+        self.values = declare_and_read(self, self.PARAMETERS, foreign=SIM_PARAMETERS)
         self.config = ControllerConfig.from_params(self.values)
         self.robot = self.config.robot
         self.controller = self.config.make_controller()

@@ -11,7 +11,7 @@ from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValu
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..params.schema import ParameterError, ParamSpec, fail, validate
+from ..params.schema import ParameterError, ParamSpec, fail, foreign_keys, validate
 
 
 def descriptor(spec: ParamSpec) -> ParameterDescriptor:
@@ -31,11 +31,15 @@ def _plain(value: Any) -> Any:
     )
 
 
-def declare_and_read(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+def declare_and_read(
+    node: Node, specs: Iterable[ParamSpec], foreign: Iterable[ParamSpec] = ()
+) -> dict[str, Any]:
     """Declare every parameter with its descriptor and return the validated values.
 
     Raises ParameterError naming the first bad parameter: a wrong type, a bad value, or a
-    key in the parameter file that no row declares.
+    key in the parameter file that no row declares. A key of another node's table
+    (``foreign``: a shared ``/**`` section, a key in the wrong node's section) is warned
+    about and ignored.
     """
     specs = list(specs)
     values = {}
@@ -60,7 +64,13 @@ def declare_and_read(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
         for name, p in getattr(node, "_parameter_overrides", {}).items()
         if not name.startswith("qos_overrides.")
     }
-    return validate(specs, {**values, **overrides}, node.get_name())
+    others = [spec.name for spec in foreign]
+    for name in foreign_keys(overrides, specs, others):
+        node.get_logger().warning(
+            f"parameter '{name}' is not {node.get_name()}'s (another node of this package "
+            "reads it): ignored"
+        )
+    return validate(specs, {**values, **overrides}, node.get_name(), others)
 
 
 def live_update_validator(

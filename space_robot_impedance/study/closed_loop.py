@@ -255,10 +255,14 @@ class Scenario:
     ) -> Scenario:
         """The scenario of ``files`` (layered in order), then each node's overrides."""
         sim_values = {**load_parameter_files(files, SIM_NODE), **(sim_overrides or {})}
-        sim = SimConfig.from_params(validate(SIM_PARAMETERS, sim_values, SIM_NODE))
+        sim_names = [spec.name for spec in SIM_PARAMETERS]
+        controller_names = [spec.name for spec in CONTROLLER_PARAMETERS]
+        sim = SimConfig.from_params(
+            validate(SIM_PARAMETERS, sim_values, SIM_NODE, foreign=controller_names)
+        )
         values = {**load_parameter_files(files, CONTROLLER_NODE), **(controller_overrides or {})}
         config = ControllerConfig.from_params(
-            validate(CONTROLLER_PARAMETERS, values, CONTROLLER_NODE)
+            validate(CONTROLLER_PARAMETERS, values, CONTROLLER_NODE, foreign=sim_names)
         )
         return cls(
             sim=sim,

@@ -426,9 +426,9 @@ class SweepSpec:
                 _apply(factor, value, files, node, overrides, where)
         if "sensor.seed" not in overrides[SIM_NODE]:
             overrides[SIM_NODE]["sensor.seed"] = seed
-        for node, specs in NODE_PARAMETERS.items():
+        for node in NODE_PARAMETERS:
             try:
-                validate(specs, {**_file_values(tuple(files), node), **overrides[node]}, node)
+                _validate(node, {**_file_values(tuple(files), node), **overrides[node]})
             except ParameterError as error:
                 shown = ", ".join(f"{k} = {_plain(v)!r}" for k, v in assignment.items())
                 raise SweepError(f"{where} ({shown}): {node}: {error}") from None
@@ -448,8 +448,13 @@ class SweepSpec:
 
 @lru_cache(maxsize=64)
 def _file_values(files: tuple[str, ...], node: str) -> dict[str, Any]:
-    specs = NODE_PARAMETERS[node]
-    return validate(specs, load_parameter_files(list(files), node), node)
+    return _validate(node, load_parameter_files(list(files), node))
+
+
+def _validate(node: str, values: dict[str, Any]) -> dict[str, Any]:
+    """As the node checks its parameters (another node's keys left out)."""
+    others = [s.name for other, specs in NODE_PARAMETERS.items() if other != node for s in specs]
+    return validate(NODE_PARAMETERS[node], values, node, others)
 
 
 def _plain(value: Any) -> Any:

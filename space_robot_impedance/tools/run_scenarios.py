@@ -38,18 +38,12 @@ from std_msgs.msg import String
 
 from .. import topics
 from ..params.controller import CONTROLLER_PARAMETERS
-from ..params.scenarios import (
-    CASES,
-    FAMILIES,
-    FORCE_FEEDBACK_CHOICES,
-    SENSOR_PROFILES,
-    parse_scenario,
-    scenario_launch,
-)
+from ..params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, parse_scenario
 from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
 from ..study.bag_analysis import RunData, judge_run, read_run, summarize
 from ..study.figures import plot_figures
+from ..study.scenario_launch import FORCE_FEEDBACK_CHOICES, scenario_launch
 from ..topics import PLANT_COUNTERS
 from ..topics import SIM_COUNTERS as COUNTERS
 
