@@ -34,6 +34,7 @@ setup(
             "plot_figures = space_robot_impedance.tools.plot_figures:main",
             "bag_reindex = space_robot_impedance.tools.bag_reindex:main",
             "sweep = space_robot_impedance.tools.sweep:main",
+            "render = space_robot_impedance.tools.render:main",
         ],
     },
 )

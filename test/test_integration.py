@@ -643,3 +643,28 @@ def test_dds_run_equals_the_in_process_loop_with_a_realistic_sensor(node, tmp_pa
     assert len(k) >= duration / 0.01 - 1
     np.testing.assert_allclose(twist_error, expected.true_twist_error[k], rtol=0, atol=1e-9)
     np.testing.assert_allclose(pose_error, expected.true_pose_error[k], rtol=0, atol=1e-9)
+
+
+def test_render_animates_the_recorded_capture(node, tmp_path_factory, tmp_path):
+    """The bag alone gives the animation: the target rigidly at the grasp offset from the
+    end-effector in every frame, the base box of the base's inertia, one GIF frame each."""
+    from PIL import Image
+
+    from space_robot_impedance.study.animation import CaptureFrames
+    from space_robot_impedance.study.bag_analysis import read_description
+
+    _, run = recorded(node, tmp_path_factory, "recommended/case1", True)
+    bag = run.path
+    capture = CaptureFrames(run, read_description(bag))
+    for k in range(0, len(capture.states), max(1, len(capture.states) // 7)):
+        t, base, arm, target = capture.at(k)
+        centre = np.mean(np.vstack(target), axis=0)
+        assert np.linalg.norm(centre - arm[-1]) == pytest.approx(0.5, abs=1e-9)  # grasp offset
+        assert len(base) == len(target) == 12 and arm.shape == (8, 3)
+    out = tmp_path / "capture.gif"
+    done = _tool("render", bag, "--out", str(out), "--frames", "6", "--fps", "5")
+    assert done.returncode == 0, done.stderr
+    with Image.open(out) as gif:
+        assert gif.n_frames == 6 and gif.size[0] > 300
+    bad = _tool("render", str(tmp_path), "--out", str(tmp_path / "x.gif"))
+    assert bad.returncode == 2 and "not a rosbag2 directory" in bad.stderr

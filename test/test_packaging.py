@@ -23,6 +23,7 @@ EXECUTABLES = (
     "stability_report",
     "envelope_report",
     "sweep",
+    "render",
 )
 
 

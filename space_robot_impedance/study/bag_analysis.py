@@ -167,6 +167,16 @@ def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
     return run
 
 
+def read_description(path: str | Path) -> str:
+    """The first ``/robot_description`` of the bag at ``path`` (the URDF simulated, with the
+    target as a link). Raises ValueError when the bag has none."""
+    with AnyReader([Path(path)]) as reader:
+        wanted = [c for c in reader.connections if c.topic == topics.ROBOT_DESCRIPTION.name]
+        for connection, _, raw in reader.messages(connections=wanted):
+            return reader.deserialize(raw, connection.msgtype).data
+    raise ValueError(f"{path}: no {topics.ROBOT_DESCRIPTION.name} recorded")
+
+
 def momentum_series(run: RunData, robot, target: TargetParams, every: int = 100) -> np.ndarray:
     """Total momentum of the compound (world, about the world origin) every ``every`` states,
     from the plant's joint states and the base odometry and the true target."""

@@ -41,7 +41,8 @@ from ..params.controller import CONTROLLER_PARAMETERS
 from ..params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, parse_scenario
 from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
-from ..study.bag_analysis import RunData, judge_run, read_run, summarize
+from ..study.animation import render_capture
+from ..study.bag_analysis import RunData, judge_run, read_description, read_run, summarize
 from ..study.figures import plot_figures
 from ..study.scenario_launch import FORCE_FEEDBACK_CHOICES, scenario_launch
 from ..topics import PLANT_COUNTERS
@@ -375,6 +376,18 @@ def main(argv: list[str] | None = None) -> int:
                     of_family, os.path.join(args.out, "figures", family), family
                 ):
                     print(path)
+        for name, run in runs.items():  # an animation of each capture, beside its bag
+            if run is not None:
+                folder = os.path.dirname(run.path)
+                print(
+                    render_capture(
+                        run,
+                        read_description(run.path),
+                        f"{folder}/capture.gif",
+                        frames=100,
+                        title=f"{name}, {args.sensor} sensor",
+                    )
+                )
     with open(os.path.join(args.out, "summary.json"), "w") as handle:
         json.dump(results, handle, indent=2)
     print(results_table(results))
