@@ -13,6 +13,8 @@ Publishes, every control period, in simulation time:
 * ``/base/odom``, ``/target/odom`` (nav_msgs/Odometry): ``world`` -> ``base_link`` /
   ``target`` (the target's centre of mass, principal axes); twist in the child frame.
 * ``~/status`` (std_msgs/String, JSON): step, sim time, counters; on change and at 1 Hz.
+* ``/robot_description`` (transient local), ``~/markers`` at ``markers_rate``, and, where
+  tf2_msgs is importable, ``/tf`` ``world`` -> ``base_link`` at the same rate.
 
 Subscribes ``/effort_controller/commands`` (std_msgs/Float64MultiArray, torques in
 ``/joint_states`` order). Services (std_srvs/Trigger): ``~/reset``, ``~/pause``, ``~/resume``.
@@ -68,6 +70,11 @@ from space_robot_impedance.ros.qos import LATCHED_QOS, publisher, subscription
 
 from .lockstep import CommandPairing, Overdue
 
+try:
+    from tf2_msgs.msg import TFMessage
+except ImportError:  # no tf2_msgs wheel on PyPI: the markers show the capture instead
+    TFMessage = None
+
 #: the counters whose growth is a WARN on /diagnostics (late answers are waited for: normal
 #: on a loaded machine, and logged)
 DIAGNOSTIC_WARNINGS = tuple(c for c in topics.SIM_COUNTERS if c != "late_answers") + (
@@ -100,6 +107,10 @@ class FreeFloatingSimNode(Node):
         self._clock_pub = publisher(self, topics.CLOCK)
         self._status_pub = publisher(self, topics.SIM_STATUS, name="~/status")
         self._markers_pub = publisher(self, topics.MARKERS, name="~/markers")
+        # where tf2_msgs is importable (a full ROS install; the PyPI install has no wheel)
+        self._tf_pub = (
+            self.create_publisher(TFMessage, topics.TF.relative, 100) if TFMessage else None
+        )
         description = publisher(self, topics.ROBOT_DESCRIPTION, LATCHED_QOS)
         description.publish(String(data=self.description))
         self._true_state_pub = (
@@ -288,6 +299,8 @@ class FreeFloatingSimNode(Node):
             self._next_markers_ns = ns + self.markers_ns
             shapes = self.shapes.shapes(self.plant.q)
             self._markers_pub.publish(conv.marker_array_message(ns, self.world_frame, shapes))
+            if self._tf_pub is not None:  # the target's frame comes from the description
+                self._tf_pub.publish(TFMessage(transforms=[conv.transform_from_odometry(base)]))
         self._wrench_pub.publish(wrench)
         self._base_pub.publish(base)
         self._target_pub.publish(target)

@@ -49,6 +49,9 @@ TRUE_JOINT_STATES = Topic(f"/{SIM_NODE}/ground_truth/joint_states", "sensor_msgs
 #: The URDF the simulator simulates, with the grasped target as a link (transient local:
 #: robot_state_publisher, RViz and Foxglove get it whenever they join).
 ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String")
+#: world -> base_link at ``markers_rate`` where tf2_msgs is importable (robot_state_publisher
+#: does the arm, and the target: it is a link of /robot_description, fixed to the ee).
+TF = Topic("/tf", "tf2_msgs/msg/TFMessage")
 #: The base, arm and target as shapes in ``world`` at ``markers_rate`` of sim time.
 MARKERS = Topic(f"/{SIM_NODE}/markers", "visualization_msgs/msg/MarkerArray")
 #: Each node's health once a second (ros/diagnostics.py).

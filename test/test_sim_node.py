@@ -226,6 +226,26 @@ def test_robot_description_and_markers_show_the_capture(controller):
     assert 140.0 * (box[1] ** 2 + box[2] ** 2) / 12 == pytest.approx(18.0, rel=1e-12)
 
 
+def test_tf_gives_the_base_pose_where_tf2_msgs_exists(controller):
+    """world -> base_link on /tf at markers_rate, the base odometry's pose (runs only where
+    tf2_msgs is importable: a full ROS install)."""
+    TFMessage = pytest.importorskip("tf2_msgs.msg").TFMessage
+    ctl = controller(_sine)
+    received: list = []
+    ctl.node.create_subscription(TFMessage, "/tf", received.append, QOS)
+    with node_process(SIM, *params(max_sim_time=0.1, markers_rate=50.0)) as sim:
+        assert ctl.spin_until(lambda: ctl.status.get("finished"), 30.0), sim.output()
+        ctl.spin_until(lambda: len(received) >= 6, 5.0)
+    base = {conv.nanoseconds(m.header.stamp): m.pose.pose for m in ctl.msgs["base"]}
+    assert len(received) == 6  # t = 0, 20, ..., 100 ms
+    for message in received:
+        (transform,) = message.transforms
+        assert (transform.header.frame_id, transform.child_frame_id) == ("world", "base_link")
+        pose = base[conv.nanoseconds(transform.header.stamp)]
+        assert transform.transform.translation.x == pose.position.x
+        assert transform.transform.rotation == pose.orientation
+
+
 def test_a_namespace_moves_every_topic_but_the_clock():
     """``-r __ns:=/robot1``: the state, command and private topics move under /robot1 (two
     robots can share a graph); /clock and /diagnostics stay global; the simulator answers its own

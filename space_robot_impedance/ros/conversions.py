@@ -13,7 +13,15 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import Pose, PoseStamped, Twist, TwistStamped, Wrench, WrenchStamped
+from geometry_msgs.msg import (
+    Pose,
+    PoseStamped,
+    TransformStamped,
+    Twist,
+    TwistStamped,
+    Wrench,
+    WrenchStamped,
+)
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
@@ -139,6 +147,21 @@ def odometry_message(
     msg.child_frame_id = child
     msg.pose.pose = pose_message(placement)
     msg.twist.twist = twist_message(rotate6(placement.rotation.T, twist_world))
+    return msg
+
+
+def transform_from_odometry(odometry: Odometry) -> TransformStamped:
+    """The odometry's pose as the transform frame_id -> child_frame_id, same stamp (/tf)."""
+    msg = TransformStamped()
+    msg.header = odometry.header
+    msg.child_frame_id = odometry.child_frame_id
+    p, q = odometry.pose.pose.position, odometry.pose.pose.orientation
+    msg.transform.translation.x, msg.transform.translation.y, msg.transform.translation.z = (
+        p.x,
+        p.y,
+        p.z,
+    )
+    msg.transform.rotation = q
     return msg
 
 
