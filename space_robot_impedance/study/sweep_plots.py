@@ -146,20 +146,27 @@ def error_against(
 ) -> str:
     """The final error of every point against factor ``x``; returns the file written."""
     fig, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
-    for title, chosen in _panels(spec, rows):
-        ran = sorted((r for r in chosen if isinstance(r.get(ERROR), float)), key=lambda r: r[x])
-        if not ran:
-            continue
-        (line,) = ax.plot(
-            [r[x] for r in ran], [r[ERROR] for r in ran], alpha=0.5, label=title or None
-        )
+    # a line through the points that differ only in x (a grid's other factors held); none
+    # where nothing is held (Monte Carlo draws)
+    others = [c for f in spec.factors for c in f.columns if c != x]
+    for index, (title, chosen) in enumerate(_panels(spec, rows)):
+        color = f"C{index}"
+        ran = [r for r in chosen if isinstance(r.get(ERROR), float)]
+        lines: dict[tuple, list[dict]] = {}
+        for row in ran:
+            lines.setdefault(tuple(str(row[c]) for c in others), []).append(row)
+        for line in lines.values():
+            if len(line) > 1:
+                line.sort(key=lambda r: r[x])
+                ax.plot([r[x] for r in line], [r[ERROR] for r in line], color=color, alpha=0.4)
+        ax.plot([], [], color=color, label=title or None)
         for outcome in ("converged", "not converged", "diverged"):
             these = [r for r in ran if r["outcome"] == outcome]
             ax.scatter(
                 [r[x] for r in these],
                 [r[ERROR] for r in these],
                 marker=MARKERS[outcome],
-                color=line.get_color(),
+                color=color,
                 s=45,
                 zorder=3,
             )
