@@ -245,6 +245,25 @@ def test_a_local_cluster_with_a_lost_worker_gives_the_serial_rows(small, tmp_pat
     assert _without_wall_time(read_results(tmp_path / "results.csv")) == _without_wall_time(rows)
 
 
+@pytest.mark.timeout(600)
+def test_a_scheduler_address_runs_the_points_on_that_cluster(small, tmp_path):
+    """--scheduler tcp://...: a cluster that is already there (here a one-worker
+    LocalCluster started apart) runs them; the rows are the serial ones."""
+    from dask.distributed import LocalCluster
+
+    spec, rows, _ = small
+    with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=":0") as cluster:
+        run = run_sweep(
+            spec,
+            tmp_path / "results.csv",
+            scheduler=cluster.scheduler_address,
+            limit=2,
+            progress=False,
+        )
+        assert len(cluster.scheduler.workers) == 1
+    assert _without_wall_time(run.rows) == _without_wall_time(rows[:2])
+
+
 def test_resume_runs_only_the_missing_points_and_a_cut_row_again(small, tmp_path):
     spec, rows, _ = small
     results = tmp_path / "results.csv"
