@@ -27,6 +27,7 @@ bench: setup
 	$(PY) bench/bench_plant.py
 	$(PY) bench/bench_controller.py
 	$(PY) bench/bench_dds.py
+	$(PY) bench/bench_sweep.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info
