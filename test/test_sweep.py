@@ -21,9 +21,11 @@ from space_robot_impedance.study.sweep import (
     ResultsFile,
     SweepError,
     load_sweep,
+    point_columns,
     read_results,
     run_point,
     run_sweep,
+    summary_table,
 )
 from space_robot_impedance.study.verdict import judge
 from space_robot_impedance.tools.sweep import main as sweep_main
@@ -346,3 +348,26 @@ def test_results_file_refuses_other_columns(small, tmp_path):
     results.write_text("point,key\n0,abc\n")
     with pytest.raises(SweepError, match="columns"):
         ResultsFile(results, spec.columns).load(spec.points())
+
+
+def test_the_summary_counts_outcomes_per_value_of_each_categorical_factor(tmp_path):
+    spec = load_sweep(
+        _file(
+            tmp_path,
+            "sweep:\n  grid:\n    factors:\n      family: [paper, recommended]\n"
+            "  monte_carlo:\n    samples: 2\n    factors:\n"
+            "      target.inertia: {distribution: uniform, low: 0.5, high: 2.0, scale: true}\n"
+            "      grasp.tumble_axis: {distribution: direction}\n",
+        )
+    )
+    points = spec.points()
+    outcomes = ["converged", "not converged", "refused", "converged"]
+    rows = [
+        {**point_columns(p, spec.factors), "outcome": o, "wall_time": 1.0 + p.index}
+        for p, o in zip(points, outcomes, strict=True)
+    ]
+    assert "target.inertia scale" in rows[0] and "grasp.tumble_axis[2]" in rows[0]
+    table = summary_table(rows, spec)
+    assert "| all (4) | 2 | 1 | 0 | 1 | 0 | 2.5 |" in table
+    assert "| family = paper (2) | 1 | 0 | 0 | 1 | 0 | 2.0 |" in table
+    assert "| family = recommended (2) | 1 | 1 | 0 | 0 | 0 | 3.0 |" in table

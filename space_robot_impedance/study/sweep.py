@@ -926,12 +926,11 @@ def summary_table(rows: Sequence[dict[str, Any]], spec: SweepSpec) -> str:
     lines = [f"# Sweep {spec.name}: {len(rows)} points", ""]
     groups: list[tuple[str, list[dict]]] = [("all", list(rows))]
     for factor in spec.factors:
-        values = sorted({str(r[factor.name]) for r in rows}) if len(factor.columns) == 1 else []
-        if values and all(isinstance(r[factor.name], str) for r in rows):
-            groups += [
-                (f"{factor.name} = {v}", [r for r in rows if str(r[factor.name]) == v])
-                for v in values
-            ]
+        if factor.numeric or len(factor.columns) > 1:
+            continue
+        for value in sorted({str(r[factor.name]) for r in rows}):
+            chosen = [r for r in rows if str(r[factor.name]) == value]
+            groups.append((f"{factor.name} = {value}", chosen))
     lines.append("| points | " + " | ".join(OUTCOMES) + " | median wall time [s] |")
     lines.append("|---|" + "---:|" * (len(OUTCOMES) + 1))
     for name, group in groups:
