@@ -135,7 +135,7 @@ def convergence_map(
         ax.set_visible(False)
     if mappable is not None:
         fig.colorbar(mappable, ax=axes.ravel().tolist(), label=ERROR_LABEL, shrink=0.9)
-    fig.suptitle(f"{spec.name}: convergence over {x} and {y} ({len(rows)} points)")
+    fig.suptitle(f"{spec.name}: convergence over {x} and {y}\n({len(rows)} points)", fontsize=11)
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return str(path)
