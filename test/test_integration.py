@@ -660,7 +660,7 @@ def test_render_animates_the_recorded_capture(node, tmp_path_factory, tmp_path):
         t, base, arm, target = capture.at(k)
         centre = np.mean(np.vstack(target), axis=0)
         assert np.linalg.norm(centre - arm[-1]) == pytest.approx(0.5, abs=1e-9)  # grasp offset
-        assert len(base) == len(target) == 12 and arm.shape == (8, 3)
+        assert len(base) == len(target) == 12 and arm.shape == (9, 3)  # base, 7 joints, ee
     out = tmp_path / "capture.gif"
     done = _tool("render", bag, "--out", str(out), "--frames", "6", "--fps", "5")
     assert done.returncode == 0, done.stderr
