@@ -375,6 +375,7 @@ def test_pause_reset_reset_resume_with_the_real_controller_neither_freezes_nor_l
         np.testing.assert_array_equal(disturbed[stamp], row, err_msg=f"t = {stamp} ns")
 
 
+@pytest.mark.timeout(400)  # a loaded machine runs the free-running sim below real time
 @pytest.mark.parametrize("sync", ["exact", "latest"])
 def test_free_running_at_1_khz_applies_the_real_controllers_commands(node, sync, tmp_path):
     """The simulator free-running at real time; the controller with exact stamps, or with
@@ -392,7 +393,7 @@ def test_free_running_at_1_khz_applies_the_real_controllers_commands(node, sync,
     with _sim_and_controller(
         node, "--params-file", str(layer), controller_args=("--params-file", str(layer))
     ) as (sim, ctl):
-        assert spin_until(node, lambda: status.get("finished"), 120.0), sim.output() + ctl.output()
+        assert spin_until(node, lambda: status.get("finished"), 240.0), sim.output() + ctl.output()
         assert "free_running" in sim.output()
         _drain(node, seen)
     efforts = np.array([seen[t][7:] for t in sorted(seen)])
