@@ -44,6 +44,7 @@ from ..core.grasp import pre_contact_steps
 from ..core.model import RobotState
 from ..core.planner import predict_nominal
 from ..core.wrist import WristTare
+from ..params.common import urdf_file
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
 from ..params.schema import ParameterError
 from ..params.sim import SIM_PARAMETERS
@@ -153,7 +154,8 @@ class ImpedanceControllerNode(Node):
             f"{s.gains.Lambda_d.tolist()}, D_d {s.gains.D_d.tolist()}, K_d "
             f"{s.gains.K_d.tolist()}, "
             f"plan {self.plan.duration:g} s, estimated target "
-            f"{self.config.estimated_target.mass:g} kg"
+            f"{self.config.estimated_target.mass:g} kg, robot {self.robot.n_joints} joints from "
+            f"{urdf_file(self.values)}"
         )
 
     # --- live parameters ----------------------------------------------------------
