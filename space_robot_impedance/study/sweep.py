@@ -306,7 +306,7 @@ def _factor(name: str, body: Any, where: str, monte_carlo: bool) -> Factor:
     if not isinstance(scale_with, list):
         raise SweepError(f"{where}.scale_with = {scale_with!r}: must be a list of parameters")
     for other in scale_with:
-        other_parameter, other_component, other_nodes = _route(other, f"{where}.scale_with")
+        _, other_component, other_nodes = _route(other, f"{where}.scale_with")
         if other_component is not None or not other_nodes:
             raise SweepError(f"{where}.scale_with: '{other}' must be a whole node parameter")
     if scale_with and not (factor.numeric and len(factor.columns) == 1) and not factor.scale:
@@ -461,7 +461,7 @@ def _plain(value: Any) -> Any:
     return list(value) if isinstance(value, tuple) else value
 
 
-def _coerce(spec: ParamSpec, value: Any, where: str) -> Any:
+def _coerce(spec: ParamSpec, value: Any) -> Any:
     """A sweep value as the parameter's type: ints where doubles are meant are fine here
     (linspace and draws make floats; a YAML ``10`` for a mass is meant), a drawn number for
     an integer parameter is rounded."""
@@ -492,11 +492,11 @@ def _apply(
         new = [length * x for x in value]
     elif factor.component is not None:
         new = list(base)
-        new[factor.component] = _coerce(spec, value, where)
+        new[factor.component] = _coerce(spec, value)
     elif isinstance(value, tuple):
-        new = [_coerce(spec, x, where) for x in value]
+        new = [_coerce(spec, x) for x in value]
     else:
-        new = _coerce(spec, value, where)
+        new = _coerce(spec, value)
     overrides[node][factor.parameter] = new
     for other in factor.scale_with:
         if factor.scale:

@@ -77,12 +77,17 @@ def _error_norm(rows: Sequence[dict[str, Any]]) -> LogNorm:
     return LogNorm(low, high if high > low else low * 10)
 
 
-def _outcome_legend(ax, rows: Sequence[dict[str, Any]]) -> None:
-    present = [o for o in OUTCOMES if any(r["outcome"] == o for r in rows)]
-    handles = [
-        Line2D([], [], marker=MARKERS[o], linestyle="", color="0.3", label=o) for o in present
+def _outcome_handles(rows: Sequence[dict[str, Any]], outcomes=OUTCOMES) -> list[Line2D]:
+    """Grey legend markers of the outcomes present in ``rows``."""
+    return [
+        Line2D([], [], marker=MARKERS[o], linestyle="", color="0.3", label=o)
+        for o in outcomes
+        if any(r["outcome"] == o for r in rows)
     ]
-    ax.legend(handles=handles, loc="best", fontsize=8, framealpha=0.8)
+
+
+def _outcome_legend(ax, rows: Sequence[dict[str, Any]]) -> None:
+    ax.legend(handles=_outcome_handles(rows), loc="best", fontsize=8, framealpha=0.8)
 
 
 def convergence_map(
@@ -186,12 +191,8 @@ def error_against(
     ax.set_title(f"{spec.name}: final error against {x} ({len(rows)} points)", fontsize=10)
     ax.grid(True, alpha=0.3, which="both")
     handles, _ = ax.get_legend_handles_labels()
-    outcome_handles = [
-        Line2D([], [], marker=MARKERS[o], linestyle="", color="0.3", label=o)
-        for o in ("converged", "not converged", "diverged")
-        if any(r["outcome"] == o for r in rows)
-    ]
-    ax.legend(handles=handles + outcome_handles, fontsize=8, loc="best")
+    ran = ("converged", "not converged", "diverged")
+    ax.legend(handles=handles + _outcome_handles(rows, ran), fontsize=8, loc="best")
     fig.savefig(path, dpi=110)
     plt.close(fig)
     return str(path)
