@@ -30,6 +30,8 @@ free_floating_sim:
 
 impedance_controller:
   ros__parameters:
+    use_sim_time: true            # its clock is the simulator's /clock (sync: latest's timer);
+                                  # against a stack stamped on the wall clock, set false
     task_frame: base
     estimated_target:             # Table II, used by the planner (and as the estimator's prior)
       mass: 50.0

@@ -323,6 +323,7 @@ def test_sync_latest_commands_at_its_rate_from_inputs_at_their_own(peer, referen
     sync_file.write_text(
         "/**:\n  ros__parameters:\n    control_period: 0.005\n"
         "impedance_controller:\n  ros__parameters:\n    sync: latest\n"
+        "    use_sim_time: false\n"  # this test stamps on the wall clock, as a driver does
     )
     effort = np.linspace(-0.3, 0.3, 7)
     wrench_ee = reference.plant.internal_wrench(effort, frame="ee")

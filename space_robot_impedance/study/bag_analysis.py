@@ -6,6 +6,7 @@ Times are the message header stamps (simulation time) where the message has one.
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -99,6 +100,7 @@ class RunData:
     data: dict[str, np.ndarray] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
     msgtypes: dict[str, str] = field(default_factory=dict)
+    status: dict = field(default_factory=dict)
 
     def has(self, name: str) -> bool:
         return name in self.data and len(self.data[name]) > 0
@@ -150,8 +152,13 @@ def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
         for connection in reader.connections:
             run.counts[connection.topic] = connection.msgcount
             run.msgtypes[connection.topic] = connection.msgtype
-        wanted = [c for c in reader.connections if c.topic in SERIES]
+        wanted = [
+            c for c in reader.connections if c.topic in SERIES or c.topic == topics.SIM_STATUS.name
+        ]
         for connection, _, raw in reader.messages(connections=wanted):
+            if connection.topic == topics.SIM_STATUS.name:  # in log time: the last one wins
+                run.status = json.loads(reader.deserialize(raw, connection.msgtype).data)
+                continue
             kind = SERIES[connection.topic]
             ns, row = _row(kind, reader.deserialize(raw, connection.msgtype))
             stamps.setdefault(kind, []).append(np.nan if ns is None else ns * 1e-9)

@@ -1,12 +1,18 @@
 """The paper's Figs. 4–7 from recorded runs, as PNG files (the ``plot_figures`` tool).
 
 * Fig. 4: end-effector linear and angular velocity in the task frame (relative to the
-  base): desired (solid), case 1 (dashed), case 2 (dotted).
+  base): desired (solid), case 1 (dashed), case 2 (dotted); below them the tracking error
+  (actual − desired, norms, log scale) with the verdict's bands.
 * Fig. 5: base position and orientation (roll, pitch, yaw): the planner's nominal
   (solid), case 1, case 2.
 * Fig. 6: internal force and torque at the wrist (ee frame): nominal, case 1, case 2.
-* Fig. 7: end-effector velocity in the impact case: desired (solid), impact (dashed).
+* Fig. 7: end-effector velocity in the impact case: desired (solid), impact (dashed), and
+  its tracking error.
 
+Each case has one colour and line style in every figure (:data:`STYLES`); two cases whose
+lines coincide say so in the legend; a run that had timeouts, late or rejected answers,
+saturated commands, stop contacts, speed-limit events or damped steps is named under the
+figure with those counts (:func:`.verdict.run_events`), and with its verdict where given.
 Any bag may be missing; its lines are then left out. Reading is :mod:`.bag_analysis`;
 this module only draws.
 """
@@ -14,6 +20,8 @@ this module only draws.
 from __future__ import annotations
 
 import os
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 
 import matplotlib
 
@@ -22,74 +30,64 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from .bag_analysis import RunData  # noqa: E402
+from .bag_analysis import RunData, task_errors  # noqa: E402
+from .verdict import VerdictBands, run_events  # noqa: E402
 
-STYLES = {"desired": "-", "case1": "--", "case2": ":", "impact": "--"}
-LABELS = {"desired": "desired", "case1": "case (1)", "case2": "case (2)", "impact": "with impact"}
+#: one colour and line style per line kind, the same in every figure (the paper's: solid
+#: desired, dashed case 1, dotted case 2)
+STYLES = {
+    "desired": {"color": "black", "linestyle": "-", "linewidth": 1.0},
+    "nominal": {"color": "0.5", "linestyle": "-", "linewidth": 1.0},
+    "case1": {"color": "tab:blue", "linestyle": "--", "linewidth": 1.3},
+    "case2": {"color": "tab:red", "linestyle": ":", "linewidth": 1.8},
+    "impact": {"color": "tab:green", "linestyle": "--", "linewidth": 1.3},
+}
+LABELS = {
+    "desired": "desired",
+    "nominal": "nominal (planner)",
+    "case1": "case (1)",
+    "case2": "case (2)",
+    "impact": "with impact",
+}
+CASES = ("case1", "case2", "impact")
 AXES = ("x", "y", "z")
+#: two series coincide when they differ by less than this fraction of their largest value
+COINCIDE_RTOL = 0.01
+#: the floor of the log-scale error panels (an exact zero has no logarithm)
+ERROR_FLOOR = 1e-16
+NOTES_GID = "run-notes"
+RPY_CONVENTION = (
+    "roll, pitch, yaw of the base in world: R = Rz(yaw) Ry(pitch) Rx(roll) (Pinocchio's "
+    "rpy, ZYX), unwrapped in time"
+)
+
+
+@dataclass(frozen=True)
+class NominalNote:
+    """What the caption of the nominal lines says: the estimated target's mass [kg] and the
+    plan's duration [s]."""
+
+    estimated_mass: float
+    plan_duration: float
+
+    def caption(self) -> str:
+        return (
+            "nominal (planner): the compound predicted with the estimated target "
+            f"({self.estimated_mass:g} kg, the controller's parameter), not the real one, "
+            "following the plan exactly; after the plan ends "
+            f"(t = {self.plan_duration:g} s) it keeps moving and oscillating because it is "
+            "that estimated compound. The gap to the cases is what the impedance absorbs."
+        )
 
 
 def _rpy(quaternions: np.ndarray) -> np.ndarray:
-    return np.array(
+    angles = np.array(
         [
             pin.rpy.matrixToRpy(pin.Quaternion(q).normalized().toRotationMatrix())
             for q in quaternions
         ]
     )
-
-
-def _grid(title: str, rows: tuple[str, str]):
-    fig, axes = plt.subplots(2, 3, figsize=(12, 6.5), sharex=True, constrained_layout=True)
-    fig.suptitle(title)
-    for j in range(3):
-        axes[1, j].set_xlabel("time [s]")
-    axes[0, 0].set_ylabel(rows[0])
-    axes[1, 0].set_ylabel(rows[1])
-    return fig, axes
-
-
-def _plot6(axes, t, rows, style, label, names):
-    for k in range(6):
-        ax = axes[k // 3, k % 3]
-        ax.plot(t, rows[:, k], style, label=label, linewidth=1.2)
-        ax.set_title(names[k])
-        ax.grid(True, alpha=0.3)
-
-
-def _save(fig, axes, path: str) -> str:
-    axes[0, 0].legend(loc="best", fontsize=8)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
-
-
-def figure_velocity(
-    runs: dict[str, RunData], cases: tuple[str, ...], path: str, title: str
-) -> str | None:
-    present = [c for c in cases if c in runs and runs[c].has("twist")]
-    if not present:
-        return None
-    fig, axes = _grid(title, ("linear velocity [m/s]", "angular velocity [rad/s]"))
-    names = [f"v_{a}" for a in AXES] + [f"omega_{a}" for a in AXES]
-    first = runs[present[0]]
-    _plot6(
-        axes,
-        first.time["twist_desired"],
-        first.data["twist_desired"],
-        STYLES["desired"],
-        LABELS["desired"],
-        names,
-    )
-    for case in present:
-        _plot6(
-            axes,
-            runs[case].time["twist"],
-            runs[case].data["twist"],
-            STYLES[case],
-            LABELS[case],
-            names,
-        )
-    return _save(fig, axes, path)
+    return np.unwrap(angles, axis=0)
 
 
 def _base_rows(rows: np.ndarray) -> np.ndarray:
@@ -97,78 +95,248 @@ def _base_rows(rows: np.ndarray) -> np.ndarray:
     return np.hstack([rows[:, :3], _rpy(rows[:, 3:7])])
 
 
-def figure_with_nominal(
-    runs: dict[str, RunData],
-    series: str,
+def coincide(
+    t_a: np.ndarray, a: np.ndarray, t_b: np.ndarray, b: np.ndarray, rtol: float = COINCIDE_RTOL
+) -> bool:
+    """Whether series ``b`` (times ``t_b``) lies on ``a`` within ``rtol`` of the largest
+    absolute value of either, over their common time span, column by column."""
+    lo, hi = max(t_a[0], t_b[0]), min(t_a[-1], t_b[-1])
+    inside = (t_a >= lo) & (t_a <= hi)
+    if inside.sum() < 2:
+        return False
+    a = np.asarray(a)[inside]
+    b_on_a = np.column_stack([np.interp(t_a[inside], t_b, b[:, k]) for k in range(b.shape[1])])
+    scale = np.maximum(np.abs(a).max(axis=0), np.abs(b_on_a).max(axis=0))
+    return bool(np.all(np.abs(a - b_on_a).max(axis=0) <= rtol * np.maximum(scale, 1e-300)))
+
+
+def _labels(series: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict[str, str]:
+    """Legend labels; a case whose series coincides with an earlier one says so."""
+    labels, cases = {}, []
+    for kind, (t, rows) in series.items():
+        label = LABELS[kind]
+        if kind in CASES:
+            for other in cases:
+                if coincide(*series[other], t, rows):
+                    label += f" (coincides with {LABELS[other]} within {COINCIDE_RTOL:.0%})"
+                    break
+            cases.append(kind)
+        labels[kind] = label
+    return labels
+
+
+def _grid(title: str, rows: tuple[str, ...]):
+    fig, axes = plt.subplots(
+        len(rows), 3, figsize=(12, 2.6 + 2.0 * len(rows)), sharex=True, constrained_layout=True
+    )
+    fig.suptitle(title)
+    for j in range(3):
+        axes[-1, j].set_xlabel("time [s]")
+    for i, label in enumerate(rows):
+        axes[i, 0].set_ylabel(label)
+    return fig, axes
+
+
+def _plot6(axes, series: dict[str, tuple[np.ndarray, np.ndarray]], names: list[str]) -> None:
+    labels = _labels(series)
+    for kind, (t, rows) in series.items():
+        for k in range(6):
+            ax = axes[k // 3, k % 3]
+            ax.plot(t, rows[:, k], label=labels[kind], **STYLES[kind])
+            ax.set_title(names[k])
+            ax.grid(True, alpha=0.3)
+    axes[0, 0].legend(loc="best", fontsize=8)
+
+
+def _notes(
+    fig,
+    cases: list[str],
+    runs: Mapping[str, RunData],
+    verdicts: Mapping[str, Mapping] | None,
+    caption: str = "",
+) -> None:
+    """Under the figure: each case's unclean events and verdict, then the caption."""
+    lines, unclean = [], False
+    for case in cases:
+        verdict = (verdicts or {}).get(case)
+        events = run_events(runs[case].status, verdict)
+        unclean = unclean or bool(events)
+        judged = ""
+        if verdict is not None:
+            judged = "converged" if verdict["converged"] else "NOT converged"
+        text = "; ".join(filter(None, [judged, "unclean: " + ", ".join(events) if events else ""]))
+        lines.append(f"{LABELS[case]}: {text or 'clean'}")
+    fig.text(
+        0.01,
+        0.0,
+        "\n".join([*lines, caption] if caption else lines),
+        ha="left",
+        va="top",
+        fontsize=8,
+        color="tab:red" if unclean else "0.2",
+        wrap=True,
+        gid=NOTES_GID,
+    )
+
+
+def _save(fig, path: str) -> str:
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return path
+
+
+def velocity_figure(
+    runs: Mapping[str, RunData],
+    cases: tuple[str, ...],
+    title: str,
+    robot=None,
+    task_frame: str = "base",
+    bands: VerdictBands = VerdictBands(),
+    verdicts: Mapping[str, Mapping] | None = None,
+):
+    """Figs. 4/7: the task-frame twist of ``cases`` with the first one's desired twist, and
+    a third row with the tracking error: ‖v − v_d‖, ‖ω − ω_d‖ and ‖p − p_d‖ on a log scale,
+    from the plant's state where the bag has its ground truth and ``robot`` is given (else
+    as the controller measured it), with the verdict's bands. None without a twist."""
+    present = [c for c in cases if c in runs and runs[c].has("twist")]
+    if not present:
+        return None
+    truth = robot is not None and all(runs[c].has("true_joints") for c in present)
+    source = "from the plant's state" if truth else "as the controller measured it"
+    fig, axes = _grid(
+        title,
+        (
+            "linear velocity [m/s]",
+            "angular velocity [rad/s]",
+            f"tracking error\n({source})",
+        ),
+    )
+    first = runs[present[0]]
+    series = {"desired": (first.time["twist_desired"], first.data["twist_desired"])}
+    series.update({c: (runs[c].time["twist"], runs[c].data["twist"]) for c in present})
+    _plot6(axes, series, [f"v_{a}" for a in AXES] + [f"omega_{a}" for a in AXES])
+    error_axes = {
+        "‖v − v_d‖ [m/s]": (0, bands.twist_linear, "RMS band"),
+        "‖ω − ω_d‖ [rad/s]": (1, bands.twist_angular, "RMS band"),
+        "‖p − p_d‖ [m]": (2, bands.pose_linear, "max band"),
+    }
+    for case in present:
+        t, twist_error, pose_error = task_errors(runs[case], robot if truth else None, task_frame)
+        values = (
+            np.linalg.norm(twist_error[:, :3], axis=1),
+            np.linalg.norm(twist_error[:, 3:], axis=1),
+            np.linalg.norm(pose_error[:, :3], axis=1),
+        )
+        for ax, y in zip(axes[2], values, strict=True):
+            ax.semilogy(t, np.maximum(y, ERROR_FLOOR), label=LABELS[case], **STYLES[case])
+    for name, (j, band, what) in error_axes.items():
+        ax = axes[2, j]
+        ax.axhline(band, color="0.4", linestyle="-.", linewidth=0.8, label=f"verdict {what}")
+        ax.set_title(name)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[2, 0].legend(loc="best", fontsize=8)
+    _notes(fig, present, runs, verdicts)
+    return fig
+
+
+def nominal_figure(
+    runs: Mapping[str, RunData],
+    series_name: str,
     nominal: str,
     rows: tuple[str, str],
     names: list[str],
-    path: str,
     title: str,
-    transform=lambda x: x,
-) -> str | None:
-    """Cases 1 and 2 of ``series`` with the planner's ``nominal`` (from the first case's bag)."""
-    present = [c for c in ("case1", "case2") if c in runs and runs[c].has(series)]
+    transform: Callable[[np.ndarray], np.ndarray] = lambda x: x,
+    note: NominalNote | None = None,
+    verdicts: Mapping[str, Mapping] | None = None,
+    convention: str = "",
+):
+    """Figs. 5/6: cases 1 and 2 of ``series_name`` with the planner's ``nominal`` (from the
+    first case's bag), captioned by ``note``. None without the series."""
+    present = [c for c in ("case1", "case2") if c in runs and runs[c].has(series_name)]
     if not present:
         return None
     fig, axes = _grid(title, rows)
     first = runs[present[0]]
+    series = {}
     if first.has(nominal):
-        _plot6(
-            axes,
-            first.time[nominal],
-            transform(first.data[nominal]),
-            STYLES["desired"],
-            "nominal (planner)",
-            names,
-        )
-    for case in present:
-        _plot6(
-            axes,
-            runs[case].time[series],
-            transform(runs[case].data[series]),
-            STYLES[case],
-            LABELS[case],
-            names,
-        )
-    return _save(fig, axes, path)
+        series["nominal"] = (first.time[nominal], transform(first.data[nominal]))
+    series.update(
+        {c: (runs[c].time[series_name], transform(runs[c].data[series_name])) for c in present}
+    )
+    _plot6(axes, series, names)
+    caption = (
+        note.caption()
+        if note
+        else "nominal (planner): the compound predicted with the estimated target, not the "
+        "real one, following the plan exactly."
+    )
+    captions = [caption] if "nominal" in series else []
+    _notes(
+        fig,
+        present,
+        runs,
+        verdicts,
+        "\n".join([*captions, convention] if convention else captions),
+    )
+    return fig
 
 
-def plot_figures(runs: dict[str, RunData], out_dir: str, title: str = "") -> list[str]:
-    """Write fig4..fig7 PNGs for the runs present (keys case1, case2, impact)."""
+def plot_figures(
+    runs: Mapping[str, RunData],
+    out_dir: str,
+    title: str = "",
+    robot=None,
+    task_frame: str = "base",
+    note: NominalNote | None = None,
+    verdicts: Mapping[str, Mapping] | None = None,
+    bands: VerdictBands = VerdictBands(),
+) -> list[str]:
+    """Write fig4..fig7 PNGs for the runs present (keys case1, case2, impact). ``robot``
+    (the chaser model) lets the error panels use the plant's ground truth; ``verdicts``
+    (``Verdict.as_dict()`` per case) are written under the figures."""
     os.makedirs(out_dir, exist_ok=True)
     prefix = f"{title}: " if title else ""
-    made = [
-        figure_velocity(
+    figures = {
+        "fig4_ee_velocity.png": velocity_figure(
             runs,
             ("case1", "case2"),
-            os.path.join(out_dir, "fig4_ee_velocity.png"),
             f"{prefix}Fig. 4 end-effector velocity relative to the base",
+            robot,
+            task_frame,
+            bands,
+            verdicts,
         ),
-        figure_with_nominal(
+        "fig5_base_motion.png": nominal_figure(
             runs,
             "base",
             "base_nominal",
             ("position [m]", "orientation [rad]"),
             [f"x_b,{a}" for a in AXES] + ["roll", "pitch", "yaw"],
-            os.path.join(out_dir, "fig5_base_motion.png"),
             f"{prefix}Fig. 5 position and orientation of the base",
             _base_rows,
+            note,
+            verdicts,
+            RPY_CONVENTION,
         ),
-        figure_with_nominal(
+        "fig6_internal_wrench.png": nominal_figure(
             runs,
             "wrench",
             "nominal_wrench",
             ("force [N]", "torque [N m]"),
             [f"f_{a}" for a in AXES] + [f"n_{a}" for a in AXES],
-            os.path.join(out_dir, "fig6_internal_wrench.png"),
             f"{prefix}Fig. 6 internal force and torque (wrist, ee frame)",
+            note=note,
+            verdicts=verdicts,
         ),
-        figure_velocity(
+        "fig7_impact_velocity.png": velocity_figure(
             runs,
             ("impact",),
-            os.path.join(out_dir, "fig7_impact_velocity.png"),
             f"{prefix}Fig. 7 end-effector velocity, initial impact case",
+            robot,
+            task_frame,
+            bands,
+            verdicts,
         ),
-    ]
-    return [path for path in made if path]
+    }
+    return [_save(fig, os.path.join(out_dir, name)) for name, fig in figures.items() if fig]

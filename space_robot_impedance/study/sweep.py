@@ -67,6 +67,7 @@ from ..params.schema import ParameterError, ParamSpec, load_parameter_files, val
 from ..params.sim import SIM_PARAMETERS
 from ..topics import CONTROLLER_NODE, SIM_NODE
 from .closed_loop import Scenario
+from .progress import Progress
 from .verdict import CRITERION_NAMES, VerdictBands, judge
 
 NODE_PARAMETERS: dict[str, tuple[ParamSpec, ...]] = {
@@ -858,24 +859,17 @@ def run_sweep(
         file.create()
     todo = [p for p in points if p.index not in done][: limit if limit is not None else None]
     finished = dict(done)
-    bar = _progress(len(points), len(done), progress)
+    bar = Progress(len(points), "point", initial=len(done), enabled=progress)
     try:
         for row in _results(todo, spec.factors, scheduler, workers, serial, run):
             row = file.append(row)
             finished[row["point"]] = row
-            bar.update(1)
             failed = sum(r["outcome"] not in ("converged", "refused") for r in finished.values())
-            bar.set_postfix(failed=failed, refresh=False)
+            bar.update(1, failed=failed)
     finally:
         bar.close()
     rows = [finished[i] for i in sorted(finished)]
     return SweepRun(rows, len(finished) - len(done), len(done), time.perf_counter() - started)
-
-
-def _progress(total: int, initial: int, enabled: bool):
-    from tqdm import tqdm
-
-    return tqdm(total=total, initial=initial, unit="point", disable=not enabled, smoothing=0.1)
 
 
 def _results(

@@ -12,10 +12,12 @@ state or torque, integrator failure), or lost physical validity: momentum drift 
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..topics import PLANT_COUNTERS, SIM_COUNTERS
 from .closed_loop import ClosedLoopResult
 
 
@@ -168,3 +170,22 @@ def judge(
     elif rate_ratio > bands.rate_factor:
         why = f"joint rates {rate_ratio:.2g} x their limits: a runaway"
     return Verdict(criteria=criteria, diverged=bool(why), why_diverged=why)
+
+
+def run_events(counters: Mapping, verdict: Mapping | None = None) -> list[str]:
+    """What made a run unclean, each with its count (``"12 stop contacts"``): the
+    simulator's protocol and limit counters (its status) and, from a verdict
+    (``Verdict.as_dict()``), its damped steps and a divergence. Empty for a clean run."""
+    events = [
+        f"{counters[name]:g} {name.replace('_', ' ')}"
+        for name in (*SIM_COUNTERS, *PLANT_COUNTERS)
+        if counters.get(name, 0)
+    ]
+    if verdict is not None:
+        if verdict.get("damped_steps", 0):
+            events.append(f"{verdict['damped_steps']:g} damped steps")
+        if verdict.get("diverged"):
+            events.append(f"diverged ({verdict.get('why_diverged', '')})")
+    if counters.get("diverged") and not (verdict or {}).get("diverged"):
+        events.append("diverged")
+    return events

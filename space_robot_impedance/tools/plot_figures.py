@@ -1,9 +1,14 @@
 """``plot_figures``: the paper's Figs. 4–7 from recorded bags, as PNG files.
 
 plot_figures --case1 BAG --case2 BAG --impact BAG --out DIR [--title TEXT] [--contact-time S]
+             [--params-file FILE ...]
 
-Time counts from the contact: the pre-contact phase (``grasp.contact_time``, by default the
-package's common.yaml value) is left out.
+Time counts from the contact: the pre-contact phase (``grasp.contact_time``) is left out.
+The parameter files (by default the package's common.yaml; a run folder of
+``run_scenarios`` holds the ones it used) give the chaser model for the error panels'
+ground truth, the task frame, the estimated target and plan of the nominal's caption, and
+the true target, with which each run is judged by every criterion of the verdict and the
+verdict written under its figures.
 """
 
 from __future__ import annotations
@@ -15,11 +20,62 @@ from pathlib import Path
 from rosbags.highlevel import AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
+from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, PlanRefused
 from ..params.resources import config_path
-from ..params.schema import load_parameter_files
-from ..study.bag_analysis import read_run
-from ..study.figures import plot_figures
-from ..topics import SIM_NODE
+from ..params.schema import ParameterError, load_parameter_files, validate
+from ..params.sim import SIM_PARAMETERS, SimConfig
+from ..study.bag_analysis import RunData, judge_run, read_run
+from ..study.figures import NominalNote, plot_figures
+from ..topics import CONTROLLER_NODE, SIM_NODE
+
+
+def figure_context(files: list[str]) -> tuple[SimConfig, ControllerConfig, NominalNote | None]:
+    """The simulator's and the controller's configuration of ``files`` (layered in order),
+    and the nominal's caption (None when the planner refuses the plan)."""
+    sim = SimConfig.from_params(
+        validate(
+            SIM_PARAMETERS,
+            load_parameter_files(files, SIM_NODE),
+            SIM_NODE,
+            foreign=[spec.name for spec in CONTROLLER_PARAMETERS],
+        )
+    )
+    config = ControllerConfig.from_params(
+        validate(
+            CONTROLLER_PARAMETERS,
+            load_parameter_files(files, CONTROLLER_NODE),
+            CONTROLLER_NODE,
+            foreign=[spec.name for spec in SIM_PARAMETERS],
+        )
+    )
+    try:
+        note = NominalNote(config.estimated_target.mass, config.make_plan().duration)
+    except PlanRefused:
+        note = None
+    return sim, config, note
+
+
+def figures_of_runs(
+    runs: dict[str, RunData], files: list[str], out: str, title: str = ""
+) -> list[str]:
+    """Figs. 4–7 of ``runs`` (by case), each run judged by every criterion of the verdict
+    with the plant and controller of ``files``."""
+    sim, config, note = figure_context(files)
+    task_frame = config.values["task_frame"]
+    verdicts = {
+        case: judge_run(
+            run,
+            sim.robot,
+            sim.target,
+            run.status,
+            float(run.time[run.plant_joints][-1]),
+            config.values["singularity_threshold"],
+            task_frame=task_frame,
+        ).as_dict()
+        for case, run in runs.items()
+        if run.has(run.plant_joints) and run.has("base") and run.has("pose_desired")
+    }
+    return plot_figures(runs, out, title, sim.robot, task_frame, note, verdicts)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -33,13 +89,24 @@ def main(argv: list[str] | None = None) -> int:
         type=float,
         default=None,
         help="sim time of the grasp in the bags [s] (default: grasp.contact_time of the "
-        "package's common.yaml)",
+        "parameter files)",
+    )
+    parser.add_argument(
+        "--params-file",
+        action="append",
+        default=None,
+        metavar="FILE",
+        help="the runs' parameter files, layered in order (repeat; default: the package's "
+        "common.yaml)",
     )
     args = parser.parse_args(argv)
+    files = args.params_file or [config_path("common.yaml")]
+    for path in files:
+        if not Path(path).is_file():
+            parser.error(f"--params-file {path}: no such file")
     contact_time = args.contact_time
     if contact_time is None:
-        common = load_parameter_files([config_path("common.yaml")], SIM_NODE)
-        contact_time = common.get("grasp.contact_time", 0.0)
+        contact_time = load_parameter_files(files, SIM_NODE).get("grasp.contact_time", 0.0)
     bags = {
         case: getattr(args, case) for case in ("case1", "case2", "impact") if getattr(args, case)
     }
@@ -61,8 +128,12 @@ def main(argv: list[str] | None = None) -> int:
             runs[case] = read_run(folder, contact_time)
         except (AnyReaderError, ReaderError, OSError, ValueError) as error:
             parser.error(f"--{case} {path}: cannot read the bag: {error}")
-    for written in plot_figures(runs, args.out, args.title):
-        print(written)
+    try:
+        written = figures_of_runs(runs, files, args.out, args.title)
+    except ParameterError as error:
+        parser.error(str(error))
+    for path in written:
+        print(path)
     return 0
 
 

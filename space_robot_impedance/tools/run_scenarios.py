@@ -44,9 +44,12 @@ from ..params.sim import SIM_PARAMETERS, SimConfig
 from ..study.animation import render_capture
 from ..study.bag_analysis import RunData, judge_run, read_description, read_run, summarize
 from ..study.figures import plot_figures
+from ..study.progress import Progress
 from ..study.scenario_launch import FORCE_FEEDBACK_CHOICES, scenario_launch
+from ..study.verdict import run_events
 from ..topics import PLANT_COUNTERS
 from ..topics import SIM_COUNTERS as COUNTERS
+from .plot_figures import figure_context
 
 EXECUTABLES = {
     topics.SIM_NODE: "sim_node.free_floating_sim",
@@ -162,6 +165,7 @@ def run_one(
     )
     children: list[Child] = []
     start = time.monotonic()
+    progress = Progress(duration, "s", desc=scenario)
     try:
         if record:
             children.append(
@@ -178,7 +182,7 @@ def run_one(
             Child(topics.CONTROLLER_NODE, params, os.path.join(folder, "controller.log"), env)
         )
         deadline = start + 60.0 + timeout_factor * duration
-        first_step, shown = None, None
+        first_step = None
         while not status.get("finished"):
             rclpy.spin_once(status_node, timeout_sec=0.2)
             for child in children:
@@ -189,30 +193,21 @@ def run_one(
                 )
             if first_step is None and status.get("step", 0) > 0:
                 first_step = time.monotonic()
-            if (
-                first_step is not None
-                and status.get("step") != shown
-                and time.monotonic() > first_step + 0.5
-            ):
-                shown = status.get("step")
+            if first_step is not None and time.monotonic() > first_step + 0.5:
                 wall = time.monotonic() - first_step
-                print(
-                    f"\r[{scenario}] t = {status['sim_time'] - contact_time:6.1f} / "
-                    f"{duration:g} s   "
-                    "real-time factor "
-                    f"{status['sim_time'] / max(wall, 1e-9):5.2f}   timeouts "
-                    f"{status.get('timeouts', 0)}",
-                    end="",
-                    flush=True,
+                progress.update_to(
+                    round(max(0.0, status["sim_time"] - contact_time), 1),
+                    rtf=f"{status['sim_time'] / max(wall, 1e-9):.2f}",
+                    timeouts=status.get("timeouts", 0),
                 )
             if time.monotonic() > deadline:
                 raise RunFailed(
                     f"{scenario}: not finished after {deadline - start:.0f} s of wall time"
                 )
         wall = time.monotonic() - (first_step or start)
-        print()
         time.sleep(1.0)  # the last messages reach the recorder
     finally:
+        progress.close()
         for child in children:  # recorder first: it closes the bag with everything in it
             child.stop()
         status_node.destroy_subscription(subscription)
@@ -227,6 +222,8 @@ def run_one(
         **{name: status.get(name, 0) for name in (*COUNTERS, *PLANT_COUNTERS)},
         "folder": folder,
         "contact_time": contact_time,
+        "parameter_files": [os.path.join(folder, os.path.basename(p)) for p in files]
+        + [overrides],
     }
     if record:
         sim = SimConfig.from_params(
@@ -255,24 +252,25 @@ def run_one(
 
 
 def results_table(results: list[dict]) -> str:
-    """The markdown table ``run_scenarios`` prints; the protocol counters are columns, so a
-    run that lost steps never looks clean."""
+    """The markdown table ``run_scenarios`` prints; every event that makes a run unclean
+    (zero-torque, late, rejected or saturated steps, stop contacts, speed-limit events,
+    damped steps: :func:`.verdict.run_events`) is named with its count, so a run that had
+    one never looks clean."""
     lines = [
         "| scenario | sensor | force feedback | final v error [m/s] | final ω error [rad/s] | "
         "peak / final force [N] | peak / final torque [N m] | peak joint torque [N m] | "
-        "momentum drift | zero-torque / late / rejected steps | wall [s] | RTF | converged | "
-        "failed criteria |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---|---|",
+        "momentum drift | unclean events | wall [s] | RTF | converged | failed criteria |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---|---|",
     ]
     for r in results:
-        counters = " / ".join(str(r.get(name, 0)) for name in UNCLEAN)
         verdict = r.get("verdict")
+        events = ", ".join(run_events(r, verdict)) or "none"
         judged = (
             f" {'yes' if verdict['converged'] else 'no'} | {', '.join(r['failed'])} |"
             if verdict
             else " | |"
         )
-        tail = f"{counters} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |{judged}"
+        tail = f"{events} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |{judged}"
         feedback = "on" if r["force_feedback"] else "off"
         if "final_velocity_error_linear" not in r:
             lines.append(f"| {r['scenario']} | {r['sensor']} | {feedback} | | | | | | | {tail}")
@@ -370,10 +368,17 @@ def main(argv: list[str] | None = None) -> int:
         rclpy.try_shutdown()
     if not args.no_record:
         for family in FAMILIES:
-            of_family = {r["case"]: runs[r["scenario"]] for r in results if r["family"] == family}
+            of_family = [r for r in results if r["family"] == family]
             if of_family:
+                sim, config, note = figure_context(of_family[0]["parameter_files"])
                 for path in plot_figures(
-                    of_family, os.path.join(args.out, "figures", family), family
+                    {r["case"]: runs[r["scenario"]] for r in of_family},
+                    os.path.join(args.out, "figures", family),
+                    family,
+                    sim.robot,
+                    config.values["task_frame"],
+                    note,
+                    {r["case"]: r["verdict"] for r in of_family},
                 ):
                     print(path)
         for name, run in runs.items():  # an animation of each capture, beside its bag

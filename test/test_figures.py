@@ -1,0 +1,164 @@
+"""Figs. 4–7: what each panel draws, and what the figures say about the runs."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from space_robot_impedance.study.bag_analysis import RunData
+from space_robot_impedance.study.figures import (
+    NOTES_GID,
+    STYLES,
+    NominalNote,
+    _base_rows,
+    coincide,
+    nominal_figure,
+    plot_figures,
+    velocity_figure,
+)
+from space_robot_impedance.study.verdict import VerdictBands, run_events
+
+T = np.linspace(0.0, 20.0, 201)
+
+
+def _run(scale: float = 1.0, status: dict | None = None) -> RunData:
+    """A run whose twist lags the desired one by a decaying error; identity poses shifted."""
+    desired = np.column_stack([np.cos(T + k) * 0.05 for k in range(6)])
+    error = scale * 1e-3 * np.exp(-T)[:, None] * np.arange(1, 7)
+    pose_desired = np.tile([0.1, 0.2, 0.3, 0.0, 0.0, 0.0, 1.0], (len(T), 1))
+    pose = pose_desired.copy()
+    pose[:, 0] += scale * 2e-3 * np.exp(-T)
+    wrench = np.column_stack([np.sin(T * (k + 1)) for k in range(6)]) * scale
+    run = RunData(path="synthetic", status=dict(status or {}))
+    for name, rows in {
+        "twist_desired": desired,
+        "twist": desired + error,
+        "pose_desired": pose_desired,
+        "pose": pose,
+        "wrench": wrench,
+        "nominal_wrench": wrench * 0.5,
+    }.items():
+        run.time[name], run.data[name] = T, rows
+    return run
+
+
+def _note(fig):
+    (note,) = [text for text in fig.texts if text.get_gid() == NOTES_GID]
+    return note
+
+
+def _ax_lines(fig, row: int, col: int):
+    return fig.axes[3 * row + col].get_lines()
+
+
+def test_the_error_panel_is_actual_minus_desired_on_a_log_scale():
+    run = _run()
+    fig = velocity_figure({"case1": run}, ("case1",), "Fig. 4")
+    expected = (
+        np.linalg.norm((run.data["twist"] - run.data["twist_desired"])[:, :3], axis=1),
+        np.linalg.norm((run.data["twist"] - run.data["twist_desired"])[:, 3:], axis=1),
+        2e-3 * np.exp(-T),
+    )
+    bands = VerdictBands()
+    for col, (values, band) in enumerate(
+        zip(expected, (bands.twist_linear, bands.twist_angular, bands.pose_linear), strict=True)
+    ):
+        ax = fig.axes[6 + col]
+        assert ax.get_yscale() == "log"
+        case, band_line = ax.get_lines()
+        np.testing.assert_allclose(case.get_ydata(), values, rtol=1e-12, atol=1e-15)
+        assert band_line.get_ydata()[0] == band
+    assert "as the controller measured it" in fig.axes[6].get_ylabel()
+
+
+def test_one_colour_and_style_per_case_in_every_figure():
+    """Case 2 keeps its colour and dotted line when case 1 is missing, in Fig. 4 and 6."""
+    runs = {"case2": _run(2.0)}
+    figs = (
+        velocity_figure(runs, ("case1", "case2"), "Fig. 4"),
+        nominal_figure(runs, "wrench", "nominal_wrench", ("f", "n"), list("abcdef"), "Fig. 6"),
+    )
+    for fig in figs:
+        by_label = {line.get_label().split(" (")[0]: line for line in _ax_lines(fig, 0, 0)}
+        case2 = by_label["case"]  # "case (2)" split at " ("
+        assert case2.get_color() == STYLES["case2"]["color"]
+        assert case2.get_linestyle() == ":"
+    assert _ax_lines(figs[0], 0, 0)[0].get_linestyle() == "-"  # desired is solid
+
+
+def test_coinciding_cases_say_so_in_the_legend():
+    same = velocity_figure({"case1": _run(), "case2": _run()}, ("case1", "case2"), "Fig. 4")
+    labels = [line.get_label() for line in _ax_lines(same, 0, 0)]
+    assert labels[2] == "case (2) (coincides with case (1) within 1%)", labels
+    apart = velocity_figure({"case1": _run(), "case2": _run(40.0)}, ("case1", "case2"), "x")
+    assert [line.get_label() for line in _ax_lines(apart, 0, 0)][2] == "case (2)"
+
+
+def test_coincide_is_relative_to_the_series_and_needs_overlap():
+    a = np.column_stack([np.sin(T), 100 * np.cos(T)])
+    assert coincide(T, a, T, a * (1 + 0.005))
+    assert not coincide(T, a, T, a * (1 + 0.02))
+    shifted = a.copy()
+    shifted[:, 0] += 0.05  # 5 % of column 0's scale, though tiny against column 1
+    assert not coincide(T, a, T, shifted)
+    assert not coincide(T, a, T + 100.0, a)
+
+
+def test_an_unclean_run_is_named_under_its_figure_with_its_counts():
+    clean, dirty = _run(), _run(status={"stop_contacts": 12, "saturated_commands": 3})
+    verdicts = {"case1": {"converged": True}, "case2": {"converged": False, "damped_steps": 4}}
+    fig = velocity_figure(
+        {"case1": clean, "case2": dirty}, ("case1", "case2"), "Fig. 4", verdicts=verdicts
+    )
+    note = _note(fig)
+    assert note.get_text().splitlines() == [
+        "case (1): converged",
+        "case (2): NOT converged; unclean: 3 saturated commands, 12 stop contacts, 4 damped steps",
+    ]
+    assert note.get_color() == "tab:red"
+    quiet = velocity_figure({"case1": clean}, ("case1",), "Fig. 4")
+    assert _note(quiet).get_text() == "case (1): clean" and _note(quiet).get_color() == "0.2"
+
+
+def test_run_events_names_every_counter_that_is_not_zero():
+    assert run_events({"timeouts": 0, "late_answers": 0}) == []
+    assert run_events(
+        {"timeouts": 2, "speed_limit_events": 1, "diverged": True},
+        {"damped_steps": 0, "diverged": True, "why_diverged": "momentum drift 0.5"},
+    ) == ["2 timeouts", "1 speed limit events", "diverged (momentum drift 0.5)"]
+
+
+def test_the_nominal_caption_names_the_estimate_and_the_plan():
+    note = NominalNote(estimated_mass=50.0, plan_duration=20.0)
+    fig = nominal_figure(
+        {"case1": _run()}, "wrench", "nominal_wrench", ("f", "n"), list("abcdef"), "x", note=note
+    )
+    text = _note(fig).get_text()
+    assert "estimated target (50 kg" in text and "(t = 20 s)" in text
+    assert _ax_lines(fig, 0, 0)[0].get_label() == "nominal (planner)"
+
+
+def test_base_orientation_is_roll_pitch_yaw_unwrapped():
+    """R = Rz(yaw) Ry(pitch) Rx(roll); a yaw turning through pi stays continuous."""
+    yaw = np.linspace(0.0, 5.0, 60)
+    rows = []
+    for y in yaw:
+        R = pin.rpy.rpyToMatrix(0.1, -0.2, y)
+        rows.append(np.r_[1.0, 2.0, 3.0, pin.Quaternion(R).coeffs()])
+    out = _base_rows(np.array(rows))
+    np.testing.assert_allclose(out[:, 3], 0.1, atol=1e-12)
+    np.testing.assert_allclose(out[:, 4], -0.2, atol=1e-12)
+    np.testing.assert_allclose(out[:, 5], yaw, atol=1e-12)
+
+
+@pytest.mark.parametrize("cases", [("case1", "case2", "impact"), ("impact",)])
+def test_plot_figures_writes_the_figures_of_the_runs_present(tmp_path, cases):
+    runs = {case: _run() for case in cases}
+    written = plot_figures(runs, str(tmp_path), "recommended")
+    names = sorted(p.split("/")[-1] for p in written)
+    expected = ["fig7_impact_velocity.png"]
+    if "case1" in cases:
+        expected = ["fig4_ee_velocity.png", "fig6_internal_wrench.png", *expected]
+    assert names == expected  # no base series: no Fig. 5
+    assert all((tmp_path / name).stat().st_size > 10_000 for name in names)
