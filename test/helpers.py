@@ -35,3 +35,49 @@ def assert_rel_close(actual, expected, rtol: float, what: str = "") -> None:
         f"{what}: relative error {error:.3e} > {rtol:.1e}\n"
         f"actual=\n{actual}\nexpected=\n{expected}"
     )
+
+
+class ParallelRuns:
+    """Long in-process runs computed on every core while the tests that need them wait.
+
+    The first :meth:`get` submits ``function(*key)`` for every key, in order, to a pool of
+    *spawned* processes (a fork of a process with DDS threads could inherit a held lock);
+    tests asking in the same order wait at most about one run. :meth:`close` cancels what
+    no test asked for (a ``-k`` selection) and waits for the pool, so no run outlives its
+    module and loads the machine under the next module's timing-sensitive tests."""
+
+    def __init__(self, function, keys, workers: int | None = None) -> None:
+        self.function, self.keys = function, list(keys)
+        self.workers = workers or min(2, os.cpu_count() or 1)
+        self._pool = None
+        self._futures: list = []  # by position in keys (a key need not be hashable)
+
+    def get(self, key):
+        if self._pool is None:
+            import multiprocessing
+            from concurrent.futures import ProcessPoolExecutor
+
+            self._pool = ProcessPoolExecutor(
+                self.workers, mp_context=multiprocessing.get_context("spawn")
+            )
+            self._futures = [self._pool.submit(self.function, *wanted) for wanted in self.keys]
+        if key not in self.keys:
+            self.keys.append(key)
+            self._futures.append(self._pool.submit(self.function, *key))
+        return self._futures[self.keys.index(key)].result()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+def scenario_run(family: str, case: str, duration: float, sensor: str, overrides: tuple):
+    """(scenario after the run, result, stability report at the contact configuration) of
+    one of the paper's scenarios in-process (a :class:`ParallelRuns` function)."""
+    from space_robot_impedance.params.scenarios import scenario_files
+    from space_robot_impedance.study.closed_loop import Scenario
+
+    scenario = Scenario.from_files(scenario_files(family, case, sensor), dict(overrides))
+    report = scenario.stability()
+    return scenario, scenario.run(duration), report

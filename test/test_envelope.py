@@ -6,16 +6,26 @@ README's envelope table is this one."""
 from __future__ import annotations
 
 import pytest
+from helpers import ParallelRuns
 
 from space_robot_impedance.params.controller import PlanRefused
 from space_robot_impedance.study.envelope import ENVELOPE, run_row, scaled_urdf, scenario_for
 
 pytestmark = pytest.mark.slow
 
+#: the rows' 35 s runs, on both cores in the tests' order
+ROWS = ParallelRuns(run_row, [(row, 35.0) for row in ENVELOPE])
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _close_rows():
+    yield
+    ROWS.close()
+
 
 @pytest.mark.parametrize("row", ENVELOPE, ids=[row.name for row in ENVELOPE])
 def test_each_row_converges_or_is_refused_before_it_runs(row):
-    result = run_row(row, 35.0)
+    result = ROWS.get((row, 35.0))
     if result.refusal is None:
         assert result.verdict.converged, f"{row.name}\n{result.verdict.table()}"
         # the stability report at the contact configuration agrees with the run

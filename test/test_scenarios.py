@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from helpers import ParallelRuns, scenario_run
 
 from space_robot_impedance.core.planner import expected_contact_state
 from space_robot_impedance.params.scenarios import scenario_files
@@ -14,17 +15,26 @@ from space_robot_impedance.study.verdict import judge
 pytestmark = pytest.mark.slow
 
 DURATION = 60.0
-_runs: dict = {}
+CASES = ("case1", "case2", "impact")
+#: every long run of this module, in the order its tests ask for them (on both cores)
+RUNS = ParallelRuns(
+    scenario_run,
+    [("recommended", case, DURATION, "ideal", ()) for case in CASES]
+    + [("recommended", case, DURATION, "realistic", ()) for case in CASES]
+    + [("paper", "case1", 30.0, "ideal", (("force_feedback", True),))]
+    + [("paper", case, DURATION, "ideal", (("force_feedback", False),)) for case in CASES[:2]],
+)
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _close_runs():
+    yield
+    RUNS.close()
 
 
 def run(family: str, case: str, duration: float = DURATION, sensor: str = "ideal", **overrides):
     """(scenario after the run, result, stability report at the contact configuration)."""
-    key = (family, case, duration, sensor, tuple(sorted(overrides.items())))
-    if key not in _runs:
-        scenario = Scenario.from_files(scenario_files(family, case, sensor), overrides)
-        report = scenario.stability()
-        _runs[key] = (scenario, scenario.run(duration), report)
-    return _runs[key]
+    return RUNS.get((family, case, duration, sensor, tuple(sorted(overrides.items()))))
 
 
 def _final_error(result, seconds: float = 1.0):
@@ -33,7 +43,7 @@ def _final_error(result, seconds: float = 1.0):
     return error[:, :3].max(), error[:, 3:].max()
 
 
-@pytest.mark.parametrize("case", ["case1", "case2", "impact"])
+@pytest.mark.parametrize("case", CASES)
 def test_recommended_with_force_feedback_converges(case):
     scenario, result, report = run("recommended", case)
     # a row every telemetry period (10 ms) to the end
@@ -54,7 +64,7 @@ def test_recommended_with_force_feedback_converges(case):
     assert report.stable
 
 
-@pytest.mark.parametrize("case", ["case1", "case2", "impact"])
+@pytest.mark.parametrize("case", CASES)
 def test_recommended_holds_with_the_realistic_sensor(case):
     """The realistic wrist sensor and encoders (noise, bias, drift, 200 Hz, one period late,
     quantized): over the last 10 s of 60 s the true relative twist and pose errors are in
