@@ -68,6 +68,7 @@ def test_the_error_panel_is_actual_minus_desired_on_a_log_scale():
         assert ax.get_yscale() == "log"
         case, band_line = ax.get_lines()
         np.testing.assert_allclose(case.get_ydata(), values, rtol=1e-12, atol=1e-15)
+        assert np.all(values > 0)  # an exact zero would be left out (nan) on the log scale
         assert band_line.get_ydata()[0] == band
     assert "as the controller measured it" in fig.axes[6].get_ylabel()
 

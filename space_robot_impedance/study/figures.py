@@ -5,7 +5,8 @@
   (actual − desired, norms, log scale) with the verdict's bands.
 * Fig. 5: base position and orientation (roll, pitch, yaw): the planner's nominal
   (solid), case 1, case 2.
-* Fig. 6: internal force and torque at the wrist (ee frame): nominal, case 1, case 2.
+* Fig. 6: internal force and torque at the wrist (ee frame), as the sensor read them (its
+  bias, noise, filter and delay included): nominal, case 1, case 2.
 * Fig. 7: end-effector velocity in the impact case: desired (solid), impact (dashed), and
   its tracking error.
 
@@ -53,8 +54,6 @@ CASES = ("case1", "case2", "impact")
 AXES = ("x", "y", "z")
 #: two series coincide when they differ by less than this fraction of their largest value
 COINCIDE_RTOL = 0.01
-#: the floor of the log-scale error panels (an exact zero has no logarithm)
-ERROR_FLOOR = 1e-16
 NOTES_GID = "run-notes"
 RPY_CONVENTION = (
     "roll, pitch, yaw of the base in world: R = Rz(yaw) Ry(pitch) Rx(roll) (Pinocchio's "
@@ -195,9 +194,10 @@ def velocity_figure(
     verdicts: Mapping[str, Mapping] | None = None,
 ):
     """Figs. 4/7: the task-frame twist of ``cases`` with the first one's desired twist, and
-    a third row with the tracking error: ‖v − v_d‖, ‖ω − ω_d‖ and ‖p − p_d‖ on a log scale,
-    from the plant's state where the bag has its ground truth and ``robot`` is given (else
-    as the controller measured it), with the verdict's bands. None without a twist."""
+    a third row with the tracking error: ‖v − v_d‖, ‖ω − ω_d‖ and ‖p − p_d‖ on a log scale
+    (exact zeros left out), from the plant's state where the bag has its ground truth and
+    ``robot`` is given (else as the controller measured it), with the verdict's bands. None
+    without a twist."""
     present = [c for c in cases if c in runs and runs[c].has("twist")]
     if not present:
         return None
@@ -206,8 +206,8 @@ def velocity_figure(
     fig, axes = _grid(
         title,
         (
-            "linear velocity [m/s]",
-            "angular velocity [rad/s]",
+            "linear velocity [m/s]\n(as the controller measured it)",
+            "angular velocity [rad/s]\n(as the controller measured it)",
             f"tracking error\n({source})",
         ),
     )
@@ -228,7 +228,7 @@ def velocity_figure(
             np.linalg.norm(pose_error[:, :3], axis=1),
         )
         for ax, y in zip(axes[2], values, strict=True):
-            ax.semilogy(t, np.maximum(y, ERROR_FLOOR), label=LABELS[case], **STYLES[case])
+            ax.semilogy(t, np.where(y > 0, y, np.nan), label=LABELS[case], **STYLES[case])
     for name, (j, band, what) in error_axes.items():
         ax = axes[2, j]
         ax.axhline(band, color="0.4", linestyle="-.", linewidth=0.8, label=f"verdict {what}")
@@ -323,7 +323,7 @@ def plot_figures(
             runs,
             "wrench",
             "nominal_wrench",
-            ("force [N]", "torque [N m]"),
+            ("force [N]\n(the wrist reading)", "torque [N m]\n(the wrist reading)"),
             [f"f_{a}" for a in AXES] + [f"n_{a}" for a in AXES],
             f"{prefix}Fig. 6 internal force and torque (wrist, ee frame)",
             note=note,
