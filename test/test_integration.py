@@ -176,6 +176,28 @@ def test_the_recorded_run_is_judged_by_every_criterion(node, tmp_path_factory):
     assert row.endswith("| yes |  |"), row
 
 
+def test_plot_figures_draws_a_recorded_run_with_the_status_it_recorded(
+    node, tmp_path_factory, tmp_path
+):
+    """The bag carries the simulator's last status (the run's counters, for the figures'
+    unclean-event notes), and plot_figures draws the run from the bag and the parameter
+    files the runner used."""
+    from space_robot_impedance.topics import PLANT_COUNTERS, SIM_COUNTERS
+
+    result, run = recorded(node, tmp_path_factory, "recommended/case1", True)
+    assert run.status["finished"]
+    for name in (*SIM_COUNTERS, *PLANT_COUNTERS):
+        assert run.status.get(name, 0) == result[name], name
+    files = [arg for path in result["parameter_files"] for arg in ("--params-file", path)]
+    out = _tool("plot_figures", "--case1", result["bag"], "--out", str(tmp_path), *files)
+    assert out.returncode == 0, out.stderr
+    assert sorted(path.name for path in tmp_path.iterdir()) == [
+        "fig4_ee_velocity.png",
+        "fig5_base_motion.png",
+        "fig6_internal_wrench.png",
+    ]
+
+
 def test_dds_run_equals_the_in_process_closed_loop(node, tmp_path_factory):
     """Same files, same law: the ROS plumbing loses, reorders and distorts nothing."""
     _, run = recorded(node, tmp_path_factory, "recommended/case1", True)
