@@ -234,6 +234,27 @@ def run_closed_loop(
 
 
 # --- scenarios from parameter files ----------------------------------------------
+def configs_from_files(
+    files: list[str], controller_overrides: dict | None = None, sim_overrides: dict | None = None
+) -> tuple[SimConfig, ControllerConfig]:
+    """Each node's configuration from ``files`` (layered in order, each node reading its
+    sections and ``/**``), then its overrides; validated by its table, another node's keys
+    warned about and ignored (as the nodes do)."""
+    sim_names = [spec.name for spec in SIM_PARAMETERS]
+    controller_names = [spec.name for spec in CONTROLLER_PARAMETERS]
+    sim_values = {**load_parameter_files(files, SIM_NODE), **(sim_overrides or {})}
+    controller_values = {
+        **load_parameter_files(files, CONTROLLER_NODE),
+        **(controller_overrides or {}),
+    }
+    return (
+        SimConfig.from_params(
+            validate(SIM_PARAMETERS, sim_values, SIM_NODE, foreign=controller_names)
+        ),
+        ControllerConfig.from_params(
+            validate(CONTROLLER_PARAMETERS, controller_values, CONTROLLER_NODE, foreign=sim_names)
+        ),
+    )
 
 
 @dataclass
@@ -254,16 +275,7 @@ class Scenario:
         sim_overrides: dict | None = None,
     ) -> Scenario:
         """The scenario of ``files`` (layered in order), then each node's overrides."""
-        sim_values = {**load_parameter_files(files, SIM_NODE), **(sim_overrides or {})}
-        sim_names = [spec.name for spec in SIM_PARAMETERS]
-        controller_names = [spec.name for spec in CONTROLLER_PARAMETERS]
-        sim = SimConfig.from_params(
-            validate(SIM_PARAMETERS, sim_values, SIM_NODE, foreign=controller_names)
-        )
-        values = {**load_parameter_files(files, CONTROLLER_NODE), **(controller_overrides or {})}
-        config = ControllerConfig.from_params(
-            validate(CONTROLLER_PARAMETERS, values, CONTROLLER_NODE, foreign=sim_names)
-        )
+        sim, config = configs_from_files(files, controller_overrides, sim_overrides)
         return cls(
             sim=sim,
             controller_config=config,

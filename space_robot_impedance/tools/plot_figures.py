@@ -20,34 +20,20 @@ from pathlib import Path
 from rosbags.highlevel import AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
-from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, PlanRefused
+from ..params.controller import ControllerConfig, PlanRefused
 from ..params.resources import config_path
-from ..params.schema import ParameterError, load_parameter_files, validate
-from ..params.sim import SIM_PARAMETERS, SimConfig
+from ..params.schema import ParameterError, load_parameter_files
+from ..params.sim import SimConfig
 from ..study.bag_analysis import RunData, judge_run, read_run
+from ..study.closed_loop import configs_from_files
 from ..study.figures import NominalNote, plot_figures
-from ..topics import CONTROLLER_NODE, SIM_NODE
+from ..topics import SIM_NODE
 
 
 def figure_context(files: list[str]) -> tuple[SimConfig, ControllerConfig, NominalNote | None]:
     """The simulator's and the controller's configuration of ``files`` (layered in order),
     and the nominal's caption (None when the planner refuses the plan)."""
-    sim = SimConfig.from_params(
-        validate(
-            SIM_PARAMETERS,
-            load_parameter_files(files, SIM_NODE),
-            SIM_NODE,
-            foreign=[spec.name for spec in CONTROLLER_PARAMETERS],
-        )
-    )
-    config = ControllerConfig.from_params(
-        validate(
-            CONTROLLER_PARAMETERS,
-            load_parameter_files(files, CONTROLLER_NODE),
-            CONTROLLER_NODE,
-            foreign=[spec.name for spec in SIM_PARAMETERS],
-        )
-    )
+    sim, config = configs_from_files(files)
     try:
         note = NominalNote(config.estimated_target.mass, config.make_plan().duration)
     except PlanRefused:

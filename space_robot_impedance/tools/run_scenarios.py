@@ -37,12 +37,11 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from .. import topics
-from ..params.controller import CONTROLLER_PARAMETERS
 from ..params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, parse_scenario
-from ..params.schema import load_parameter_files, validate
-from ..params.sim import SIM_PARAMETERS, SimConfig
+from ..params.schema import load_parameter_files
 from ..study.animation import render_capture
 from ..study.bag_analysis import RunData, judge_run, read_description, read_run, summarize
+from ..study.closed_loop import configs_from_files
 from ..study.figures import plot_figures
 from ..study.progress import Progress
 from ..study.scenario_launch import FORCE_FEEDBACK_CHOICES, scenario_launch
@@ -144,11 +143,8 @@ def run_one(
     with open(overrides, "w") as handle:
         handle.write("# written by run_scenarios, layered last\n")
         yaml.safe_dump(plan.overrides, handle, sort_keys=False)
-    controller_values = validate(
-        CONTROLLER_PARAMETERS,
-        load_parameter_files([*files, overrides], topics.CONTROLLER_NODE),
-        topics.CONTROLLER_NODE,
-    )
+    sim, config = configs_from_files([*files, overrides])
+    controller_values = config.values
     for path in files:
         shutil.copy(path, folder)
     params = [arg for path in [*files, overrides] for arg in ("--params-file", path)]
@@ -226,13 +222,6 @@ def run_one(
         + [overrides],
     }
     if record:
-        sim = SimConfig.from_params(
-            validate(
-                SIM_PARAMETERS,
-                load_parameter_files([*files, overrides], topics.SIM_NODE),
-                topics.SIM_NODE,
-            )
-        )
         run = read_run(bag, contact_time)
         result.update(summarize(run, sim.robot, sim.target, controller_values["task_frame"]))
         verdict = judge_run(
