@@ -101,6 +101,9 @@ class RunData:
     counts: dict[str, int] = field(default_factory=dict)
     msgtypes: dict[str, str] = field(default_factory=dict)
     status: dict = field(default_factory=dict)
+    #: task_errors' results as (robot, task frame, result): the table, the verdict and the
+    #: figures all need them, and rebuilding them from every ground-truth state is slow
+    _task_errors: list = field(default_factory=list, repr=False, compare=False)
 
     def has(self, name: str) -> bool:
         return name in self.data and len(self.data[name]) > 0
@@ -155,14 +158,17 @@ def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
         wanted = [
             c for c in reader.connections if c.topic in SERIES or c.topic == topics.SIM_STATUS.name
         ]
+        last_status = None
         for connection, _, raw in reader.messages(connections=wanted):
             if connection.topic == topics.SIM_STATUS.name:  # in log time: the last one wins
-                run.status = json.loads(reader.deserialize(raw, connection.msgtype).data)
+                last_status = (raw, connection.msgtype)
                 continue
             kind = SERIES[connection.topic]
             ns, row = _row(kind, reader.deserialize(raw, connection.msgtype))
             stamps.setdefault(kind, []).append(np.nan if ns is None else ns * 1e-9)
             rows.setdefault(kind, []).append(row)
+        if last_status is not None:
+            run.status = json.loads(reader.deserialize(*last_status).data)
     for kind in rows:
         # by stamp: the bag's log times order messages by arrival, and a command is logged
         # at the newest state stamp the recorder had seen, which may be the next one
@@ -237,8 +243,23 @@ def task_errors(
     controller's desired pose and twist (``/impedance/pose_desired``, ``twist_desired``): from
     the simulator's ground truth and the base odometry where it was recorded (and ``robot``
     given), else the controller's own telemetry (what it measured: the plant's state with the
-    ideal sensor)."""
+    ideal sensor). Computed once per run, robot and task frame (the arrays are read-only)."""
     if robot is None or not run.has("true_joints"):
+        robot, task_frame = None, "telemetry"
+    for known, frame, result in run._task_errors:
+        if known is robot and frame == task_frame:
+            return result
+    result = _task_errors(run, robot, task_frame)
+    for array in result:
+        array.flags.writeable = False
+    run._task_errors.append((robot, task_frame, result))
+    return result
+
+
+def _task_errors(
+    run: RunData, robot, task_frame: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    if robot is None:
         n = min(len(run.data["pose"]), len(run.data["pose_desired"]), len(run.data["twist"]))
         poses = [pin.XYZQUATToSE3(row) for row in run.data["pose"][:n]]
         desired = [pin.XYZQUATToSE3(row) for row in run.data["pose_desired"][:n]]

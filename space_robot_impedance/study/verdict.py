@@ -181,11 +181,11 @@ def run_events(counters: Mapping, verdict: Mapping | None = None) -> list[str]:
         for name in (*SIM_COUNTERS, *PLANT_COUNTERS)
         if counters.get(name, 0)
     ]
-    if verdict is not None:
-        if verdict.get("damped_steps", 0):
-            events.append(f"{verdict['damped_steps']:g} damped steps")
-        if verdict.get("diverged"):
-            events.append(f"diverged ({verdict.get('why_diverged', '')})")
-    if counters.get("diverged") and not (verdict or {}).get("diverged"):
+    verdict = verdict or {}
+    if verdict.get("damped_steps", 0):
+        events.append(f"{verdict['damped_steps']:g} damped steps")
+    if verdict.get("diverged"):
+        events.append(f"diverged ({verdict.get('why_diverged', '')})")
+    elif counters.get("diverged"):
         events.append("diverged")
     return events

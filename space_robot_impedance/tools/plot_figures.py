@@ -20,47 +20,46 @@ from pathlib import Path
 from rosbags.highlevel import AnyReaderError
 from rosbags.rosbag2 import ReaderError
 
-from ..params.controller import ControllerConfig, PlanRefused
+from ..params.controller import PlanRefused
 from ..params.resources import config_path
 from ..params.schema import ParameterError, load_parameter_files
-from ..params.sim import SimConfig
 from ..study.bag_analysis import RunData, judge_run, read_run
 from ..study.closed_loop import configs_from_files
 from ..study.figures import NominalNote, plot_figures
 from ..topics import SIM_NODE
 
 
-def figure_context(files: list[str]) -> tuple[SimConfig, ControllerConfig, NominalNote | None]:
-    """The simulator's and the controller's configuration of ``files`` (layered in order),
-    and the nominal's caption (None when the planner refuses the plan)."""
+def figures_of_runs(
+    runs: dict[str, RunData],
+    files: list[str],
+    out: str,
+    title: str = "",
+    verdicts: dict[str, dict] | None = None,
+) -> list[str]:
+    """Figs. 4–7 of ``runs`` (by case) with the plant and controller of ``files`` (layered
+    in order), each run judged by every criterion of the verdict unless its ``verdicts``
+    (``Verdict.as_dict()`` by case) are given. The nominal's caption is left out when the
+    planner refuses the plan."""
     sim, config = configs_from_files(files)
+    task_frame = config.values["task_frame"]
     try:
         note = NominalNote(config.estimated_target.mass, config.make_plan().duration)
     except PlanRefused:
         note = None
-    return sim, config, note
-
-
-def figures_of_runs(
-    runs: dict[str, RunData], files: list[str], out: str, title: str = ""
-) -> list[str]:
-    """Figs. 4–7 of ``runs`` (by case), each run judged by every criterion of the verdict
-    with the plant and controller of ``files``."""
-    sim, config, note = figure_context(files)
-    task_frame = config.values["task_frame"]
-    verdicts = {
-        case: judge_run(
-            run,
-            sim.robot,
-            sim.target,
-            run.status,
-            float(run.time[run.plant_joints][-1]),
-            config.values["singularity_threshold"],
-            task_frame=task_frame,
-        ).as_dict()
-        for case, run in runs.items()
-        if run.has(run.plant_joints) and run.has("base") and run.has("pose_desired")
-    }
+    if verdicts is None:
+        verdicts = {
+            case: judge_run(
+                run,
+                sim.robot,
+                sim.target,
+                run.status,
+                float(run.time[run.plant_joints][-1]),
+                config.values["singularity_threshold"],
+                task_frame=task_frame,
+            ).as_dict()
+            for case, run in runs.items()
+            if run.has(run.plant_joints) and run.has("base") and run.has("pose_desired")
+        }
     return plot_figures(runs, out, title, sim.robot, task_frame, note, verdicts)
 
 

@@ -42,13 +42,12 @@ from ..params.schema import load_parameter_files
 from ..study.animation import render_capture
 from ..study.bag_analysis import RunData, judge_run, read_description, read_run, summarize
 from ..study.closed_loop import configs_from_files
-from ..study.figures import plot_figures
 from ..study.progress import Progress
 from ..study.scenario_launch import FORCE_FEEDBACK_CHOICES, scenario_launch
 from ..study.verdict import run_events
 from ..topics import PLANT_COUNTERS
 from ..topics import SIM_COUNTERS as COUNTERS
-from .plot_figures import figure_context
+from .plot_figures import figures_of_runs
 
 EXECUTABLES = {
     topics.SIM_NODE: "sim_node.free_floating_sim",
@@ -359,14 +358,11 @@ def main(argv: list[str] | None = None) -> int:
         for family in FAMILIES:
             of_family = [r for r in results if r["family"] == family]
             if of_family:
-                sim, config, note = figure_context(of_family[0]["parameter_files"])
-                for path in plot_figures(
+                for path in figures_of_runs(
                     {r["case"]: runs[r["scenario"]] for r in of_family},
+                    of_family[0]["parameter_files"],
                     os.path.join(args.out, "figures", family),
                     family,
-                    sim.robot,
-                    config.values["task_frame"],
-                    note,
                     {r["case"]: r["verdict"] for r in of_family},
                 ):
                     print(path)
