@@ -318,6 +318,16 @@ def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
             assert spin_until(node, lambda: "recording" in recorder.output(), 30.0), (
                 recorder.output()
             )
+            # a loaded machine discovers late: the recorder's reader and the sim's writer
+            # both on the graph before the 2 s it records (a clean run once recorded 0)
+            assert spin_until(
+                node,
+                lambda: (
+                    node.count_publishers("/joint_states") > 0
+                    and node.count_subscribers("/joint_states") > 0
+                ),
+                30.0,
+            )
             spin_until(node, lambda: False, 2.0)
             assert recorder.stop(sig) == 0, recorder.output()
             assert sim.alive()
