@@ -198,11 +198,20 @@ def test_bad_inputs_are_dropped_and_warned(peer, reference, bad, warning):
         ), [(d.level, d.message) for d in peer.diagnostics]
         seen = len(peer.diagnostics)
         peer.publish(reference, 2_000_000, effort, wrench_ee)
+        assert peer.spin(lambda: peer.commands and len(peer.commands) == 2), ctl.output()
+
+        def values(d) -> dict[str, str]:
+            return {kv.key: kv.value for kv in d.values}
+
+        # a report may fall between the state and its command: wait for one after both
         assert peer.spin(
-            lambda: any(d.level == DiagnosticStatus.OK for d in peer.diagnostics[seen:]), 5.0
-        ), [(d.level, d.message) for d in peer.diagnostics]
-        last = {kv.key: kv.value for kv in peer.diagnostics[-1].values}
-        assert int(last["dropped_inputs"]) == 1 and int(last["commands"]) == 2, last
+            lambda: any(
+                d.level == DiagnosticStatus.OK and values(d)["commands"] == "2"
+                for d in peer.diagnostics[seen:]
+            ),
+            5.0,
+        ), [(d.level, d.message, values(d)) for d in peer.diagnostics]
+        assert values(peer.diagnostics[-1])["dropped_inputs"] == "1"
 
 
 def test_joint_state_with_missing_fields_is_dropped(peer, reference):

@@ -339,8 +339,12 @@ def test_bad_commands_are_rejected_or_saturated_and_counted(
         assert ctl.diagnosed(DiagnosticStatus.WARN, f"1 {counter.replace('_', ' ')}"), [
             (d.level, d.message) for d in ctl.diagnostics
         ]
-        values = {kv.key: kv.value for kv in ctl.diagnostics[-1].values}
-        assert int(values[counter]) == 1 and values["finished"] == "true", values
+        def last() -> dict[str, str]:
+            return {kv.key: kv.value for kv in ctl.diagnostics[-1].values}
+
+        # the WARN may be a report from before the run finished; a later one must say both
+        assert ctl.spin_until(lambda: last()["finished"] == "true", 5.0), last()
+        assert int(last()[counter]) == 1, last()
     effort = np.array(
         next(m.effort for m in ctl.msgs["joints"] if conv.nanoseconds(m.header.stamp) == 4_000_000)
     )
