@@ -14,6 +14,7 @@ $(STAMP): requirements.txt setup.py
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet -r requirements.txt
 	$(PY) -m pip install --quiet --no-deps -e .
+	$(VENV)/bin/compile_kernels
 	touch $(STAMP)
 
 run: setup

@@ -35,6 +35,7 @@ setup(
             "bag_reindex = space_robot_impedance.tools.bag_reindex:main",
             "sweep = space_robot_impedance.tools.sweep:main",
             "render = space_robot_impedance.tools.render:main",
+            "compile_kernels = space_robot_impedance.tools.compile_kernels:main",
         ],
     },
 )

@@ -24,6 +24,7 @@ EXECUTABLES = (
     "envelope_report",
     "sweep",
     "render",
+    "compile_kernels",
 )
 
 
@@ -92,6 +93,16 @@ def test_colcon_build_layout(tmp_path):
     assert found.returncode == 0, found.stderr
     share_dir, module = found.stdout.split()
     assert share_dir == str(share) and module.startswith(str(site))
+    # the installed copy compiles its own kernels (the cache is keyed by the source path)
+    compiled = subprocess.run(
+        [str(prefix / "lib" / "space_robot_impedance" / "compile_kernels")],
+        cwd=tmp_path,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    assert compiled.returncode == 0 and "kernels compiled" in compiled.stdout, compiled.stderr
     report = subprocess.run(
         [
             str(prefix / "lib" / "space_robot_impedance" / "stability_report"),

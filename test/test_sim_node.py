@@ -339,6 +339,7 @@ def test_bad_commands_are_rejected_or_saturated_and_counted(
         assert ctl.diagnosed(DiagnosticStatus.WARN, f"1 {counter.replace('_', ' ')}"), [
             (d.level, d.message) for d in ctl.diagnostics
         ]
+
         def last() -> dict[str, str]:
             return {kv.key: kv.value for kv in ctl.diagnostics[-1].values}
 

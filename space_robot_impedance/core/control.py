@@ -46,8 +46,9 @@ import numpy as np
 import pinocchio as pin
 
 from .dynamics import InvertedChain, inverted_chain
-from .estimation import GraspedInertiaEstimator
-from .frames import identity, rotate6
+from .estimation import GraspedInertiaEstimator, spatial_inertia_world, velocity_wrench_world
+from .frames import rotate6
+from .kernels import all_finite, kernel, matmul, matvec, solve, solve_vector
 from .kinematics import relative_kinematics
 from .model import FreeFloatingRobot, RobotState
 from .wrist import WrenchPredictor, WristTare
@@ -134,14 +135,20 @@ def damped_pinv(A: np.ndarray, threshold: float) -> tuple[np.ndarray, bool, floa
     third of an SVD's cost, accurate to round-off times (sigma_max / sigma_min)^2 <= 1e6.
     """
     solver = eigenpy.SelfAdjointEigenSolver(A @ A.T)
-    sigma2 = np.maximum(solver.eigenvalues(), 0.0)  # ascending
-    V = solver.eigenvectors()
-    ratio = float(np.sqrt(sigma2[0] / sigma2[-1]))
+    return _pinv_from_eigen(A, solver.eigenvalues(), solver.eigenvectors(), threshold)
+
+
+@kernel
+def _pinv_from_eigen(
+    A: np.ndarray, sigma2: np.ndarray, V: np.ndarray, threshold: float
+) -> tuple[np.ndarray, bool, float]:
+    sigma2 = np.maximum(sigma2, 0.0)  # ascending
+    ratio = np.sqrt(sigma2[0] / sigma2[-1])
     floor2 = threshold**2 * sigma2[-1]
-    damped = bool(sigma2[0] < floor2)
+    damped = sigma2[0] < floor2
     if damped:
         sigma2 = sigma2 + (floor2 - sigma2[0])
-    return A.T @ ((V / sigma2) @ V.T), damped, ratio
+    return matmul(A.T, matmul(V / sigma2, V.T)), damped, ratio
 
 
 @dataclass
@@ -183,6 +190,38 @@ class ImpedanceLaw:
         return self.task_jacobian @ inv.Hm_hat_inv @ inv.generalized_jacobian.T
 
 
+_NO_DRIFT = np.zeros(6)
+
+
+@kernel
+def _joint_torques(
+    inertial: bool,
+    A: np.ndarray,
+    A_pinv: np.ndarray,
+    y: np.ndarray,
+    drift: np.ndarray,
+    H_e: np.ndarray,
+    c_e: np.ndarray,
+    Hm_hat: np.ndarray,
+    cm_hat: np.ndarray,
+    He_inv_Hem: np.ndarray,
+    phi_dot: np.ndarray,
+    nullspace_damping: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(tau0, B) of (18) and (23) - (18), or their base-frame versions."""
+    if inertial:
+        F_i0 = matvec(H_e, y) + c_e  # (16); (21) subtracts F_used
+        phi_ddot0 = -matvec(A_pinv, F_i0)
+        B = matmul(Hm_hat, A_pinv) + He_inv_Hem.T  # (23) - (18)
+    else:
+        phi_ddot0 = matvec(A_pinv, y - drift)
+        B = He_inv_Hem.T.copy()  # H_em^T H_e^-1 (H_e symmetric)
+    if nullspace_damping != 0.0:
+        # -k (I - A^+ A) phi_dot, without forming the projector
+        phi_ddot0 = phi_ddot0 - nullspace_damping * (phi_dot - matvec(A_pinv, matvec(A, phi_dot)))
+    return matvec(Hm_hat, phi_ddot0) + cm_hat, B  # (18)
+
+
 def impedance_law(
     robot: FreeFloatingRobot,
     state: RobotState,
@@ -208,17 +247,20 @@ def impedance_law(
     x_tilde_dot = twist - reference.twist
     y = gains.commanded_acceleration(reference.acceleration, x_tilde, x_tilde_dot)
     A_pinv, damped, sigma_ratio = damped_pinv(A, singularity_threshold)
-    if task_frame == "inertial":
-        F_i0 = inv.H_e @ y + inv.c_e  # (16); (21) subtracts F_used
-        phi_ddot0 = -A_pinv @ F_i0
-        B = inv.Hm_hat @ A_pinv + inv.He_inv_Hem.T  # (23) - (18)
-    else:
-        phi_ddot0 = A_pinv @ (y - kin.drift)
-        B = inv.He_inv_Hem.T  # H_em^T H_e^-1 (H_e symmetric)
-    if nullspace_damping:
-        # -k (I - A^+ A) phi_dot, without forming the projector
-        phi_ddot0 = phi_ddot0 - nullspace_damping * (phi_dot - A_pinv @ (A @ phi_dot))
-    tau0 = inv.Hm_hat @ phi_ddot0 + inv.cm_hat  # (18)
+    tau0, B = _joint_torques(
+        task_frame == "inertial",
+        A,
+        A_pinv,
+        y,
+        _NO_DRIFT if task_frame == "inertial" else kin.drift,
+        inv.H_e,
+        inv.c_e,
+        inv.Hm_hat,
+        inv.cm_hat,
+        inv.He_inv_Hem,
+        phi_dot,
+        nullspace_damping,
+    )
     return ImpedanceLaw(
         tau0=tau0,
         B=B,
@@ -293,6 +335,39 @@ class ControlStep:
     saturated: bool
 
 
+@kernel
+def _predicted_wrench(
+    I_ee: np.ndarray,
+    R: np.ndarray,
+    x_e_dot: np.ndarray,
+    G: np.ndarray,
+    He_inv_Hem: np.ndarray,
+    Hm_hat_inv: np.ndarray,
+    d: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(F_hat0, W_hat) of :meth:`ImpedanceController.predicted_wrench` for the estimated
+    body of spatial inertia ``I_ee`` (ee axes, about its origin), ee orientation R."""
+    M = spatial_inertia_world(I_ee, R)
+    b = velocity_wrench_world(I_ee, R, x_e_dot)
+    n = He_inv_Hem.shape[1]
+    rhs = np.empty((6, n + 1))
+    rhs[:, 0] = matvec(M, d) + b
+    rhs[:, 1:] = -matmul(M, matmul(He_inv_Hem, Hm_hat_inv))  # M A, A = -H_e^-1 H_em Hm_hat^-1
+    solved = -solve(np.eye(6) + matmul(M, G), rhs)
+    return solved[:, 0].copy(), solved[:, 1:].copy()
+
+
+@kernel
+def _affine_torque(
+    beta: float, B: np.ndarray, W: np.ndarray, tau0: np.ndarray, F_at_zero: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """tau = tau0 + beta B (F_at_zero + W tau), solved; and the wrench used."""
+    beta_B = beta * B
+    lhs = np.eye(len(tau0)) - matmul(beta_B, W)
+    tau = solve_vector(lhs, tau0 + matvec(beta_B, F_at_zero))
+    return tau, beta * (F_at_zero + matvec(W, tau))
+
+
 @dataclass
 class ImpedanceController:
     """The impedance controller with its state (tare, wrench predictor, inertia estimate).
@@ -344,24 +419,22 @@ class ImpedanceController:
         Hm_hat^-1: F_hat0 = -(I + M G)^-1 (M d + b), W_hat = -(I + M G)^-1 M A.
         """
         inv = law.inverted
-        R = inv.ee_pose.rotation
-        M = self.estimator.spatial_inertia_world(R)
-        b = self.estimator.velocity_wrench_world(R, inv.x_e_dot)
-        MA = M @ (inv.generalized_jacobian @ inv.Hm_hat_inv)
-        rhs = np.concatenate([(M @ inv.d + b)[:, None], MA], axis=1)
-        solved = -np.linalg.solve(identity(6) + M @ inv.G, rhs)
-        return solved[:, 0], solved[:, 1:]
+        return _predicted_wrench(
+            self.estimator.inertia_matrix,
+            inv.ee_pose.rotation,
+            inv.x_e_dot,
+            inv.G,
+            inv.He_inv_Hem,
+            inv.Hm_hat_inv,
+            inv.d,
+        )
 
     def solve_with_wrench_model(
         self, law: ImpedanceLaw, F_at_zero: np.ndarray, W: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """(tau, F_used) when the used wrench is affine in the torque, F = F_at_zero + W tau:
         tau = tau0 + beta B F(tau), solved exactly."""
-        beta_B = self.settings.force_feedback_gain * law.B
-        tau = np.linalg.solve(
-            identity(self.robot.n_joints) - beta_B @ W, law.tau0 + beta_B @ F_at_zero
-        )
-        return tau, self.settings.force_feedback_gain * (F_at_zero + W @ tau)
+        return _affine_torque(self.settings.force_feedback_gain, law.B, W, law.tau0, F_at_zero)
 
     def _predicted(
         self,
@@ -376,7 +449,7 @@ class ImpedanceController:
         predictor."""
         period = self.settings.control_period
         tau_held = np.zeros(self.robot.n_joints) if tau_held is None else np.asarray(tau_held)
-        if not np.isfinite(tau_held).all():
+        if not all_finite(tau_held):
             raise ValueError(f"non-finite held torque {tau_held.tolist()}")
         inv = law.inverted
         R = inv.ee_pose.rotation
@@ -386,7 +459,7 @@ class ImpedanceController:
             held = rotate6(R.T, F0 + W @ tau_held)
             F0 = F0 + rotate6(R, self.predictor.correction(reading, held, period))
         tau, F_used = self.solve_with_wrench_model(law, F0, W)
-        if not np.isfinite(tau).all():
+        if not all_finite(tau):
             self.predictor.set_memory(before)
             raise ValueError("non-finite torque: the sample is refused, the estimate kept")
         if adapt:
@@ -428,14 +501,14 @@ class ImpedanceController:
             raise ValueError("force_feedback needs wrench_sensor")
         else:
             reading = np.asarray(wrench_sensor, dtype=float) - self.tare.offset
-            if not np.isfinite(reading).all():
+            if not all_finite(reading):
                 raise ValueError(f"non-finite wrist reading {reading.tolist()}")
             if s.wrench_prediction:
                 tau, F_used = self._predicted(law, reading, tau_held, adapt)
             else:
                 F_used = s.force_feedback_gain * rotate6(law.inverted.ee_pose.rotation, reading)
                 tau = law.tau0 + law.B @ F_used
-        if not np.isfinite(tau).all():
+        if not all_finite(tau):
             raise ValueError("non-finite torque: check the state and the wrench")
         limit = self.robot.effort_limit
         saturated = bool(np.any(np.abs(tau) > limit))

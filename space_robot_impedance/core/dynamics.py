@@ -23,11 +23,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from functools import cached_property
 
-import eigenpy
 import numpy as np
 import pinocchio as pin
 
-from .frames import block_rotation, identity, root_bias_acceleration, twist_transform
+from .frames import block_rotation, root_bias_acceleration, twist_transform
+from .kernels import kernel, matmul, matvec, spd_inverse
 from .model import FreeFloatingRobot, RobotState
 
 
@@ -39,22 +39,40 @@ def world_mass_matrix_and_bias(
     Pinocchio's free-flyer velocity is local: ``v = T v_ours`` with T = diag(R^T, R^T, I).
     The kinetic energy gives ``M_ours = T^T M T``; the bias is the generalized force at zero
     world-frame acceleration, ``c_ours = T^T rnea(q, v, T_dot v_ours)`` (zero gravity).
-    Only the root rows and columns rotate, so the products are taken by blocks.
     """
-    R6 = block_rotation(pin.Quaternion(q[3:7]).normalized().toRotationMatrix())
+    R = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
     M = pin.crba(model, data, q)  # the full symmetric matrix (Pinocchio >= 3)
     c = pin.rnea(model, data, q, v, root_bias_acceleration(v))
-    M[:6, :6] = R6 @ M[:6, :6] @ R6.T
-    M[:6, 6:] = R6 @ M[:6, 6:]
+    return _rotate_root(M, c, R)
+
+
+@kernel
+def _rotate_root(M: np.ndarray, c: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """T^T M T and T^T c in place: only the root rows and columns rotate."""
+    R6 = block_rotation(R)
+    M[:6, :6] = matmul(matmul(R6, M[:6, :6]), R6.T)
+    M[:6, 6:] = matmul(R6, M[:6, 6:])
     M[6:, :6] = M[:6, 6:].T
-    c[:6] = R6 @ c[:6]
+    c[:6] = matvec(R6, c[:6])
     return M, c
 
 
-def _spd_inverse(A: np.ndarray) -> np.ndarray:
-    """Inverse of a symmetric positive-definite matrix by its Cholesky factor (a third of
-    the cost of numpy's general inverse at this size)."""
-    return eigenpy.LLT(A).solve(identity(len(A)))
+@kernel
+def _inverted_terms(M: np.ndarray, c: np.ndarray) -> tuple:
+    """The blocks of (1), with the joints put back base to tip, and what (2)-(4) need."""
+    H_e = M[:6, :6].copy()
+    H_em = M[:6, 6:][:, ::-1].copy()
+    H_m = M[6:, 6:][::-1, ::-1].copy()
+    c_e, c_m = c[:6].copy(), c[6:][::-1].copy()
+    H_e_inv = spd_inverse(H_e)
+    He_inv_Hem = matmul(H_e_inv, H_em)
+    He_inv_ce = matvec(H_e_inv, c_e)
+    Hm_hat = H_m - matmul(H_em.T, He_inv_Hem)
+    cm_hat = c_m - matvec(H_em.T, He_inv_ce)
+    Hm_hat_inv = spd_inverse(Hm_hat)
+    d = matvec(He_inv_Hem, matvec(Hm_hat_inv, cm_hat)) - He_inv_ce
+    G = H_e_inv + matmul(matmul(He_inv_Hem, Hm_hat_inv), He_inv_Hem.T)
+    return H_e, H_em, H_m, c_e, c_m, H_e_inv, He_inv_Hem, Hm_hat, cm_hat, Hm_hat_inv, d, G
 
 
 class InvertedChain:
@@ -77,6 +95,9 @@ class InvertedChain:
         d: (6,) -H_e^-1 c_e + H_e^-1 H_em Hm_hat^-1 cm_hat, Coriolis/centrifugal term of (4).
         x_e_dot: (6,) end-effector twist; phi_dot: (n,) joint rates.
         ee_pose: pose of the end-effector in ``world`` (the root of this chain).
+        G: (6, 6) H_e^-1 (I + H_em Hm_hat^-1 H_em^T H_e^-1), the map F_e -> x_e_ddot of (4);
+            it equals Lambda^-1 + Lambda_b^-1 of (11) (the inverse of the extended
+            generalized inertia tensor).
         Jm_hat (computed when asked): (6, n) J_m - J_e H_e^-1 H_em, the generalized Jacobian
             of the *base* in this chain; it maps a base wrench F_b into (2) (the paper prints
             ``Jm_hat F_b`` for ``Jm_hat^T F_b``).
@@ -92,19 +113,24 @@ class InvertedChain:
         base_jacobian: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
     ) -> None:
         """From the inverted model's mass matrix and bias in world root coordinates, whose
-        joints run tip to base (the paper's phi runs base to tip: reversed views);
-        ``base_jacobian`` gives (J_e, J_m) for Jm_hat."""
-        self.H_e, self.H_em, self.H_m = M[:6, :6], M[:6, :5:-1], M[:5:-1, :5:-1]
-        self.c_e, self.c_m = c[:6], c[:5:-1]
+        joints run tip to base (the paper's phi runs base to tip); ``base_jacobian`` gives
+        (J_e, J_m) for Jm_hat."""
+        (
+            self.H_e,
+            self.H_em,
+            self.H_m,
+            self.c_e,
+            self.c_m,
+            self.H_e_inv,
+            self.He_inv_Hem,
+            self.Hm_hat,
+            self.cm_hat,
+            self.Hm_hat_inv,
+            self.d,
+            self.G,
+        ) = _inverted_terms(M, c)
         self.x_e_dot, self.phi_dot, self.ee_pose = x_e_dot, phi_dot, ee_pose
         self._base_jacobian = base_jacobian
-        self.H_e_inv = _spd_inverse(self.H_e)
-        self.He_inv_Hem = self.H_e_inv @ self.H_em
-        He_inv_ce = self.H_e_inv @ self.c_e
-        self.Hm_hat = self.H_m - self.H_em.T @ self.He_inv_Hem
-        self.cm_hat = self.c_m - self.H_em.T @ He_inv_ce
-        self.Hm_hat_inv = _spd_inverse(self.Hm_hat)
-        self.d = self.He_inv_Hem @ (self.Hm_hat_inv @ self.cm_hat) - He_inv_ce
 
     @property
     def momentum(self) -> np.ndarray:
@@ -115,15 +141,6 @@ class InvertedChain:
     def generalized_jacobian(self) -> np.ndarray:
         """-H_e^-1 H_em, equal to Jm_star (eq 14)."""
         return -self.He_inv_Hem
-
-    @cached_property
-    def G(self) -> np.ndarray:
-        """H_e^-1 (I + H_em Hm_hat^-1 H_em^T H_e^-1): the map F_e -> x_e_ddot of (4).
-
-        It equals Lambda^-1 + Lambda_b^-1 of (11) (the inverse of the extended generalized
-        inertia tensor).
-        """
-        return self.H_e_inv + self.He_inv_Hem @ self.Hm_hat_inv @ self.He_inv_Hem.T
 
     @cached_property
     def Jm_hat(self) -> np.ndarray:
@@ -203,32 +220,31 @@ class ForwardChain:
         """From the mass matrix and bias in world root coordinates, the joints' end-effector
         Jacobian J_m, its classical acceleration at zero world-frame q_ddot ``ee_drift``, and
         r_be, the base-to-end-effector vector (world)."""
-        self.H_b, self.H_bm, self.H_m = M[:6, :6], M[:6, 6:], M[6:, 6:]
-        self.c_b, self.c_m = c[:6], c[6:]
+        (
+            self.H_b,
+            self.H_bm,
+            self.H_m,
+            self.c_b,
+            self.c_m,
+            self.H_b_inv,
+            self.Hm_star,
+            self.cm_star,
+            self.Hm_star_inv,
+            self.J_b,
+            self.Jm_star,
+            self.Lambda_b_inv,
+            self.Lambda_inv,
+            self.mu,
+        ) = _forward_terms(M, c, J_m, ee_drift, r_be)
         self.J_m, self.x_b_dot, self.phi_dot = J_m, x_b_dot, phi_dot
-        self.H_b_inv = _spd_inverse(self.H_b)
-        Hb_inv_Hbm = self.H_b_inv @ self.H_bm
-        Hb_inv_cb = self.H_b_inv @ self.c_b
-        self.Hm_star = self.H_m - self.H_bm.T @ Hb_inv_Hbm
-        self.cm_star = self.c_m - self.H_bm.T @ Hb_inv_cb
-        self.Hm_star_inv = _spd_inverse(self.Hm_star)
-        self.J_b = twist_transform(r_be)
-        self.Jm_star = J_m - self.J_b @ Hb_inv_Hbm
-        self.Lambda_b_inv = self.J_b @ self.H_b_inv @ self.J_b.T
-        self.Lambda_inv = self.Jm_star @ self.Hm_star_inv @ self.Jm_star.T
-        # Jm_star_dot phi_dot + d/dt(Lambda_b^-1) [P; L] + Lambda_b^-1 [0; -v_e x P] is the
-        # rate of (9) at phi_ddot = 0, F_e = 0: the end-effector drift with the base moving
-        # under its own bias, x_b_ddot = -H_b^-1 c_b.
-        drift = ee_drift - self.J_b @ Hb_inv_cb
-        self.mu = drift - self.Jm_star @ (self.Hm_star_inv @ self.cm_star)
 
     @cached_property
     def Lambda_b(self) -> np.ndarray:
-        return _spd_inverse(self.Lambda_b_inv)
+        return spd_inverse(self.Lambda_b_inv)
 
     @cached_property
     def Lambda(self) -> np.ndarray:
-        return _spd_inverse(self.Lambda_inv)
+        return spd_inverse(self.Lambda_inv)
 
     @property
     def momentum_about_base(self) -> np.ndarray:
@@ -256,6 +272,34 @@ class ForwardChain:
     def joint_acceleration(self, tau: np.ndarray, F_e: np.ndarray) -> np.ndarray:
         """Eq (5) solved for phi_ddot."""
         return self.Hm_star_inv @ (tau + self.Jm_star.T @ F_e - self.cm_star)
+
+
+@kernel
+def _forward_terms(
+    M: np.ndarray, c: np.ndarray, J_m: np.ndarray, ee_drift: np.ndarray, r_be: np.ndarray
+) -> tuple:
+    """The blocks of the base-rooted dynamics and what (5), (8), (9) and (11) need."""
+    H_b, H_bm, H_m = M[:6, :6].copy(), M[:6, 6:].copy(), M[6:, 6:].copy()
+    c_b, c_m = c[:6].copy(), c[6:].copy()
+    H_b_inv = spd_inverse(H_b)
+    Hb_inv_Hbm = matmul(H_b_inv, H_bm)
+    Hb_inv_cb = matvec(H_b_inv, c_b)
+    Hm_star = H_m - matmul(H_bm.T, Hb_inv_Hbm)
+    cm_star = c_m - matvec(H_bm.T, Hb_inv_cb)
+    Hm_star_inv = spd_inverse(Hm_star)
+    J_b = twist_transform(r_be)
+    Jm_star = J_m - matmul(J_b, Hb_inv_Hbm)
+    Lambda_b_inv = matmul(matmul(J_b, H_b_inv), J_b.T)
+    Lambda_inv = matmul(matmul(Jm_star, Hm_star_inv), Jm_star.T)
+    # Jm_star_dot phi_dot + d/dt(Lambda_b^-1) [P; L] + Lambda_b^-1 [0; -v_e x P] is the
+    # rate of (9) at phi_ddot = 0, F_e = 0: the end-effector drift with the base moving
+    # under its own bias, x_b_ddot = -H_b^-1 c_b.
+    drift = ee_drift - matvec(J_b, Hb_inv_cb)
+    mu = drift - matvec(Jm_star, matvec(Hm_star_inv, cm_star))
+    return (
+        H_b, H_bm, H_m, c_b, c_m, H_b_inv, Hm_star, cm_star, Hm_star_inv,
+        J_b, Jm_star, Lambda_b_inv, Lambda_inv, mu,
+    )  # fmt: skip
 
 
 def forward_chain(robot: FreeFloatingRobot, state: RobotState) -> ForwardChain:

@@ -32,7 +32,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .frames import block_rotation, cross3, rotate6
+from .frames import block_rotation
+from .kernels import all_finite, kernel, matmul, matvec
 from .sensor import DelayLine, FirstOrderLowPass
 
 ITERATIONS = 3  # Gauss-Newton steps of the iterated EKF per window
@@ -49,6 +50,35 @@ def log_cholesky(inertia: pin.Inertia) -> np.ndarray:
     return np.array(
         [np.log(U[3, 3]), *np.log(np.diag(V)[:3]), V[0, 1], V[1, 2], V[0, 2], *V[:3, 3]]
     )
+
+
+@kernel
+def spatial_inertia_world(I_ee: np.ndarray, R_world_ee: np.ndarray) -> np.ndarray:
+    """(6, 6) M with ``wrench_on_body = M twist_rate + (velocity terms)``, world axes, about
+    the ee origin, of a body of spatial inertia ``I_ee`` (ee axes, Pinocchio's
+    ``Inertia.matrix()``): the map a change of ee acceleration makes in the wrench."""
+    X = block_rotation(R_world_ee)
+    return matmul(matmul(X, I_ee), X.T)
+
+
+@kernel
+def velocity_wrench_world(
+    I_ee: np.ndarray, R_world_ee: np.ndarray, twist: np.ndarray
+) -> np.ndarray:
+    """The velocity terms b of ``wrench_on_body = M twist_rate + b`` (world axes, about the ee
+    origin) at the ee twist (world: origin velocity, angular velocity): the Newton–Euler
+    wrench ``I a + v x* (I v)`` at the body acceleration a = (-omega x v, 0) that a zero
+    twist rate is, in ee axes (Pinocchio's ``Inertia * a + Inertia.vxiv(v)``)."""
+    X = block_rotation(R_world_ee)
+    v = matvec(X.T, twist)
+    linear, angular = v[:3], v[3:]
+    a = np.zeros(6)
+    a[:3] = np.cross(linear, angular)
+    h = matvec(I_ee, v)
+    wrench = matvec(I_ee, a)
+    wrench[:3] += np.cross(angular, h[:3])  # v x* h = (w x h_f, w x h_n + v x h_f)
+    wrench[3:] += np.cross(angular, h[3:]) + np.cross(linear, h[:3])
+    return matvec(X, wrench)
 
 
 class GraspedInertiaEstimator:
@@ -133,7 +163,7 @@ class GraspedInertiaEstimator:
         sample never poisons the ones after it.
         """
         body_twist, reading = np.asarray(body_twist, float), np.asarray(reading, float)
-        if not (np.isfinite(body_twist).all() and np.isfinite(reading).all()):
+        if not (all_finite(body_twist) and all_finite(reading)):
             raise ValueError("inertia estimator: non-finite sample refused")
         low_pass, delay = self._sensor
         velocity = self._velocity_filter(delay(low_pass(body_twist, period)), period).copy()
@@ -194,22 +224,18 @@ class GraspedInertiaEstimator:
         self._inertia = pin.Inertia.FromDynamicParameters(values)
         self._inertia_matrix = self._inertia.matrix()
 
+    @property
+    def inertia_matrix(self) -> np.ndarray:
+        """(6, 6) spatial inertia of the estimate (ee axes, about the ee origin)."""
+        return self._inertia_matrix
+
     def spatial_inertia_world(self, R_world_ee: np.ndarray) -> np.ndarray:
-        """(6, 6) M with ``wrench_on_body = M twist_rate + (velocity terms)``, world axes,
-        about the ee origin: the map a change of ee acceleration makes in the wrench."""
-        X = block_rotation(R_world_ee)
-        return X @ self._inertia_matrix @ X.T
+        """:func:`spatial_inertia_world` of the estimate."""
+        return spatial_inertia_world(self._inertia_matrix, R_world_ee)
 
     def velocity_wrench_world(self, R_world_ee: np.ndarray, twist: np.ndarray) -> np.ndarray:
-        """The velocity terms b of ``wrench_on_body = M twist_rate + b`` (world axes, about
-        the ee origin) at the ee twist (world: origin velocity, angular velocity): the
-        Newton–Euler wrench ``I a + v x* (I v)`` at the body acceleration a = (-omega x v, 0)
-        that a zero twist rate is, in ee axes."""
-        twist_ee = rotate6(R_world_ee.T, twist)
-        v = pin.Motion(twist_ee)
-        a = pin.Motion(cross3(twist_ee[:3], twist_ee[3:]), np.zeros(3))
-        wrench = (self._inertia * a).vector + self._inertia.vxiv(v).vector
-        return rotate6(R_world_ee, wrench)
+        """:func:`velocity_wrench_world` of the estimate."""
+        return velocity_wrench_world(self._inertia_matrix, R_world_ee, twist)
 
     @property
     def mass(self) -> float:

@@ -18,10 +18,16 @@ import functools
 import numpy as np
 import pinocchio as pin
 
+from .kernels import kernel, matvec
 
+
+@kernel
 def rotate6(R_to_from: np.ndarray, vector: np.ndarray) -> np.ndarray:
     """A twist or wrench (both 3-vector halves) re-expressed in other axes, same point."""
-    return (np.reshape(vector, (2, 3)) @ R_to_from.T).ravel()
+    out = np.empty(6)
+    out[:3] = matvec(R_to_from, vector[:3])
+    out[3:] = matvec(R_to_from, vector[3:])
+    return out
 
 
 @functools.cache
@@ -33,10 +39,12 @@ def identity(size: int) -> np.ndarray:
     return eye
 
 
+@kernel
 def block_rotation(R_to_from: np.ndarray) -> np.ndarray:
     """diag(R, R): the (6, 6) matrix of :func:`rotate6`."""
     R6 = np.zeros((6, 6))
-    R6[:3, :3] = R6[3:, 3:] = R_to_from
+    R6[:3, :3] = R_to_from
+    R6[3:, 3:] = R_to_from
     return R6
 
 
@@ -88,12 +96,16 @@ def skew(vector: np.ndarray) -> np.ndarray:
     return pin.skew(np.asarray(vector, dtype=float))
 
 
+@kernel
 def twist_transform(r_from_to: np.ndarray) -> np.ndarray:
     """J with ``twist_to = J twist_from`` for two frames of one rigid body.
 
     ``[[E, -r x], [0, E]]`` with ``r`` from the 'from' origin to the 'to' origin (world);
     this is the paper's J_b of eq (8) for r = r_be.
     """
+    x, y, z = r_from_to[0], r_from_to[1], r_from_to[2]
     J = np.eye(6)
-    J[:3, 3:] = -skew(r_from_to)
+    J[0, 4], J[0, 5] = z, -y  # -[r]x
+    J[1, 3], J[1, 5] = -z, x
+    J[2, 3], J[2, 4] = y, -x
     return J

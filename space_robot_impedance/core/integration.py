@@ -7,6 +7,8 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from .kernels import solve_vector
+
 Acceleration = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 
 
@@ -40,7 +42,7 @@ def rkmk4_step(
     def rates(theta: np.ndarray, v: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
         q = pin.integrate(model, q0, theta)
         theta_dot = v.copy()
-        theta_dot[:6] = np.linalg.solve(pin.Jexp6(pin.Motion(theta[:6])), v[:6])
+        theta_dot[:6] = solve_vector(pin.Jexp6(pin.Motion(theta[:6])), v[:6])
         return theta_dot, acceleration(q, v, offset)
 
     k1 = (v0, acceleration(q0, v0, 0.0))
