@@ -51,7 +51,6 @@ import pinocchio as pin
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
@@ -63,6 +62,7 @@ from space_robot_impedance.params.common import urdf_file
 from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.ros import conversions as conv
+from space_robot_impedance.ros import templates
 from space_robot_impedance.ros.diagnostics import Diagnostics, Health
 from space_robot_impedance.ros.node_main import ThrottledWarnings, run_node
 from space_robot_impedance.ros.params import declare_and_read
@@ -162,6 +162,14 @@ class FreeFloatingSimNode(Node):
         rate = p["markers_rate"]
         self.markers_ns = int(round(1e9 / rate)) if rate > 0 else 0
         self.initial_state = config.initial_state()
+        # the per-step messages as serialized templates: a fifth of the publishing cost
+        self._templates = {
+            "clock": templates.clock_template(),
+            "joints": templates.joint_state_template(self.robot.joint_names),
+            "wrench": templates.wrench_template(self.ee_frame),
+            "base": templates.odometry_template(self.world_frame, self.robot.base_link),
+            "target": templates.odometry_template(self.world_frame, "target"),
+        }
 
     # --- stepping -----------------------------------------------------------------
 
@@ -290,7 +298,7 @@ class FreeFloatingSimNode(Node):
             self.pairing.state_published(self._state_pub.get_subscription_count())
         if self._measured is None or self._measured[0] != self.step_index:
             self._measured = (self.step_index, self._measure(ns))
-        clock, joints, wrench, base, target, true_joints = self._measured[1]
+        clock, joints, wrench, base, target, true_joints, base_pose = self._measured[1]
         self._clock_pub.publish(clock)
         self._state_pub.publish(joints)
         if true_joints is not None:
@@ -300,14 +308,20 @@ class FreeFloatingSimNode(Node):
             shapes = self.shapes.shapes(self.plant.q)
             self._markers_pub.publish(conv.marker_array_message(ns, self.world_frame, shapes))
             if self._tf_pub is not None:  # the target's frame comes from the description
-                self._tf_pub.publish(TFMessage(transforms=[conv.transform_from_odometry(base)]))
+                odometry = conv.odometry_message(
+                    ns, self.world_frame, self.robot.base_link, *base_pose
+                )
+                self._tf_pub.publish(
+                    TFMessage(transforms=[conv.transform_from_odometry(odometry)])
+                )
         self._wrench_pub.publish(wrench)
         self._base_pub.publish(base)
         self._target_pub.publish(target)
 
     def _measure(self, ns: int) -> tuple:
-        """The messages of the state at ``ns``: the encoders and the wrist sensor read through
-        the sensor model (joints first, then the wrench, as the in-process runner does)."""
+        """The serialized messages of the state at ``ns`` (:mod:`.templates`), and the base's
+        pose and twist: the encoders and the wrist sensor read through the sensor model
+        (joints first, then the wrench, as the in-process runner does)."""
         state = self.plant.state()
         positions, velocities = self.sensor.joints(state.joint_positions, state.joint_velocities)
         true_wrench = (
@@ -317,27 +331,29 @@ class FreeFloatingSimNode(Node):
         )
         wrench = self.sensor.wrench(true_wrench, self.control_period_ns * 1e-9)
         base = pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation])
-        target_pose, target_twist = self.plant.target_pose_twist()
+        base_pose, base_twist = conv.odometry_fields(base, state.base_twist)
+        target_pose, target_twist = conv.odometry_fields(*self.plant.target_pose_twist())
+        t = self._templates
+        ground_truth = self._true_state_pub is not None and (
+            self.ground_truth_ns == 0 or ns % self.ground_truth_ns == 0
+        )
         return (
-            Clock(clock=conv.stamp(ns)),
-            conv.joint_state_message(
-                ns, self.robot.joint_names, positions, velocities, self.held_tau
+            t["clock"].serialize(ns),
+            t["joints"].serialize(
+                ns, position=positions, velocity=velocities, effort=self.held_tau
             ),
-            conv.wrench_stamped_message(ns, self.ee_frame, wrench),
-            conv.odometry_message(
-                ns, self.world_frame, self.robot.base_link, base, state.base_twist
-            ),
-            conv.odometry_message(ns, self.world_frame, "target", target_pose, target_twist),
-            conv.joint_state_message(
+            t["wrench"].serialize(ns, wrench=wrench),
+            t["base"].serialize(ns, pose=base_pose, twist=base_twist),
+            t["target"].serialize(ns, pose=target_pose, twist=target_twist),
+            t["joints"].serialize(
                 ns,
-                self.robot.joint_names,
-                state.joint_positions,
-                state.joint_velocities,
-                self.held_tau,
+                position=state.joint_positions,
+                velocity=state.joint_velocities,
+                effort=self.held_tau,
             )
-            if self._true_state_pub is not None
-            and (self.ground_truth_ns == 0 or ns % self.ground_truth_ns == 0)
+            if ground_truth
             else None,
+            (base, state.base_twist),
         )
 
     def status(self) -> dict:

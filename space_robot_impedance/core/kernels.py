@@ -131,23 +131,3 @@ def solve_vector(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     B = np.empty((len(b), 1))
     B[:, 0] = b
     return solve(A, B)[:, 0].copy()
-
-
-def compile_all() -> float:
-    """Compile (or load) every kernel of the package through its real call sites; returns
-    the wall time [s]."""
-    import time
-
-    from ..params.scenarios import scenario_files
-    from ..study.closed_loop import Scenario
-    from .dynamics import forward_chain
-
-    start = time.perf_counter()
-    for sensor in ("ideal", "realistic"):
-        for frame in ("base", "inertial"):
-            scenario = Scenario.from_files(
-                scenario_files("recommended", "case1", sensor), {"task_frame": frame}
-            )
-            scenario.run(0.002)
-    forward_chain(scenario.controller.robot, scenario.plant.state())
-    return time.perf_counter() - start

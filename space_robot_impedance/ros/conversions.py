@@ -70,14 +70,9 @@ def parse_command(msg: Float64MultiArray) -> tuple[np.ndarray, int | None]:
 
 def pose_message(placement: pin.SE3) -> Pose:
     pose = Pose()
-    pose.position.x, pose.position.y, pose.position.z = (float(x) for x in placement.translation)
-    x, y, z, w = pin.Quaternion(placement.rotation).coeffs()
-    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (
-        float(x),
-        float(y),
-        float(z),
-        float(w),
-    )
+    px, py, pz, x, y, z, w = (float(v) for v in pin.SE3ToXYZQUAT(placement))
+    pose.position.x, pose.position.y, pose.position.z = px, py, pz
+    pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = x, y, z, w
     return pose
 
 
@@ -142,12 +137,19 @@ def pose_stamped_message(ns: int, frame: str, placement: pin.SE3) -> PoseStamped
 def odometry_message(
     ns: int, frame: str, child: str, placement: pin.SE3, twist_world: np.ndarray
 ) -> Odometry:
-    """Odometry of ``child`` with its world twist rotated into the child frame (REP 105)."""
+    """Odometry of ``child`` (:func:`odometry_fields`)."""
     msg = _header(Odometry(), ns, frame)
     msg.child_frame_id = child
     msg.pose.pose = pose_message(placement)
-    msg.twist.twist = twist_message(rotate6(placement.rotation.T, twist_world))
+    msg.twist.twist = twist_message(odometry_fields(placement, twist_world)[1])
     return msg
+
+
+def odometry_fields(placement: pin.SE3, twist_world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(pose: position and quaternion x, y, z, w; twist: the world twist rotated into the
+    child frame, REP 105) of an Odometry, as :func:`odometry_message` and the simulator's
+    template (:mod:`.templates`) write them."""
+    return pin.SE3ToXYZQUAT(placement), rotate6(placement.rotation.T, twist_world)
 
 
 def transform_from_odometry(odometry: Odometry) -> TransformStamped:
