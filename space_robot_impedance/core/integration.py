@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from .kernels import solve_vector
+from .kernels import all_finite, solve_vector
 
 Acceleration = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 
@@ -31,6 +31,8 @@ def rkmk4_step(
         acceleration: ``a(q, v, offset)`` with ``offset`` the stage's time since the step's
             start (0, h/2, h/2, h), e.g. ABA under constant torques (offset unused).
         h: step [s]; negative steps integrate backwards.
+
+    Raises numpy.linalg.LinAlgError when a stage's dexp is singular.
     """
 
     if model.nq != model.nv + 1:
@@ -43,6 +45,9 @@ def rkmk4_step(
         q = pin.integrate(model, q0, theta)
         theta_dot = v.copy()
         theta_dot[:6] = solve_vector(pin.Jexp6(pin.Motion(theta[:6])), v[:6])
+        if not all_finite(theta_dot[:6]) and all_finite(v[:6]):
+            # as numpy.linalg.solve: a singular dexp (|rotation| = 2 pi k) is an error
+            raise np.linalg.LinAlgError(f"singular dexp at theta = {theta[:6].tolist()}")
         return theta_dot, acceleration(q, v, offset)
 
     k1 = (v0, acceleration(q0, v0, 0.0))
