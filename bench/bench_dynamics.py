@@ -7,20 +7,26 @@ the baseline commit, asked in turn (bench/side_by_side.py). Each route computes 
 equation for the end-effector acceleration needs ((4): H_e^-1, Hm_hat^-1, the generalized
 Jacobian, G, d; (11): H_b^-1, Hm_star^-1, J_m, Jm_star, Lambda^-1 + Lambda_b^-1, mu) and the
 rest of its quantities. Below the times: what each route calls, counted by wrapping the
-Pinocchio, eigenpy and numpy.linalg functions during one evaluation.
+Pinocchio functions and the factorizations during one evaluation; the factorizations run
+inside compiled kernels, so the count runs in a subprocess with numba's JIT off
+(``NUMBA_DISABLE_JIT=1``: the kernels are then Python functions that call the helpers
+through their module globals).
 """
 
 from __future__ import annotations
 
 import argparse
 import functools
+import os
+import subprocess
+import sys
 from collections import Counter
 
-import eigenpy
 import numpy as np
 import pinocchio as pin
 from side_by_side import BASELINE, compare, table
 
+from space_robot_impedance.core import dynamics
 from space_robot_impedance.core.dynamics import forward_chain, inverted_chain
 from space_robot_impedance.core.model import FreeFloatingRobot, RobotState
 from space_robot_impedance.params.resources import default_urdf
@@ -41,7 +47,7 @@ COUNTED = {
         "getFrameVelocity",
         "getFrameClassicalAcceleration",
     ),
-    eigenpy: ("LLT",),
+    dynamics: ("spd_inverse",),  # the Cholesky inverses of (2)-(4) and (5)-(11)
     np.linalg: ("solve", "inv", "svd"),
 }
 
@@ -55,7 +61,7 @@ def operation_counts(route, robot: FreeFloatingRobot, state: RobotState) -> Coun
         @functools.wraps(function)
         def wrapper(*args, **kwargs):
             size = ""
-            if module is not pin and args and hasattr(args[0], "shape"):
+            if module is not pin and args and hasattr(args[0], "shape"):  # factorized matrix
                 size = f" {args[0].shape[0]}x{args[0].shape[1]}"
             counts[f"{name}{size}"] += 1
             return function(*args, **kwargs)
@@ -78,13 +84,29 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=4000)
     parser.add_argument("--baseline", default=BASELINE)
+    parser.add_argument("--count", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
+    if args.count:
+        return print_counts()
     results = compare(list(ROUTES), args.repeats, baseline=args.baseline)
     print(f"operational-space dynamics, 7-joint chaser, {args.repeats} random states, µs per call")
     print(table(results))
     medians = {name: np.median(by_tree["new"]) for name, by_tree in results.items()}
     inverted, forward = medians.values()
     print(f"\nthis tree: forward / inverted (medians) = {forward / inverted:.2f}")
+    counted = subprocess.run(
+        [sys.executable, __file__, "--count"],
+        env={**os.environ, "NUMBA_DISABLE_JIT": "1"},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    print("\n| route | library calls of one evaluation (this tree) |")
+    print("|---|---|")
+    print(counted.stdout, end="")
+
+
+def print_counts() -> None:
     robot = FreeFloatingRobot.from_urdf(default_urdf())
     rng = np.random.default_rng(0)
     quat = pin.Quaternion(rng.normal(size=4)).normalized()
@@ -95,8 +117,6 @@ def main() -> None:
         rng.normal(size=7),
         rng.normal(size=7),
     )
-    print("\n| route | library calls of one evaluation (this tree) |")
-    print("|---|---|")
     for name, route in ROUTES.items():
         counts = operation_counts(route, robot, state)
         print(f"| {name} | {', '.join(f'{k} ×{v}' for k, v in sorted(counts.items()))} |")
