@@ -93,44 +93,25 @@ def test_colcon_build_layout(tmp_path):
     assert found.returncode == 0, found.stderr
     share_dir, module = found.stdout.split()
     assert share_dir == str(share) and module.startswith(str(site))
+
+    def installed(name: str, *args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+        return subprocess.run(
+            [str(prefix / "lib" / "space_robot_impedance" / name), *args],
+            cwd=tmp_path,
+            env=env,
+            capture_output=True,
+            text=True,
+            timeout=timeout,
+        )
+
     # the installed copy compiles its own kernels (the cache is keyed by the source path)
-    compiled = subprocess.run(
-        [str(prefix / "lib" / "space_robot_impedance" / "compile_kernels")],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=900,
-    )
+    compiled = installed("compile_kernels", timeout=900)
     assert compiled.returncode == 0 and "kernels compiled" in compiled.stdout, compiled.stderr
-    report = subprocess.run(
-        [
-            str(prefix / "lib" / "space_robot_impedance" / "stability_report"),
-            "--scenario",
-            "recommended/case1",
-        ],
-        cwd=tmp_path,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    report = installed("stability_report", "--scenario", "recommended/case1")
     assert report.returncode == 0 and "STABLE" in report.stdout, report.stdout + report.stderr
     for node in (
         "free_floating_sim",
         "impedance_controller",
     ):  # they start, read parameters, and say why they stop
-        started = subprocess.run(
-            [
-                str(prefix / "lib" / "space_robot_impedance" / node),
-                "--ros-args",
-                "-p",
-                "ee_frame:=tool0",
-            ],
-            cwd=tmp_path,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=120,
-        )
+        started = installed(node, "--ros-args", "-p", "ee_frame:=tool0")
         assert started.returncode == 2 and "no frame 'tool0'" in started.stderr, started.stderr

@@ -58,18 +58,35 @@ def _rotate_root(M: np.ndarray, c: np.ndarray, R: np.ndarray) -> tuple[np.ndarra
 
 
 @kernel
+def _eliminate_root(
+    H_r: np.ndarray, H_rm: np.ndarray, H_m: np.ndarray, c_r: np.ndarray, c_m: np.ndarray
+) -> tuple:
+    """The unactuated root eliminated from ``[H_r H_rm; H_rm^T H_m] a + [c_r; c_m] = [F; tau]``
+    at F = 0: the joints' reduced inertia and bias (the Schur complement) with the root's
+    inverse and the products both chains reuse. Rooted at the end-effector it is Hm_hat and
+    cm_hat of (2); at the base, Hm_star and cm_star of (5) (their equality is (13)).
+
+    Returns (H_r^-1, H_r^-1 H_rm, H_r^-1 c_r, H_m - H_rm^T H_r^-1 H_rm, c_m - H_rm^T H_r^-1 c_r,
+    and the inverse of the reduced inertia).
+    """
+    H_r_inv = spd_inverse(H_r)
+    Hr_inv_Hrm = matmul(H_r_inv, H_rm)
+    Hr_inv_cr = matvec(H_r_inv, c_r)
+    Hm_reduced = H_m - matmul(H_rm.T, Hr_inv_Hrm)
+    cm_reduced = c_m - matvec(H_rm.T, Hr_inv_cr)
+    return H_r_inv, Hr_inv_Hrm, Hr_inv_cr, Hm_reduced, cm_reduced, spd_inverse(Hm_reduced)
+
+
+@kernel
 def _inverted_terms(M: np.ndarray, c: np.ndarray) -> tuple:
     """The blocks of (1), with the joints put back base to tip, and what (2)-(4) need."""
     H_e = M[:6, :6].copy()
     H_em = M[:6, 6:][:, ::-1].copy()
     H_m = M[6:, 6:][::-1, ::-1].copy()
     c_e, c_m = c[:6].copy(), c[6:][::-1].copy()
-    H_e_inv = spd_inverse(H_e)
-    He_inv_Hem = matmul(H_e_inv, H_em)
-    He_inv_ce = matvec(H_e_inv, c_e)
-    Hm_hat = H_m - matmul(H_em.T, He_inv_Hem)
-    cm_hat = c_m - matvec(H_em.T, He_inv_ce)
-    Hm_hat_inv = spd_inverse(Hm_hat)
+    H_e_inv, He_inv_Hem, He_inv_ce, Hm_hat, cm_hat, Hm_hat_inv = _eliminate_root(
+        H_e, H_em, H_m, c_e, c_m
+    )
     d = matvec(He_inv_Hem, matvec(Hm_hat_inv, cm_hat)) - He_inv_ce
     G = H_e_inv + matmul(matmul(He_inv_Hem, Hm_hat_inv), He_inv_Hem.T)
     return H_e, H_em, H_m, c_e, c_m, H_e_inv, He_inv_Hem, Hm_hat, cm_hat, Hm_hat_inv, d, G
@@ -281,12 +298,9 @@ def _forward_terms(
     """The blocks of the base-rooted dynamics and what (5), (8), (9) and (11) need."""
     H_b, H_bm, H_m = M[:6, :6].copy(), M[:6, 6:].copy(), M[6:, 6:].copy()
     c_b, c_m = c[:6].copy(), c[6:].copy()
-    H_b_inv = spd_inverse(H_b)
-    Hb_inv_Hbm = matmul(H_b_inv, H_bm)
-    Hb_inv_cb = matvec(H_b_inv, c_b)
-    Hm_star = H_m - matmul(H_bm.T, Hb_inv_Hbm)
-    cm_star = c_m - matvec(H_bm.T, Hb_inv_cb)
-    Hm_star_inv = spd_inverse(Hm_star)
+    H_b_inv, Hb_inv_Hbm, Hb_inv_cb, Hm_star, cm_star, Hm_star_inv = _eliminate_root(
+        H_b, H_bm, H_m, c_b, c_m
+    )
     J_b = twist_transform(r_be)
     Jm_star = J_m - matmul(J_b, Hb_inv_Hbm)
     Lambda_b_inv = matmul(matmul(J_b, H_b_inv), J_b.T)
