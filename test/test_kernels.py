@@ -9,7 +9,7 @@ import pytest
 
 from space_robot_impedance.core import kernels
 from space_robot_impedance.core.estimation import spatial_inertia_world, velocity_wrench_world
-from space_robot_impedance.core.frames import block_rotation, rotate6, skew, twist_transform
+from space_robot_impedance.core.frames import block_rotation, rotate6, twist_transform
 
 RNG = np.random.default_rng(7)
 
@@ -61,7 +61,7 @@ def test_frame_helpers_equal_their_definitions():
     r, v = RNG.normal(size=3), RNG.normal(size=6)
     np.testing.assert_allclose(block_rotation(R) @ v, rotate6(R, v), rtol=1e-14, atol=1e-15)
     expected = np.eye(6)
-    expected[:3, 3:] = -skew(r)
+    expected[:3, 3:] = -pin.skew(r)
     np.testing.assert_array_equal(twist_transform(r), expected)
 
 

@@ -13,10 +13,7 @@ in ``world``. Every conversion between the two goes through :func:`rotate6` here
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
-import pinocchio as pin
 
 from .kernels import kernel, matvec
 
@@ -28,15 +25,6 @@ def rotate6(R_to_from: np.ndarray, vector: np.ndarray) -> np.ndarray:
     out[:3] = matvec(R_to_from, vector[:3])
     out[3:] = matvec(R_to_from, vector[3:])
     return out
-
-
-@functools.cache
-def identity(size: int) -> np.ndarray:
-    """The (size, size) identity, made once and read-only (a fresh np.eye costs as much as
-    the small products it takes part in)."""
-    eye = np.eye(size)
-    eye.flags.writeable = False
-    return eye
 
 
 @kernel
@@ -90,10 +78,6 @@ def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a.tolist()
     b0, b1, b2 = b.tolist()
     return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
-def skew(vector: np.ndarray) -> np.ndarray:
-    return pin.skew(np.asarray(vector, dtype=float))
 
 
 @kernel
