@@ -14,6 +14,8 @@ it as before.
 
 Compilation happens on first use and is cached on disk next to these sources (numba's
 ``cache=True``; ``NUMBA_CACHE_DIR`` moves it): the first process compiles, the others load.
+numba keys a kernel's cache by its own source file only: after editing a helper here, delete
+the caches (``*.nbi``, ``*.nbc``) so the kernels that call it compile again.
 The ``compile_kernels`` executable compiles them all ahead (``make setup`` does, so that no
 node pays it at start-up) and prints the time.
 """
