@@ -229,14 +229,6 @@ class GraspedInertiaEstimator:
         """(6, 6) spatial inertia of the estimate (ee axes, about the ee origin)."""
         return self._inertia_matrix
 
-    def spatial_inertia_world(self, R_world_ee: np.ndarray) -> np.ndarray:
-        """:func:`spatial_inertia_world` of the estimate."""
-        return spatial_inertia_world(self._inertia_matrix, R_world_ee)
-
-    def velocity_wrench_world(self, R_world_ee: np.ndarray, twist: np.ndarray) -> np.ndarray:
-        """:func:`velocity_wrench_world` of the estimate."""
-        return velocity_wrench_world(self._inertia_matrix, R_world_ee, twist)
-
     @property
     def mass(self) -> float:
         return float(self.parameters[0])
