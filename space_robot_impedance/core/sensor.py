@@ -25,13 +25,20 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 
-def _quantize(values: np.ndarray, step) -> np.ndarray:
-    """``values`` rounded to multiples of ``step`` (a number, or one per axis); 0 = as is."""
-    step = np.asarray(step, dtype=float)
-    if not step.any():
-        return values
-    coarse = step * np.round(values / np.where(step > 0, step, 1.0))
-    return np.where(step > 0, coarse, values)
+class _Quantizer:
+    """Rounding to multiples of ``step`` (a number, or one per axis; 0 = as is), with what
+    depends on the step alone worked out once: it runs on every reading."""
+
+    def __init__(self, step) -> None:
+        self.step = np.asarray(step, dtype=float)
+        self.active = bool(self.step.any())
+        self._divisor = np.where(self.step > 0, self.step, 1.0)
+        self._kept = self.step > 0
+
+    def __call__(self, values: np.ndarray) -> np.ndarray:
+        if not self.active:
+            return values
+        return np.where(self._kept, self.step * np.round(values / self._divisor), values)
 
 
 class FirstOrderLowPass:
@@ -42,6 +49,7 @@ class FirstOrderLowPass:
     def __init__(self, bandwidth: float) -> None:
         self.bandwidth = float(bandwidth)
         self.output: np.ndarray | None = None
+        self._keep = (None, 0.0)  # (period, its factor): the period rarely changes
 
     def reset(self) -> None:
         self.output = None
@@ -49,7 +57,9 @@ class FirstOrderLowPass:
     def __call__(self, value: np.ndarray, period: float) -> np.ndarray:
         value = np.asarray(value, dtype=float)
         if self.bandwidth > 0 and period > 0 and self.output is not None:
-            keep = np.exp(-2.0 * np.pi * self.bandwidth * period)
+            if self._keep[0] != period:
+                self._keep = (period, np.exp(-2.0 * np.pi * self.bandwidth * period))
+            keep = self._keep[1]
             self.output = keep * self.output + (1.0 - keep) * value
         else:
             self.output = value.copy()
@@ -79,6 +89,8 @@ class DelayLine:
         self._line.clear()
 
     def __call__(self, value: np.ndarray) -> np.ndarray:
+        if self.periods == 0:
+            return np.array(value, dtype=float)
         self._line.append(np.array(value, dtype=float))
         if len(self._line) > self.periods + 1:
             self._line.popleft()
@@ -180,20 +192,23 @@ class SensorModel:
         self._axes = {name: np.repeat(pair, 3).astype(float) for name, pair in per_axis.items()}
         self._range = np.where(self._axes["range"] > 0, self._axes["range"], np.inf)
         self._bias = np.asarray(self.wrench_bias, dtype=float)
+        self._drifts = bool(self._axes["drift"].any())
+        self._wrench_quantizer = _Quantizer(self._axes["resolution"])
+        self._position_quantizer = _Quantizer(self.joint_position_resolution)
+        self._velocity_quantizer = _Quantizer(self.joint_velocity_resolution)
 
     def wrench(self, true_wrench: np.ndarray, period: float = 0.0) -> np.ndarray:
         """The reading for this control period of length ``period`` [s] from the true
         wrench on the end-effector, sensor frame (force, torque about its origin)."""
         axes = self._axes
         filtered = self._filter(true_wrench, period)
-        if period > 0 and axes["drift"].any():
+        if period > 0 and self._drifts:
             self._drift = self._drift + np.sqrt(period) * axes["drift"] * (
                 self._rng.standard_normal(6)
             )
         # the noise is drawn even when it is zero, so the encoders' draws keep their place
         noise = axes["noise"] * self._rng.standard_normal(6)
-        reading = filtered + self._bias + self._drift + noise
-        reading = _quantize(reading, axes["resolution"])
+        reading = self._wrench_quantizer(filtered + self._bias + self._drift + noise)
         return self._line(np.clip(reading, -self._range, self._range))
 
     @property
@@ -211,12 +226,10 @@ class SensorModel:
     ) -> tuple[np.ndarray, np.ndarray]:
         n = len(positions)
         return (
-            _quantize(
-                positions + self.joint_position_noise_std * self._rng.standard_normal(n),
-                self.joint_position_resolution,
+            self._position_quantizer(
+                positions + self.joint_position_noise_std * self._rng.standard_normal(n)
             ),
-            _quantize(
-                velocities + self.joint_velocity_noise_std * self._rng.standard_normal(n),
-                self.joint_velocity_resolution,
+            self._velocity_quantizer(
+                velocities + self.joint_velocity_noise_std * self._rng.standard_normal(n)
             ),
         )
