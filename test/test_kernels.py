@@ -56,6 +56,23 @@ def test_singular_and_indefinite_give_non_finite_values_not_exceptions():
     assert not np.isfinite(kernels.spd_inverse(-np.eye(4))).all()
 
 
+@pytest.mark.parametrize("n", [1, 2, 6, 7, 13])
+@pytest.mark.parametrize("spread", [0.0, 5.0])
+def test_symmetric_eigen_equals_numpy(n, spread):
+    """Eigenvalues ascending as eigh's (also over five decades, a near-singular Jacobian's
+    A A^T), orthonormal eigenvectors that rebuild the matrix."""
+    A = RNG.normal(size=(n, n + 1)) * np.logspace(0, -spread, n)[:, None]
+    S = A @ A.T
+    values, V = kernels.symmetric_eigen(S)
+    scale = np.abs(S).max()
+    np.testing.assert_allclose(values, np.linalg.eigvalsh(S), rtol=0, atol=1e-14 * scale)
+    np.testing.assert_allclose(V.T @ V, np.eye(n), atol=1e-13)
+    np.testing.assert_allclose(V @ np.diag(values) @ V.T, S, rtol=0, atol=1e-14 * scale)
+    # repeated eigenvalues and an already diagonal matrix
+    np.testing.assert_array_equal(kernels.symmetric_eigen(np.diag([3.0, 1.0, 2.0]))[0], [1, 2, 3])
+    assert not np.isfinite(kernels.symmetric_eigen(np.full((3, 3), np.nan))[0]).any()
+
+
 def test_frame_helpers_equal_their_definitions():
     R = pin.exp3(RNG.normal(size=3))
     r, v = RNG.normal(size=3), RNG.normal(size=6)

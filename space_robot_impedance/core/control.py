@@ -41,14 +41,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from functools import cached_property
 
-import eigenpy
 import numpy as np
 import pinocchio as pin
 
 from .dynamics import InvertedChain, inverted_chain
 from .estimation import GraspedInertiaEstimator, spatial_inertia_world, velocity_wrench_world
 from .frames import rotate6
-from .kernels import all_finite, kernel, matmul, matvec, solve, solve_vector
+from .kernels import all_finite, kernel, matmul, matvec, solve, solve_vector, symmetric_eigen
 from .kinematics import relative_kinematics
 from .model import FreeFloatingRobot, RobotState
 from .wrist import WrenchPredictor, WristTare
@@ -122,6 +121,7 @@ def pose_error(pose: pin.SE3, desired: pin.SE3) -> np.ndarray:
     )
 
 
+@kernel
 def damped_pinv(A: np.ndarray, threshold: float) -> tuple[np.ndarray, bool, float]:
     """Pseudo-inverse of a wide matrix, damped near singularities.
 
@@ -134,14 +134,7 @@ def damped_pinv(A: np.ndarray, threshold: float) -> tuple[np.ndarray, bool, floa
     eigen-decomposition of the small symmetric A A^T, whose eigenvalues are the sigma^2: a
     third of an SVD's cost, accurate to round-off times (sigma_max / sigma_min)^2 <= 1e6.
     """
-    solver = eigenpy.SelfAdjointEigenSolver(A @ A.T)
-    return _pinv_from_eigen(A, solver.eigenvalues(), solver.eigenvectors(), threshold)
-
-
-@kernel
-def _pinv_from_eigen(
-    A: np.ndarray, sigma2: np.ndarray, V: np.ndarray, threshold: float
-) -> tuple[np.ndarray, bool, float]:
+    sigma2, V = symmetric_eigen(matmul(A, A.T))
     sigma2 = np.maximum(sigma2, 0.0)  # ascending
     ratio = np.sqrt(sigma2[0] / sigma2[-1])
     floor2 = threshold**2 * sigma2[-1]

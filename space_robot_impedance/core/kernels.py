@@ -133,3 +133,47 @@ def solve_vector(A: np.ndarray, b: np.ndarray) -> np.ndarray:
     B = np.empty((len(b), 1))
     B[:, 0] = b
     return solve(A, B)[:, 0].copy()
+
+
+@kernel
+def symmetric_eigen(S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(eigenvalues ascending, eigenvectors as columns) of a symmetric matrix, by cyclic
+    Jacobi rotations: each zeroes one off-diagonal entry exactly, and the sweeps stop when
+    the off-diagonal mass is round-off of the diagonal's (at most 50 sweeps; a non-finite
+    input comes out non-finite). At 6x6 this is a few sweeps; LAPACK's wrappers cost
+    more than the arithmetic, and Jacobi's small eigenvalues are relatively accurate."""
+    n = S.shape[0]
+    A = S.copy()
+    V = np.eye(n)
+    for _ in range(50):
+        off = 0.0
+        scale = 0.0
+        for i in range(n):
+            scale += A[i, i] * A[i, i]
+            for j in range(i + 1, n):
+                off += A[i, j] * A[i, j]
+        if not off > 1e-36 * scale:  # also stops on NaN
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                if A[p, q] == 0.0:
+                    continue
+                # the rotation that zeroes A[p, q] (Golub & Van Loan, Alg. 8.5.1)
+                tau = (A[q, q] - A[p, p]) / (2.0 * A[p, q])
+                t = (1.0 if tau >= 0 else -1.0) / (abs(tau) + np.sqrt(1.0 + tau * tau))
+                c = 1.0 / np.sqrt(1.0 + t * t)
+                s = t * c
+                for k in range(n):
+                    akp, akq = A[k, p], A[k, q]
+                    A[k, p], A[k, q] = c * akp - s * akq, s * akp + c * akq
+                for k in range(n):
+                    apk, aqk = A[p, k], A[q, k]
+                    A[p, k], A[q, k] = c * apk - s * aqk, s * apk + c * aqk
+                for k in range(n):
+                    vkp, vkq = V[k, p], V[k, q]
+                    V[k, p], V[k, q] = c * vkp - s * vkq, s * vkp + c * vkq
+    values = np.empty(n)
+    for i in range(n):
+        values[i] = A[i, i]
+    order = np.argsort(values)
+    return values[order], V[:, order].copy()
