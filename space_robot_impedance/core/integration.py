@@ -7,7 +7,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from .kernels import all_finite, solve_vector
+from .kernels import all_finite, kernel, solve_vector
 
 Acceleration = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 
@@ -43,17 +43,38 @@ def rkmk4_step(
 
     def rates(theta: np.ndarray, v: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
         q = pin.integrate(model, q0, theta)
-        theta_dot = v.copy()
-        theta_dot[:6] = solve_vector(pin.Jexp6(pin.Motion(theta[:6])), v[:6])
-        if not all_finite(theta_dot[:6]) and all_finite(v[:6]):
-            # as numpy.linalg.solve: a singular dexp (|rotation| = 2 pi k) is an error
+        theta_dot = _theta_rate(pin.Jexp6(theta[:6]), v)
+        if theta_dot is None:  # as numpy.linalg.solve: a singular dexp (|rotation| = 2 pi k)
             raise np.linalg.LinAlgError(f"singular dexp at theta = {theta[:6].tolist()}")
         return theta_dot, acceleration(q, v, offset)
 
     k1 = (v0, acceleration(q0, v0, 0.0))
-    k2 = rates(0.5 * h * k1[0], v0 + 0.5 * h * k1[1], 0.5 * h)
-    k3 = rates(0.5 * h * k2[0], v0 + 0.5 * h * k2[1], 0.5 * h)
-    k4 = rates(h * k3[0], v0 + h * k3[1], h)
-    theta = h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-    v = v0 + h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+    k2 = rates(*_stage(0.5 * h, k1, v0), 0.5 * h)
+    k3 = rates(*_stage(0.5 * h, k2, v0), 0.5 * h)
+    k4 = rates(*_stage(h, k3, v0), h)
+    theta, v = _combine(h, k1, k2, k3, k4, v0)
     return pin.integrate(model, q0, theta), v
+
+
+@kernel
+def _theta_rate(J_exp: np.ndarray, v: np.ndarray) -> np.ndarray | None:
+    """theta_dot = J^-1 v: the free-flyer's 6 rows through dexp, the joints' as they are;
+    None when the solve is not finite for a finite v."""
+    theta_dot = v.copy()
+    theta_dot[:6] = solve_vector(J_exp, v[:6])
+    if not all_finite(theta_dot[:6]) and all_finite(v[:6]):
+        return None
+    return theta_dot
+
+
+@kernel
+def _stage(step: float, k: tuple, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """A stage's (theta, v) from the previous stage's rates."""
+    return step * k[0], v0 + step * k[1]
+
+
+@kernel
+def _combine(h: float, k1: tuple, k2: tuple, k3: tuple, k4: tuple, v0: np.ndarray) -> tuple:
+    """RK4's weighted sum of the stages: (theta, v) at the end of the step."""
+    theta = h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+    return theta, v0 + h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
