@@ -2,10 +2,12 @@
 
     python bench/bench_dds.py [--seconds 10]
 
-Runs recommended/case1 with run_scenarios' machinery, once without and once with the
-bag recorder, and measures, from a probe node in this process, the time from receiving
-a state on /joint_states to receiving the command that answers it (median, p99): one DDS
-hop, the controller's work, and a second hop.
+Runs recommended/case1 with run_scenarios' machinery, without and with the bag recorder,
+each twice: once alone (the real-time factor), once with a probe node in this process that
+measures the time from receiving a state on /joint_states to receiving the command that
+answers it (median, p99: one DDS hop, the controller's work, and a second hop). The probe
+is a third and fourth reader of those topics, whose CPU the nodes share: its run's
+real-time factor is shown beside.
 """
 
 from __future__ import annotations
@@ -40,20 +42,27 @@ def main() -> None:
     rclpy.init(context=probe_context)
     probe = rclpy.create_node("bench_probe", context=probe_context)
     arrivals: dict[str, dict[int, float]] = {"state": {}, "command": {}}
-    probe.create_subscription(
-        JointState,
-        "/joint_states",
-        lambda m: arrivals["state"].setdefault(
-            conv.nanoseconds(m.header.stamp), time.perf_counter()
-        ),
-        STATE_QOS,
-    )
-    probe.create_subscription(
-        Float64MultiArray,
-        "/effort_controller/commands",
-        lambda m: arrivals["command"].setdefault(conv.parse_command(m)[1], time.perf_counter()),
-        STATE_QOS,
-    )
+
+    def probe_subscriptions() -> list:
+        return [
+            probe.create_subscription(
+                JointState,
+                "/joint_states",
+                lambda m: arrivals["state"].setdefault(
+                    conv.nanoseconds(m.header.stamp), time.perf_counter()
+                ),
+                STATE_QOS,
+            ),
+            probe.create_subscription(
+                Float64MultiArray,
+                "/effort_controller/commands",
+                lambda m: arrivals["command"].setdefault(
+                    conv.parse_command(m)[1], time.perf_counter()
+                ),
+                STATE_QOS,
+            ),
+        ]
+
     executor = SingleThreadedExecutor(context=probe_context)
     executor.add_node(probe)
     spinning = threading.Thread(target=executor.spin, daemon=True)
@@ -61,14 +70,19 @@ def main() -> None:
     rows = []
     with tempfile.TemporaryDirectory() as out:
         for record in (False, True):
+            # unprobed first: the probe's two subscriptions cost CPU the nodes share
+            result, _ = run_one("recommended/case1", out, args.seconds, True, record, status_node)
             for kind in arrivals.values():
                 kind.clear()
-            result, _ = run_one("recommended/case1", out, args.seconds, True, record, status_node)
+            subscriptions = probe_subscriptions()
+            probed, _ = run_one("recommended/case1", out, args.seconds, True, record, status_node)
+            for subscription in subscriptions:
+                probe.destroy_subscription(subscription)
             common = sorted(set(arrivals["state"]) & set(arrivals["command"]))[500:]
             latency = 1e6 * np.array(
                 [arrivals["command"][t] - arrivals["state"][t] for t in common]
             )
-            rows.append((record, result["real_time_factor"], latency))
+            rows.append((record, result["real_time_factor"], probed["real_time_factor"], latency))
     executor.shutdown()
     probe.destroy_node()
     status_node.destroy_node()
@@ -78,15 +92,14 @@ def main() -> None:
         f"lock-step over DDS, recommended/case1, {args.seconds:g} s at 1 kHz, 2 nodes (+ recorder)"
     )
     print(
-        "| recorder | steps per wall second | real-time factor | state -> command median µs | "
-        "p99 µs |"
+        "| recorder | steps per wall second | real-time factor | with the probe | "
+        "state -> command median µs | p99 µs |"
     )
-    print("|---|---:|---:|---:|---:|")
-    for record, rtf, latency in rows:
+    print("|---|---:|---:|---:|---:|---:|")
+    for record, rtf, probed_rtf, latency in rows:
         print(
-            f"| {'on' if record else 'off'} | {1000 * rtf:.0f} | {rtf:.2f} | "
-            f"{np.median(latency):.0f} | "
-            f"{np.percentile(latency, 99):.0f} |"
+            f"| {'on' if record else 'off'} | {1000 * rtf:.0f} | {rtf:.2f} | {probed_rtf:.2f} | "
+            f"{np.median(latency):.0f} | {np.percentile(latency, 99):.0f} |"
         )
     print(f"\nratio without / with recorder: {rows[0][1] / rows[1][1]:.2f}")
 
