@@ -62,6 +62,7 @@ def root_acceleration_from_pinocchio(
     return rotate6(R_world_root, local)
 
 
+@kernel
 def root_bias_acceleration(v: np.ndarray) -> np.ndarray:
     """Pinocchio acceleration that corresponds to a zero world-frame twist rate.
 
@@ -69,15 +70,10 @@ def root_bias_acceleration(v: np.ndarray) -> np.ndarray:
     world-frame twist is constant (the angular part and the joints stay 0).
     """
     a = np.zeros_like(v)
-    a[:3] = cross3(v[:3], v[3:6])
+    a[0] = v[1] * v[5] - v[2] * v[4]  # v[:3] x v[3:6]
+    a[1] = v[2] * v[3] - v[0] * v[5]
+    a[2] = v[0] * v[4] - v[1] * v[3]
     return a
-
-
-def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two 3-vectors (np.cross costs twenty times this on one pair)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 @kernel
