@@ -27,6 +27,7 @@ import pinocchio as pin
 from .control import TaskReference, damped_pinv, pose_error
 from .grasp import GraspConditions, contact_state
 from .integration import rkmk4_step
+from .kernels import all_finite, solve_vector
 from .kinematics import relative_kinematics
 from .model import Compound, FreeFloatingRobot, RobotState, TargetParams
 
@@ -167,11 +168,14 @@ def predict_nominal(
         correction = -400.0 * pose_error(kin.pose, ref.pose) - 40.0 * (kin.twist - ref.twist)
         J_pinv, _, ratio[0] = damped_pinv(kin.J, 1e-3)
         phi_ddot = J_pinv @ (ref.acceleration + correction - kin.drift)
-        phi_ddot -= nullspace_damping * (np.eye(len(phi_ddot)) - J_pinv @ kin.J) @ v[6:]
+        if nullspace_damping:
+            phi_ddot -= nullspace_damping * (np.eye(len(phi_ddot)) - J_pinv @ kin.J) @ v[6:]
         a = np.concatenate([np.zeros(6), phi_ddot])
         bias = pin.rnea(model, data, q, v, a)[:6]
-        H_b = np.triu(pin.crba(model, data, q)[:6, :6])  # CRBA fills the upper triangle
-        a[:6] = -np.linalg.solve(H_b + np.triu(H_b, 1).T, bias)
+        H_b = pin.crba(model, data, q)[:6, :6]  # the full symmetric matrix (Pinocchio >= 3)
+        a[:6] = -solve_vector(H_b, bias)
+        if not all_finite(a[:6]) and all_finite(bias):  # as numpy.linalg.solve: singular H_b
+            raise np.linalg.LinAlgError(f"singular base inertia at t = {t:.2f} s")
         return a
 
     steps = int(np.ceil(horizon / dt - 1e-9)) + 1
