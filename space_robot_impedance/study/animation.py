@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
-from matplotlib.animation import FFMpegWriter, FuncAnimation, PillowWriter  # noqa: E402
+from matplotlib.animation import FFMpegWriter, PillowWriter  # noqa: E402
 
 from ..core.visual import TARGET_LINK, equivalent_box, principal_frame  # noqa: E402
 from .bag_analysis import RunData  # noqa: E402
@@ -125,18 +125,18 @@ def render_capture(
         getattr(ax, f"set_{axis}label")(f"{axis} [m]")
     ax.set_title(title or Path(run.path).name, fontsize=10)
 
-    def draw(i: int):
-        t, base, arm, target = drawn[i]
-        for line, edge in zip(base_lines + target_lines, base + target, strict=True):
-            line.set_data_3d(edge[:, 0], edge[:, 1], edge[:, 2])
-        arm_line.set_data_3d(arm[:, 0], arm[:, 1], arm[:, 2])
-        label.set_text(f"t = {t:6.2f} s   |v_ee rel. base| = {capture.relative_speed(t):.2e} m/s")
-        return [*base_lines, *target_lines, arm_line, label]
-
-    animation = FuncAnimation(fig, draw, frames=len(drawn), blit=False)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     writer = FFMpegWriter(fps=fps) if path.suffix == ".mp4" else PillowWriter(fps=fps)
-    animation.save(str(path), writer=writer)
+    # frames grabbed directly: FuncAnimation draws each frame twice (once to show it)
+    with writer.saving(fig, str(path), fig.dpi):
+        for t, base, arm, target in drawn:
+            for line, edge in zip(base_lines + target_lines, base + target, strict=True):
+                line.set_data_3d(edge[:, 0], edge[:, 1], edge[:, 2])
+            arm_line.set_data_3d(arm[:, 0], arm[:, 1], arm[:, 2])
+            label.set_text(
+                f"t = {t:6.2f} s   |v_ee rel. base| = {capture.relative_speed(t):.2e} m/s"
+            )
+            writer.grab_frame()
     plt.close(fig)
     return str(path)
