@@ -29,6 +29,7 @@ bench: setup
 	$(PY) bench/bench_controller.py
 	$(PY) bench/bench_dds.py
 	$(PY) bench/bench_messages.py
+	$(PY) bench/bench_pieces.py
 	$(PY) bench/bench_sweep.py
 
 clean:
