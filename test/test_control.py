@@ -7,7 +7,12 @@ import pinocchio as pin
 import pytest
 from helpers import assert_rel_close
 
-from space_robot_impedance.core.control import ImpedanceController, ImpedanceGains, damped_pinv
+from space_robot_impedance.core.control import (
+    ImpedanceController,
+    ImpedanceGains,
+    damped_pinv,
+    log3,
+)
 from space_robot_impedance.core.estimation import GraspedInertiaEstimator
 from space_robot_impedance.core.planner import StabilizationPlan, predict_nominal
 from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
@@ -51,6 +56,34 @@ def test_bad_gains_are_rejected_with_name_and_value(name, values, message):
 def test_controller_parameter_rows_reject_bad_values(values, message):
     with pytest.raises(ParameterError, match=message):
         validate(CONTROLLER_PARAMETERS, values)
+
+
+@pytest.mark.parametrize(
+    "angle",
+    [
+        0.0,
+        1e-9,
+        1e-5,
+        1e-3,
+        0.5,
+        2.0,
+        3.0,
+        np.pi - 0.1416,
+        np.pi - 0.1414,
+        np.pi - 1e-3,
+        np.pi - 1e-7,
+    ],
+)
+def test_log3_is_the_rotation_vector_at_every_angle(angle):
+    """The compiled log3 of the pose error gives back the rotation vector of exp3, as
+    pin.log3 does, on both sides of its switch to the symmetric part near pi."""
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        axis = rng.normal(size=3)
+        omega = angle * axis / np.linalg.norm(axis)
+        R = pin.exp3(omega)
+        np.testing.assert_allclose(log3(R), omega, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(log3(R), pin.log3(R), rtol=0, atol=1e-13)
 
 
 def test_damped_pinv_is_exact_above_the_threshold_and_bounded_below():

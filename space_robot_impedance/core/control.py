@@ -44,7 +44,7 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
-from .dynamics import InvertedChain, inverted_chain
+from .dynamics import InvertedChain, inverted_chain, inverted_views
 from .estimation import GraspedInertiaEstimator, spatial_inertia_world, velocity_wrench_world
 from .frames import rotate6
 from .kernels import all_finite, kernel, matmul, matvec, solve, solve_vector, symmetric_eigen
@@ -65,6 +65,19 @@ def _six_vector(name: str, values) -> np.ndarray:
     if not np.isfinite(array).all():
         raise ValueError(f"{name} = {values!r}: must be finite")
     return array
+
+
+@kernel
+def commanded_acceleration(
+    x_d_ddot: np.ndarray,
+    damping_ratio: np.ndarray,
+    stiffness_ratio: np.ndarray,
+    x_tilde: np.ndarray,
+    x_tilde_dot: np.ndarray,
+) -> np.ndarray:
+    """Eq (17): y = x_d_ddot - Lambda_d^-1 (D_d x_tilde_dot + K_d x_tilde), the two ratios
+    of a diagonal impedance given."""
+    return x_d_ddot - damping_ratio * x_tilde_dot - stiffness_ratio * x_tilde
 
 
 @dataclass(frozen=True)
@@ -97,7 +110,9 @@ class ImpedanceGains:
         self, x_d_ddot: np.ndarray, x_tilde: np.ndarray, x_tilde_dot: np.ndarray
     ) -> np.ndarray:
         """Eq (17): y = x_d_ddot - Lambda_d^-1 (D_d x_tilde_dot + K_d x_tilde)."""
-        return x_d_ddot - self._damping_ratio * x_tilde_dot - self._stiffness_ratio * x_tilde
+        return commanded_acceleration(
+            x_d_ddot, self._damping_ratio, self._stiffness_ratio, x_tilde, x_tilde_dot
+        )
 
     def impedance_residual(
         self, e: np.ndarray, e_dot: np.ndarray, e_ddot: np.ndarray
@@ -114,11 +129,48 @@ class TaskReference:
     acceleration: np.ndarray
 
 
+@kernel
+def log3(R: np.ndarray) -> np.ndarray:
+    """The rotation vector of a rotation matrix (``pin.log3``, to round-off; test_control).
+
+    The angle from atan2 of the antisymmetric and the symmetric parts (accurate at every
+    angle); the axis from the antisymmetric part, or within 0.14 rad of pi, where that part
+    vanishes, from the symmetric part: ``R + R^T = 2 cos(theta) I + 2 (1 - cos(theta)) u u^T``.
+    """
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])  # 2 sin(theta) u
+    cos_theta = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    sin_theta = 0.5 * np.sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2])
+    theta = np.arctan2(sin_theta, cos_theta)
+    if cos_theta > -0.99:
+        # theta / (2 sin theta), its Taylor series where the division loses digits
+        if sin_theta > 1e-4:
+            return (0.5 * theta / sin_theta) * w
+        return (0.5 + theta * theta / 12.0) * w
+    k = 0  # the axis' largest component, from the diagonal
+    for i in range(1, 3):
+        if R[i, i] > R[k, k]:
+            k = i
+    u = np.empty(3)
+    u[k] = np.sqrt(max(R[k, k] - cos_theta, 0.0) / (1.0 - cos_theta))
+    if w[k] < 0:
+        u[k] = -u[k]
+    for i in range(3):
+        if i != k:
+            u[i] = (R[i, k] + R[k, i]) / (2.0 * (1.0 - cos_theta) * u[k])
+    return (theta / np.sqrt(u[0] * u[0] + u[1] * u[1] + u[2] * u[2])) * u
+
+
+@kernel
+def _pose_error(p: np.ndarray, R: np.ndarray, p_d: np.ndarray, R_d: np.ndarray) -> np.ndarray:
+    x_tilde = np.empty(6)
+    x_tilde[:3] = p - p_d
+    x_tilde[3:] = log3(matmul(R, R_d.T))
+    return x_tilde
+
+
 def pose_error(pose: pin.SE3, desired: pin.SE3) -> np.ndarray:
     """x_tilde = (p - p_d, log3(R R_d^T))."""
-    return np.concatenate(
-        [pose.translation - desired.translation, pin.log3(pose.rotation @ desired.rotation.T)]
-    )
+    return _pose_error(pose.translation, pose.rotation, desired.translation, desired.rotation)
 
 
 @kernel
@@ -152,7 +204,8 @@ class ImpedanceLaw:
         tau0: (n,) torque with no wrench used ((18), or its base-frame version).
         B: (n, 6) d tau / d F_used ((23) minus (18)).
         pose, twist: actual end-effector pose and twist in the task frame.
-        x_tilde, x_tilde_dot: task errors; y: commanded task acceleration (17).
+        errors: (3, 6) rows x_tilde, x_tilde_dot (the task errors) and y, the commanded
+            task acceleration (17); also as the attributes of those names.
         damped: a pseudo-inverse was damped (near a singularity).
         sigma_ratio: sigma_min / sigma_max of the inverted matrix (J or H_em): the distance
             to a singularity.
@@ -166,14 +219,24 @@ class ImpedanceLaw:
     B: np.ndarray
     pose: pin.SE3
     twist: np.ndarray
-    x_tilde: np.ndarray
-    x_tilde_dot: np.ndarray
-    y: np.ndarray
+    errors: np.ndarray
     damped: bool
     sigma_ratio: float
     inverted: InvertedChain
     task_frame: str
     task_jacobian: np.ndarray
+
+    @property
+    def x_tilde(self) -> np.ndarray:
+        return self.errors[0]
+
+    @property
+    def x_tilde_dot(self) -> np.ndarray:
+        return self.errors[1]
+
+    @property
+    def y(self) -> np.ndarray:
+        return self.errors[2]
 
     @cached_property
     def G(self) -> np.ndarray:
@@ -183,25 +246,39 @@ class ImpedanceLaw:
         return self.task_jacobian @ inv.Hm_hat_inv @ inv.generalized_jacobian.T
 
 
-_NO_DRIFT = np.zeros(6)
-
-
 @kernel
-def _joint_torques(
+def _impedance_law(
     inertial: bool,
-    A: np.ndarray,
-    A_pinv: np.ndarray,
-    y: np.ndarray,
+    terms: np.ndarray,
+    pose_translation: np.ndarray,
+    pose_rotation: np.ndarray,
+    twist: np.ndarray,
+    J: np.ndarray,
     drift: np.ndarray,
-    H_e: np.ndarray,
-    c_e: np.ndarray,
-    Hm_hat: np.ndarray,
-    cm_hat: np.ndarray,
-    He_inv_Hem: np.ndarray,
+    desired_translation: np.ndarray,
+    desired_rotation: np.ndarray,
+    desired_twist: np.ndarray,
+    desired_acceleration: np.ndarray,
+    damping_ratio: np.ndarray,
+    stiffness_ratio: np.ndarray,
     phi_dot: np.ndarray,
     nullspace_damping: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """(tau0, B) of (18) and (23) - (18), or their base-frame versions."""
+    singularity_threshold: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool, float, np.ndarray]:
+    """(tau0, B) of (18) and (23) - (18), or their base-frame versions, with the errors
+    (x_tilde, x_tilde_dot, y (17)), the pseudo-inverse's (damped, sigma ratio) and the
+    task Jacobian; ``terms``: the inverted chain's packed blocks."""
+    n = len(phi_dot)
+    H_e, H_em, _, c_e, _, _, He_inv_Hem, Hm_hat, cm_hat, _, _, _ = inverted_views(terms, n)
+    errors = np.empty((3, 6))
+    errors[0] = _pose_error(pose_translation, pose_rotation, desired_translation, desired_rotation)
+    errors[1] = twist - desired_twist
+    y = commanded_acceleration(
+        desired_acceleration, damping_ratio, stiffness_ratio, errors[0], errors[1]
+    )
+    errors[2] = y
+    A = H_em.copy() if inertial else J.copy()
+    A_pinv, damped, sigma_ratio = damped_pinv(A, singularity_threshold)
     if inertial:
         F_i0 = matvec(H_e, y) + c_e  # (16); (21) subtracts F_used
         phi_ddot0 = -matvec(A_pinv, F_i0)
@@ -212,7 +289,8 @@ def _joint_torques(
     if nullspace_damping != 0.0:
         # -k (I - A^+ A) phi_dot, without forming the projector
         phi_ddot0 = phi_ddot0 - nullspace_damping * (phi_dot - matvec(A_pinv, matvec(A, phi_dot)))
-    return matvec(Hm_hat, phi_ddot0) + cm_hat, B  # (18)
+    tau0 = matvec(Hm_hat, phi_ddot0) + cm_hat  # (18)
+    return tau0, B, errors, damped, sigma_ratio, A
 
 
 def impedance_law(
@@ -227,41 +305,36 @@ def impedance_law(
     """Eqs (16)–(18) and (21)–(23) at ``state`` in affine form (see the module docstring)."""
     if task_frame not in TASK_FRAMES:
         raise ValueError(f"task_frame = {task_frame!r}: must be one of {list(TASK_FRAMES)}")
-    inv = inverted_chain(robot, state)
     phi_dot = state.joint_velocities
-    if task_frame == "inertial":
-        pose, twist = inv.ee_pose, inv.x_e_dot
-        A = inv.H_em
-    else:
-        kin = relative_kinematics(robot, state.joint_positions, phi_dot)
-        pose, twist = kin.pose, kin.twist
-        A = kin.J
-    x_tilde = pose_error(pose, reference.pose)
-    x_tilde_dot = twist - reference.twist
-    y = gains.commanded_acceleration(reference.acceleration, x_tilde, x_tilde_dot)
-    A_pinv, damped, sigma_ratio = damped_pinv(A, singularity_threshold)
-    tau0, B = _joint_torques(
-        task_frame == "inertial",
-        A,
-        A_pinv,
-        y,
-        _NO_DRIFT if task_frame == "inertial" else kin.drift,
-        inv.H_e,
-        inv.c_e,
-        inv.Hm_hat,
-        inv.cm_hat,
-        inv.He_inv_Hem,
+    kin = relative_kinematics(robot, state.joint_positions, phi_dot)
+    inv = inverted_chain(robot, state, kin)
+    inertial = task_frame == "inertial"
+    pose, twist = (inv.ee_pose, inv.x_e_dot) if inertial else (kin.pose, kin.twist)
+    desired = reference.pose
+    tau0, B, errors, damped, sigma_ratio, A = _impedance_law(
+        inertial,
+        inv.terms,
+        pose.translation,
+        pose.rotation,
+        twist,
+        kin.J,
+        kin.drift,
+        desired.translation,
+        desired.rotation,
+        reference.twist,
+        reference.acceleration,
+        gains._damping_ratio,
+        gains._stiffness_ratio,
         phi_dot,
         nullspace_damping,
+        singularity_threshold,
     )
     return ImpedanceLaw(
         tau0=tau0,
         B=B,
         pose=pose,
         twist=twist,
-        x_tilde=x_tilde,
-        x_tilde_dot=x_tilde_dot,
-        y=y,
+        errors=errors,
         damped=damped,
         sigma_ratio=sigma_ratio,
         inverted=inv,
@@ -330,19 +403,14 @@ class ControlStep:
 
 @kernel
 def _predicted_wrench(
-    I_ee: np.ndarray,
-    R: np.ndarray,
-    x_e_dot: np.ndarray,
-    G: np.ndarray,
-    He_inv_Hem: np.ndarray,
-    Hm_hat_inv: np.ndarray,
-    d: np.ndarray,
+    I_ee: np.ndarray, R: np.ndarray, x_e_dot: np.ndarray, terms: np.ndarray, n: int
 ) -> tuple[np.ndarray, np.ndarray]:
     """(F_hat0, W_hat) of :meth:`ImpedanceController.predicted_wrench` for the estimated
-    body of spatial inertia ``I_ee`` (ee axes, about its origin), ee orientation R."""
+    body of spatial inertia ``I_ee`` (ee axes, about its origin), ee orientation R, with
+    the inverted chain's packed blocks."""
+    _, _, _, _, _, _, He_inv_Hem, _, _, Hm_hat_inv, d, G = inverted_views(terms, n)
     M = spatial_inertia_world(I_ee, R)
     b = velocity_wrench_world(I_ee, R, x_e_dot)
-    n = He_inv_Hem.shape[1]
     rhs = np.empty((6, n + 1))
     rhs[:, 0] = matvec(M, d) + b
     rhs[:, 1:] = -matmul(M, matmul(He_inv_Hem, Hm_hat_inv))  # M A, A = -H_e^-1 H_em Hm_hat^-1
@@ -416,10 +484,8 @@ class ImpedanceController:
             self.estimator.inertia_matrix,
             inv.ee_pose.rotation,
             inv.x_e_dot,
-            inv.G,
-            inv.He_inv_Hem,
-            inv.Hm_hat_inv,
-            inv.d,
+            inv.terms,
+            len(inv.phi_dot),
         )
 
     def solve_with_wrench_model(

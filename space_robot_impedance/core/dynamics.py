@@ -28,6 +28,7 @@ import pinocchio as pin
 
 from .frames import block_rotation, root_bias_acceleration, twist_transform
 from .kernels import kernel, matmul, matvec, spd_inverse
+from .kinematics import RelativeKinematics, relative_kinematics
 from .model import FreeFloatingRobot, RobotState
 
 
@@ -78,18 +79,111 @@ def _eliminate_root(
 
 
 @kernel
-def _inverted_terms(M: np.ndarray, c: np.ndarray) -> tuple:
-    """The blocks of (1), with the joints put back base to tip, and what (2)-(4) need."""
-    H_e = M[:6, :6].copy()
-    H_em = M[:6, 6:][:, ::-1].copy()
-    H_m = M[6:, 6:][::-1, ::-1].copy()
-    c_e, c_m = c[:6].copy(), c[6:][::-1].copy()
-    H_e_inv, He_inv_Hem, He_inv_ce, Hm_hat, cm_hat, Hm_hat_inv = _eliminate_root(
-        H_e, H_em, H_m, c_e, c_m
+def _inverted_coordinates(
+    R_world_base: np.ndarray,
+    base_position: np.ndarray,
+    base_twist: np.ndarray,
+    R_base_ee: np.ndarray,
+    p_base_ee: np.ndarray,
+    relative_twist: np.ndarray,
+    phi: np.ndarray,
+    phi_dot: np.ndarray,
+) -> tuple:
+    """The end-effector's world pose and twist from the base state and the arm's relative
+    kinematics (:func:`~.kinematics.relative_kinematics`), and the inverted model's (q, v)
+    with the bias acceleration of :func:`~.frames.root_bias_acceleration`.
+
+    The root of q is the identity: without gravity, a free-flyer's mass matrix and bias in
+    its own axes do not depend on where it is, and :func:`_inverted_terms` rotates them.
+    Returns (q, v, a_bias, x_e_dot, R_world_ee, p_world_ee).
+    """
+    R_world_ee = matmul(R_world_base, R_base_ee)
+    r_be = matvec(R_world_base, p_base_ee)  # base origin -> ee origin, world axes
+    w_b = base_twist[3:]
+    x_e_dot = np.empty(6)
+    x_e_dot[:3] = base_twist[:3] + np.cross(w_b, r_be) + matvec(R_world_base, relative_twist[:3])
+    x_e_dot[3:] = w_b + matvec(R_world_base, relative_twist[3:])
+    n = len(phi)
+    q = np.zeros(7 + n)
+    q[6] = 1.0
+    q[7:] = phi[::-1]
+    v = np.empty(6 + n)
+    v[:3] = matvec(R_world_ee.T, x_e_dot[:3])
+    v[3:6] = matvec(R_world_ee.T, x_e_dot[3:])
+    v[6:] = phi_dot[::-1]
+    return q, v, root_bias_acceleration(v), x_e_dot, R_world_ee, base_position + r_be
+
+
+#: the blocks of the inverted chain, in the order of their packed buffer
+INVERTED_TERMS = (
+    "H_e", "H_em", "H_m", "c_e", "c_m", "H_e_inv", "He_inv_Hem", "Hm_hat", "cm_hat",
+    "Hm_hat_inv", "d", "G",
+)  # fmt: skip
+
+
+@kernel
+def _inverted_offsets(n: int) -> np.ndarray:
+    """Where each block of :data:`INVERTED_TERMS` starts in the packed buffer (n joints)."""
+    sizes = np.array([36, 6 * n, n * n, 6, n, 36, 6 * n, n * n, n, n * n, 6, 36])
+    offsets = np.zeros(len(sizes) + 1, dtype=np.int64)
+    offsets[1:] = np.cumsum(sizes)
+    return offsets
+
+
+@kernel
+def inverted_views(terms: np.ndarray, n: int) -> tuple:
+    """The blocks of :data:`INVERTED_TERMS`, views of the packed buffer."""
+    o = _inverted_offsets(n)
+    return (
+        terms[o[0] : o[1]].reshape((6, 6)),
+        terms[o[1] : o[2]].reshape((6, n)),
+        terms[o[2] : o[3]].reshape((n, n)),
+        terms[o[3] : o[4]],
+        terms[o[4] : o[5]],
+        terms[o[5] : o[6]].reshape((6, 6)),
+        terms[o[6] : o[7]].reshape((6, n)),
+        terms[o[7] : o[8]].reshape((n, n)),
+        terms[o[8] : o[9]],
+        terms[o[9] : o[10]].reshape((n, n)),
+        terms[o[10] : o[11]],
+        terms[o[11] : o[12]].reshape((6, 6)),
     )
-    d = matvec(He_inv_Hem, matvec(Hm_hat_inv, cm_hat)) - He_inv_ce
-    G = H_e_inv + matmul(matmul(He_inv_Hem, Hm_hat_inv), He_inv_Hem.T)
-    return H_e, H_em, H_m, c_e, c_m, H_e_inv, He_inv_Hem, Hm_hat, cm_hat, Hm_hat_inv, d, G
+
+
+@kernel
+def _inverted_terms(M: np.ndarray, c: np.ndarray, R_world_ee: np.ndarray) -> np.ndarray:
+    """The blocks of (1) in world root coordinates, with the joints put back base to tip,
+    and what (2)-(4) need, packed in one buffer (:func:`inverted_views` unpacks it: a
+    compiled call costs a boxed array per result, twelve here)."""
+    n = M.shape[0] - 6
+    M, c = _rotate_root(M, c, R_world_ee)
+    terms = np.empty(_inverted_offsets(n)[-1])
+    H_e, H_em, H_m, c_e, c_m, H_e_inv, He_inv_Hem, Hm_hat, cm_hat, Hm_hat_inv, d, G = (
+        inverted_views(terms, n)
+    )
+    H_e[:] = M[:6, :6]
+    H_em[:] = M[:6, 6:][:, ::-1]
+    H_m[:] = M[6:, 6:][::-1, ::-1]
+    c_e[:], c_m[:] = c[:6], c[6:][::-1]
+    (
+        H_e_inv[:], He_inv_Hem[:], He_inv_ce, Hm_hat[:], cm_hat[:], Hm_hat_inv[:]
+    ) = _eliminate_root(H_e, H_em, H_m, c_e, c_m)  # fmt: skip
+    d[:] = matvec(He_inv_Hem, matvec(Hm_hat_inv, cm_hat)) - He_inv_ce
+    G[:] = H_e_inv + matmul(matmul(He_inv_Hem, Hm_hat_inv), He_inv_Hem.T)
+    return terms
+
+
+class _Term:
+    """An attribute of :class:`InvertedChain`: its block of the packed buffer, the buffer
+    unpacked on the first access (the controller's kernels read the buffer itself)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.index = INVERTED_TERMS.index(name)
+
+    def __get__(self, chain: InvertedChain | None, owner: type | None = None):
+        if chain is None:
+            return self
+        return chain.views[self.index]
 
 
 class InvertedChain:
@@ -118,6 +212,8 @@ class InvertedChain:
         Jm_hat (computed when asked): (6, n) J_m - J_e H_e^-1 H_em, the generalized Jacobian
             of the *base* in this chain; it maps a base wrench F_b into (2) (the paper prints
             ``Jm_hat F_b`` for ``Jm_hat^T F_b``).
+        terms: the blocks above (H_e ... G, :data:`INVERTED_TERMS`) packed in one buffer,
+            which the controller's kernels read (:func:`inverted_views`).
     """
 
     def __init__(
@@ -129,25 +225,30 @@ class InvertedChain:
         ee_pose: pin.SE3,
         base_jacobian: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
     ) -> None:
-        """From the inverted model's mass matrix and bias in world root coordinates, whose
-        joints run tip to base (the paper's phi runs base to tip); ``base_jacobian`` gives
-        (J_e, J_m) for Jm_hat."""
-        (
-            self.H_e,
-            self.H_em,
-            self.H_m,
-            self.c_e,
-            self.c_m,
-            self.H_e_inv,
-            self.He_inv_Hem,
-            self.Hm_hat,
-            self.cm_hat,
-            self.Hm_hat_inv,
-            self.d,
-            self.G,
-        ) = _inverted_terms(M, c)
+        """From Pinocchio's mass matrix and bias of the inverted model (free-flyer in its
+        local axes, joints tip to base; the paper's phi runs base to tip) at the
+        end-effector pose ``ee_pose``; ``base_jacobian`` gives (J_e, J_m) for Jm_hat."""
+        self.terms = _inverted_terms(M, c, ee_pose.rotation)
         self.x_e_dot, self.phi_dot, self.ee_pose = x_e_dot, phi_dot, ee_pose
         self._base_jacobian = base_jacobian
+
+    H_e = _Term()
+    H_em = _Term()
+    H_m = _Term()
+    c_e = _Term()
+    c_m = _Term()
+    H_e_inv = _Term()
+    He_inv_Hem = _Term()
+    Hm_hat = _Term()
+    cm_hat = _Term()
+    Hm_hat_inv = _Term()
+    d = _Term()
+    G = _Term()
+
+    @cached_property
+    def views(self) -> tuple[np.ndarray, ...]:
+        """The blocks of :data:`INVERTED_TERMS` in that order."""
+        return inverted_views(self.terms, len(self.phi_dot))
 
     @property
     def momentum(self) -> np.ndarray:
@@ -176,21 +277,40 @@ class InvertedChain:
         return self.Hm_hat_inv @ (tau - self.cm_hat - self.He_inv_Hem.T @ F_e)
 
 
-def inverted_chain(robot: FreeFloatingRobot, state: RobotState) -> InvertedChain:
-    """Eqs (1)–(4) at ``state``, from the Pinocchio model rooted at the end-effector."""
+def inverted_chain(
+    robot: FreeFloatingRobot, state: RobotState, kin: RelativeKinematics | None = None
+) -> InvertedChain:
+    """Eqs (1)–(4) at ``state``, from the Pinocchio model rooted at the end-effector;
+    ``kin``: the arm's relative kinematics at ``state`` when the caller has it."""
     model, data = robot.inverted_model, robot.inverted_data
-    q, v, x_e_dot, ee_pose = robot.inverted_configuration(state)
-    M, c = world_mass_matrix_and_bias(model, data, q, v)
+    phi, phi_dot = state.joint_positions, state.joint_velocities
+    if kin is None:
+        kin = relative_kinematics(robot, phi, phi_dot)
+    q, v, a_bias, x_e_dot, R_world_ee, p_world_ee = _inverted_coordinates(
+        state.R_world_base,
+        state.base_position,
+        state.base_twist,
+        kin.pose.rotation,
+        kin.pose.translation,
+        kin.twist,
+        phi,
+        phi_dot,
+    )
+    M = pin.crba(model, data, q)  # the full symmetric matrix (Pinocchio >= 3)
+    c = pin.rnea(model, data, q, v, a_bias)
 
     def base_jacobian() -> tuple[np.ndarray, np.ndarray]:
         """(J_e, J_m) of x_b_dot = J_e x_e_dot + J_m phi_dot in this chain."""
-        pin.computeJointJacobians(model, data, q)
+        q_inv = robot.inverted_configuration(state)[0]
+        pin.computeJointJacobians(model, data, q_inv)
         pin.updateFramePlacements(model, data)
         J_base = pin.getFrameJacobian(model, data, robot.base_frame_id, pin.LOCAL_WORLD_ALIGNED)
-        J_e = twist_transform(data.oMf[robot.base_frame_id].translation - q[:3])
+        J_e = twist_transform(data.oMf[robot.base_frame_id].translation - q_inv[:3])
         return J_e, J_base[:, 6:][:, ::-1]
 
-    return InvertedChain(M, c, x_e_dot, np.array(state.joint_velocities), ee_pose, base_jacobian)
+    return InvertedChain(
+        M, c, x_e_dot, np.array(phi_dot), pin.SE3(R_world_ee, p_world_ee), base_jacobian
+    )
 
 
 class ForwardChain:
