@@ -9,7 +9,12 @@ import pytest
 
 from space_robot_impedance.core import kernels
 from space_robot_impedance.core.estimation import spatial_inertia_world, velocity_wrench_world
-from space_robot_impedance.core.frames import block_rotation, rotate6, twist_transform
+from space_robot_impedance.core.frames import (
+    block_rotation,
+    rotate6,
+    rotation_matrix,
+    twist_transform,
+)
 
 RNG = np.random.default_rng(7)
 
@@ -80,6 +85,12 @@ def test_frame_helpers_equal_their_definitions():
     expected = np.eye(6)
     expected[:3, 3:] = -pin.skew(r)
     np.testing.assert_array_equal(twist_transform(r), expected)
+    for _ in range(1000):  # Eigen's operations: the same bits as Pinocchio's
+        quaternion = RNG.normal(size=4)
+        quaternion /= np.linalg.norm(quaternion)
+        np.testing.assert_array_equal(
+            rotation_matrix(quaternion), pin.Quaternion(quaternion).toRotationMatrix()
+        )
 
 
 def test_estimated_body_terms_equal_pinocchio():

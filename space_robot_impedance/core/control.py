@@ -203,7 +203,8 @@ class ImpedanceLaw:
     Attributes:
         tau0: (n,) torque with no wrench used ((18), or its base-frame version).
         B: (n, 6) d tau / d F_used ((23) minus (18)).
-        pose, twist: actual end-effector pose and twist in the task frame.
+        placement, twist: actual end-effector (4, 4) placement and twist in the task
+            frame; ``pose``: the placement as an SE3.
         errors: (3, 6) rows x_tilde, x_tilde_dot (the task errors) and y, the commanded
             task acceleration (17); also as the attributes of those names.
         damped: a pseudo-inverse was damped (near a singularity).
@@ -217,7 +218,7 @@ class ImpedanceLaw:
 
     tau0: np.ndarray
     B: np.ndarray
-    pose: pin.SE3
+    placement: np.ndarray
     twist: np.ndarray
     errors: np.ndarray
     damped: bool
@@ -225,6 +226,10 @@ class ImpedanceLaw:
     inverted: InvertedChain
     task_frame: str
     task_jacobian: np.ndarray
+
+    @cached_property
+    def pose(self) -> pin.SE3:
+        return pin.SE3(self.placement)
 
     @property
     def x_tilde(self) -> np.ndarray:
@@ -250,8 +255,7 @@ class ImpedanceLaw:
 def _impedance_law(
     inertial: bool,
     terms: np.ndarray,
-    pose_translation: np.ndarray,
-    pose_rotation: np.ndarray,
+    placement: np.ndarray,
     twist: np.ndarray,
     J: np.ndarray,
     drift: np.ndarray,
@@ -271,7 +275,9 @@ def _impedance_law(
     n = len(phi_dot)
     H_e, H_em, _, c_e, _, _, He_inv_Hem, Hm_hat, cm_hat, _, _, _ = inverted_views(terms, n)
     errors = np.empty((3, 6))
-    errors[0] = _pose_error(pose_translation, pose_rotation, desired_translation, desired_rotation)
+    errors[0] = _pose_error(
+        placement[:3, 3], placement[:3, :3], desired_translation, desired_rotation
+    )
     errors[1] = twist - desired_twist
     y = commanded_acceleration(
         desired_acceleration, damping_ratio, stiffness_ratio, errors[0], errors[1]
@@ -309,13 +315,12 @@ def impedance_law(
     kin = relative_kinematics(robot, state.joint_positions, phi_dot)
     inv = inverted_chain(robot, state, kin)
     inertial = task_frame == "inertial"
-    pose, twist = (inv.ee_pose, inv.x_e_dot) if inertial else (kin.pose, kin.twist)
+    placement, twist = (inv.ee_placement, inv.x_e_dot) if inertial else (kin.placement, kin.twist)
     desired = reference.pose
     tau0, B, errors, damped, sigma_ratio, A = _impedance_law(
         inertial,
         inv.terms,
-        pose.translation,
-        pose.rotation,
+        placement,
         twist,
         kin.J,
         kin.drift,
@@ -332,7 +337,7 @@ def impedance_law(
     return ImpedanceLaw(
         tau0=tau0,
         B=B,
-        pose=pose,
+        placement=placement,
         twist=twist,
         errors=errors,
         damped=damped,
@@ -429,6 +434,19 @@ def _affine_torque(
     return tau, beta * (F_at_zero + matvec(W, tau))
 
 
+@kernel
+def _saturate(tau: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, bool]:
+    """tau clipped to +-limit, and whether it had to be."""
+    clipped = np.minimum(np.maximum(tau, -limit), limit)
+    return clipped, bool(np.any(clipped != tau))
+
+
+@kernel
+def _held_wrench(F0: np.ndarray, W: np.ndarray, tau_held: np.ndarray, R: np.ndarray) -> np.ndarray:
+    """F_hat(tau_held) = F_hat0 + W_hat tau_held, from world to the sensor frame."""
+    return rotate6(R.T, F0 + matvec(W, tau_held))
+
+
 @dataclass
 class ImpedanceController:
     """The impedance controller with its state (tare, wrench predictor, inertia estimate).
@@ -482,7 +500,7 @@ class ImpedanceController:
         inv = law.inverted
         return _predicted_wrench(
             self.estimator.inertia_matrix,
-            inv.ee_pose.rotation,
+            inv.R_world_ee,
             inv.x_e_dot,
             inv.terms,
             len(inv.phi_dot),
@@ -511,11 +529,11 @@ class ImpedanceController:
         if not all_finite(tau_held):
             raise ValueError(f"non-finite held torque {tau_held.tolist()}")
         inv = law.inverted
-        R = inv.ee_pose.rotation
+        R = inv.R_world_ee
         F0, W = self.predicted_wrench(law)
         before = self.predictor.memory
         if self.predictor.correction_bandwidth > 0:
-            held = rotate6(R.T, F0 + W @ tau_held)
+            held = _held_wrench(F0, W, tau_held, R)
             F0 = F0 + rotate6(R, self.predictor.correction(reading, held, period))
         tau, F_used = self.solve_with_wrench_model(law, F0, W)
         if not all_finite(tau):
@@ -565,13 +583,10 @@ class ImpedanceController:
             if s.wrench_prediction:
                 tau, F_used = self._predicted(law, reading, tau_held, adapt)
             else:
-                F_used = s.force_feedback_gain * rotate6(law.inverted.ee_pose.rotation, reading)
+                F_used = s.force_feedback_gain * rotate6(law.inverted.R_world_ee, reading)
                 tau = law.tau0 + law.B @ F_used
         if not all_finite(tau):
             raise ValueError("non-finite torque: check the state and the wrench")
-        limit = self.robot.effort_limit
-        saturated = bool(np.any(np.abs(tau) > limit))
-        if saturated:
-            self.saturation_count += 1
-            tau = np.clip(tau, -limit, limit)
+        tau, saturated = _saturate(tau, self.robot.effort_limit)
+        self.saturation_count += saturated
         return ControlStep(tau=tau, F_used=F_used, law=law, saturated=saturated)

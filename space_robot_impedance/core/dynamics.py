@@ -26,7 +26,7 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
-from .frames import block_rotation, root_bias_acceleration, twist_transform
+from .frames import block_rotation, root_bias_acceleration, rotation_matrix, twist_transform
 from .kernels import kernel, matmul, matvec, spd_inverse
 from .kinematics import RelativeKinematics, relative_kinematics
 from .model import FreeFloatingRobot, RobotState
@@ -80,25 +80,28 @@ def _eliminate_root(
 
 @kernel
 def _inverted_coordinates(
-    R_world_base: np.ndarray,
+    base_orientation: np.ndarray,
     base_position: np.ndarray,
     base_twist: np.ndarray,
-    R_base_ee: np.ndarray,
-    p_base_ee: np.ndarray,
+    placement_base_ee: np.ndarray,
     relative_twist: np.ndarray,
     phi: np.ndarray,
     phi_dot: np.ndarray,
 ) -> tuple:
-    """The end-effector's world pose and twist from the base state and the arm's relative
-    kinematics (:func:`~.kinematics.relative_kinematics`), and the inverted model's (q, v)
-    with the bias acceleration of :func:`~.frames.root_bias_acceleration`.
+    """The end-effector's world placement and twist from the base state and the arm's
+    relative kinematics (:func:`~.kinematics.relative_kinematics`), and the inverted model's
+    (q, v) with the bias acceleration of :func:`~.frames.root_bias_acceleration`.
 
     The root of q is the identity: without gravity, a free-flyer's mass matrix and bias in
     its own axes do not depend on where it is, and :func:`_inverted_terms` rotates them.
-    Returns (q, v, a_bias, x_e_dot, R_world_ee, p_world_ee).
+    Returns (q, v, a_bias, x_e_dot, placement_world_ee (4, 4)).
     """
-    R_world_ee = matmul(R_world_base, R_base_ee)
-    r_be = matvec(R_world_base, p_base_ee)  # base origin -> ee origin, world axes
+    R_world_base = rotation_matrix(base_orientation)
+    placement = np.eye(4)
+    R_world_ee = matmul(R_world_base, placement_base_ee[:3, :3])
+    r_be = matvec(R_world_base, placement_base_ee[:3, 3])  # base origin -> ee, world axes
+    placement[:3, :3] = R_world_ee
+    placement[:3, 3] = base_position + r_be
     w_b = base_twist[3:]
     x_e_dot = np.empty(6)
     x_e_dot[:3] = base_twist[:3] + np.cross(w_b, r_be) + matvec(R_world_base, relative_twist[:3])
@@ -111,7 +114,7 @@ def _inverted_coordinates(
     v[:3] = matvec(R_world_ee.T, x_e_dot[:3])
     v[3:6] = matvec(R_world_ee.T, x_e_dot[3:])
     v[6:] = phi_dot[::-1]
-    return q, v, root_bias_acceleration(v), x_e_dot, R_world_ee, base_position + r_be
+    return q, v, root_bias_acceleration(v), x_e_dot, placement
 
 
 #: the blocks of the inverted chain, in the order of their packed buffer
@@ -205,7 +208,8 @@ class InvertedChain:
             transpose H_em^T H_e^-1 the wrench term of (2).
         d: (6,) -H_e^-1 c_e + H_e^-1 H_em Hm_hat^-1 cm_hat, Coriolis/centrifugal term of (4).
         x_e_dot: (6,) end-effector twist; phi_dot: (n,) joint rates.
-        ee_pose: pose of the end-effector in ``world`` (the root of this chain).
+        ee_placement, ee_pose: (4, 4) placement and pose (SE3) of the end-effector in
+            ``world`` (the root of this chain); R_world_ee its rotation.
         G: (6, 6) H_e^-1 (I + H_em Hm_hat^-1 H_em^T H_e^-1), the map F_e -> x_e_ddot of (4);
             it equals Lambda^-1 + Lambda_b^-1 of (11) (the inverse of the extended
             generalized inertia tensor).
@@ -222,15 +226,21 @@ class InvertedChain:
         c: np.ndarray,
         x_e_dot: np.ndarray,
         phi_dot: np.ndarray,
-        ee_pose: pin.SE3,
+        ee_placement: np.ndarray,
         base_jacobian: Callable[[], tuple[np.ndarray, np.ndarray]] | None = None,
     ) -> None:
         """From Pinocchio's mass matrix and bias of the inverted model (free-flyer in its
         local axes, joints tip to base; the paper's phi runs base to tip) at the
-        end-effector pose ``ee_pose``; ``base_jacobian`` gives (J_e, J_m) for Jm_hat."""
-        self.terms = _inverted_terms(M, c, ee_pose.rotation)
-        self.x_e_dot, self.phi_dot, self.ee_pose = x_e_dot, phi_dot, ee_pose
+        end-effector's (4, 4) placement in ``world``; ``base_jacobian`` gives (J_e, J_m)
+        for Jm_hat."""
+        self.R_world_ee = ee_placement[:3, :3]
+        self.terms = _inverted_terms(M, c, self.R_world_ee)
+        self.x_e_dot, self.phi_dot, self.ee_placement = x_e_dot, phi_dot, ee_placement
         self._base_jacobian = base_jacobian
+
+    @cached_property
+    def ee_pose(self) -> pin.SE3:
+        return pin.SE3(self.ee_placement)
 
     H_e = _Term()
     H_em = _Term()
@@ -286,12 +296,11 @@ def inverted_chain(
     phi, phi_dot = state.joint_positions, state.joint_velocities
     if kin is None:
         kin = relative_kinematics(robot, phi, phi_dot)
-    q, v, a_bias, x_e_dot, R_world_ee, p_world_ee = _inverted_coordinates(
-        state.R_world_base,
+    q, v, a_bias, x_e_dot, placement = _inverted_coordinates(
+        state.base_orientation,
         state.base_position,
         state.base_twist,
-        kin.pose.rotation,
-        kin.pose.translation,
+        kin.placement,
         kin.twist,
         phi,
         phi_dot,
@@ -308,9 +317,7 @@ def inverted_chain(
         J_e = twist_transform(data.oMf[robot.base_frame_id].translation - q_inv[:3])
         return J_e, J_base[:, 6:][:, ::-1]
 
-    return InvertedChain(
-        M, c, x_e_dot, np.array(phi_dot), pin.SE3(R_world_ee, p_world_ee), base_jacobian
-    )
+    return InvertedChain(M, c, x_e_dot, np.array(phi_dot), placement, base_jacobian)
 
 
 class ForwardChain:

@@ -28,6 +28,22 @@ def rotate6(R_to_from: np.ndarray, vector: np.ndarray) -> np.ndarray:
 
 
 @kernel
+def rotation_matrix(quaternion: np.ndarray) -> np.ndarray:
+    """R of a unit quaternion (x, y, z, w), with the operations of Eigen's
+    ``toRotationMatrix`` (Pinocchio's), so that the two agree to the bit."""
+    x, y, z, w = quaternion[0], quaternion[1], quaternion[2], quaternion[3]
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    R = np.empty((3, 3))
+    R[0, 0], R[0, 1], R[0, 2] = 1.0 - (tyy + tzz), txy - twz, txz + twy
+    R[1, 0], R[1, 1], R[1, 2] = txy + twz, 1.0 - (txx + tzz), tyz - twx
+    R[2, 0], R[2, 1], R[2, 2] = txz - twy, tyz + twx, 1.0 - (txx + tyy)
+    return R
+
+
+@kernel
 def block_rotation(R_to_from: np.ndarray) -> np.ndarray:
     """diag(R, R): the (6, 6) matrix of :func:`rotate6`."""
     R6 = np.zeros((6, 6))

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import pinocchio as pin
@@ -19,17 +20,21 @@ class RelativeKinematics:
     ``twist_rate = J phi_ddot + drift``, whatever the base does.
 
     Attributes:
-        pose: pose of ``ee`` in ``base_link``.
+        placement: (4, 4) homogeneous pose of ``ee`` in ``base_link``; ``pose`` as an SE3.
         twist: (6,) velocity of the ee origin relative to the base and relative angular
             velocity, both in base axes.
         J: (6, n) arm Jacobian in base axes.
         drift: (6,) J_dot phi_dot.
     """
 
-    pose: pin.SE3
+    placement: np.ndarray
     twist: np.ndarray
     J: np.ndarray
     drift: np.ndarray
+
+    @cached_property
+    def pose(self) -> pin.SE3:
+        return pin.SE3(self.placement)
 
 
 _BASE_AS_WORLD = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
@@ -44,9 +49,9 @@ def relative_kinematics(
     v = np.concatenate([np.zeros(6), phi_dot])
     pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
     pin.computeJointJacobians(model, data)  # from the placements of that pass
-    pose = pin.updateFramePlacement(model, data, robot.ee_frame_id).copy()
+    placement = pin.updateFramePlacement(model, data, robot.ee_frame_id).homogeneous
     J = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 6:]
     drift = pin.getFrameClassicalAcceleration(
         model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
     ).vector
-    return RelativeKinematics(pose=pose, twist=J @ phi_dot, J=J, drift=drift.copy())
+    return RelativeKinematics(placement, J @ phi_dot, J, drift.copy())

@@ -22,7 +22,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from .frames import root_velocity_from_pinocchio, root_velocity_to_pinocchio, rotate6
+from .frames import (
+    root_velocity_from_pinocchio,
+    root_velocity_to_pinocchio,
+    rotate6,
+    rotation_matrix,
+)
 
 
 class RobotModelError(ValueError):
@@ -186,7 +191,7 @@ class RobotState:
 
     @property
     def R_world_base(self) -> np.ndarray:
-        return pin.Quaternion(self.base_orientation).toRotationMatrix()
+        return rotation_matrix(self.base_orientation)
 
 
 @dataclass(frozen=True)

@@ -24,6 +24,8 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .kernels import kernel
+
 
 class _Quantizer:
     """Rounding to multiples of ``step`` (a number, or one per axis; 0 = as is), with what
@@ -39,6 +41,12 @@ class _Quantizer:
         if not self.active:
             return values
         return np.where(self._kept, self.step * np.round(values / self._divisor), values)
+
+
+@kernel
+def _blend(keep: float, output: np.ndarray, value: np.ndarray) -> np.ndarray:
+    """keep output + (1 - keep) value, element by element as numpy would (one call)."""
+    return keep * output + (1.0 - keep) * value
 
 
 class FirstOrderLowPass:
@@ -59,8 +67,7 @@ class FirstOrderLowPass:
         if self.bandwidth > 0 and period > 0 and self.output is not None:
             if self._keep[0] != period:
                 self._keep = (period, np.exp(-2.0 * np.pi * self.bandwidth * period))
-            keep = self._keep[1]
-            self.output = keep * self.output + (1.0 - keep) * value
+            self.output = _blend(self._keep[1], self.output, value)
         else:
             self.output = value.copy()
         return self.output
