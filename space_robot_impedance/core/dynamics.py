@@ -26,30 +26,29 @@ from functools import cached_property
 import numpy as np
 import pinocchio as pin
 
-from .frames import block_rotation, root_bias_acceleration, rotation_matrix, twist_transform
-from .kernels import kernel, matmul, matvec, spd_inverse
-from .kinematics import RelativeKinematics, relative_kinematics
+from .frames import (
+    block_rotation,
+    root_bias_acceleration,
+    root_velocity_to_pinocchio,
+    rotation_matrix,
+    twist_transform,
+)
+from .kernels import kernel, matmul, matvec, offsets, spd_inverse
+from .kinematics import RelativeKinematics
 from .model import FreeFloatingRobot, RobotState
-
-
-def world_mass_matrix_and_bias(
-    model: pin.Model, data: pin.Data, q: np.ndarray, v: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """Joint-space mass matrix and bias in world-frame root coordinates.
-
-    Pinocchio's free-flyer velocity is local: ``v = T v_ours`` with T = diag(R^T, R^T, I).
-    The kinetic energy gives ``M_ours = T^T M T``; the bias is the generalized force at zero
-    world-frame acceleration, ``c_ours = T^T rnea(q, v, T_dot v_ours)`` (zero gravity).
-    """
-    R = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
-    M = pin.crba(model, data, q)  # the full symmetric matrix (Pinocchio >= 3)
-    c = pin.rnea(model, data, q, v, root_bias_acceleration(v))
-    return _rotate_root(M, c, R)
 
 
 @kernel
 def _rotate_root(M: np.ndarray, c: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """T^T M T and T^T c in place: only the root rows and columns rotate."""
+    """Joint-space mass matrix and bias from Pinocchio's root coordinates to world-frame
+    ones, in place.
+
+    Pinocchio's free-flyer velocity is local: ``v = T v_ours`` with T = diag(R^T, R^T, I).
+    The kinetic energy gives ``M_ours = T^T M T``; the bias is the generalized force at zero
+    world-frame acceleration, ``c_ours = T^T rnea(q, v, T_dot v_ours)`` (zero gravity; the
+    bias acceleration is :func:`~.frames.root_bias_acceleration`). Only the root rows and
+    columns rotate.
+    """
     R6 = block_rotation(R)
     M[:6, :6] = matmul(matmul(R6, M[:6, :6]), R6.T)
     M[:6, 6:] = matmul(R6, M[:6, 6:])
@@ -79,33 +78,37 @@ def _eliminate_root(
 
 
 @kernel
-def _inverted_coordinates(
+def _ee_from_base(
     base_orientation: np.ndarray,
     base_position: np.ndarray,
     base_twist: np.ndarray,
     placement_base_ee: np.ndarray,
     relative_twist: np.ndarray,
-    phi: np.ndarray,
-    phi_dot: np.ndarray,
-) -> tuple:
-    """The end-effector's world placement and twist from the base state and the arm's
-    relative kinematics (:func:`~.kinematics.relative_kinematics`), and the inverted model's
-    (q, v) with the bias acceleration of :func:`~.frames.root_bias_acceleration`.
-
-    The root of q is the identity: without gravity, a free-flyer's mass matrix and bias in
-    its own axes do not depend on where it is, and :func:`_inverted_terms` rotates them.
-    Returns (q, v, a_bias, x_e_dot, placement_world_ee (4, 4)).
-    """
+) -> tuple[np.ndarray, np.ndarray]:
+    """The end-effector's (4, 4) placement and twist x_e_dot in ``world`` from the base
+    state and the arm's relative kinematics (:func:`~.kinematics.relative_kinematics`)."""
     R_world_base = rotation_matrix(base_orientation)
-    placement = np.eye(4)
-    R_world_ee = matmul(R_world_base, placement_base_ee[:3, :3])
     r_be = matvec(R_world_base, placement_base_ee[:3, 3])  # base origin -> ee, world axes
-    placement[:3, :3] = R_world_ee
+    placement = np.eye(4)
+    placement[:3, :3] = matmul(R_world_base, placement_base_ee[:3, :3])
     placement[:3, 3] = base_position + r_be
     w_b = base_twist[3:]
     x_e_dot = np.empty(6)
     x_e_dot[:3] = base_twist[:3] + np.cross(w_b, r_be) + matvec(R_world_base, relative_twist[:3])
     x_e_dot[3:] = w_b + matvec(R_world_base, relative_twist[3:])
+    return placement, x_e_dot
+
+
+@kernel
+def _inverted_coordinates(
+    R_world_ee: np.ndarray, x_e_dot: np.ndarray, phi: np.ndarray, phi_dot: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The inverted model's (q, v) and the bias acceleration of
+    :func:`~.frames.root_bias_acceleration`, at the end-effector's orientation and twist.
+
+    The root of q is the identity: without gravity, a free-flyer's mass matrix and bias in
+    its own axes do not depend on where it is, and :func:`_inverted_terms` rotates them.
+    """
     n = len(phi)
     q = np.zeros(7 + n)
     q[6] = 1.0
@@ -114,7 +117,7 @@ def _inverted_coordinates(
     v[:3] = matvec(R_world_ee.T, x_e_dot[:3])
     v[3:6] = matvec(R_world_ee.T, x_e_dot[3:])
     v[6:] = phi_dot[::-1]
-    return q, v, root_bias_acceleration(v), x_e_dot, placement
+    return q, v, root_bias_acceleration(v)
 
 
 #: the blocks of the inverted chain, in the order of their packed buffer
@@ -127,10 +130,7 @@ INVERTED_TERMS = (
 @kernel
 def _inverted_offsets(n: int) -> np.ndarray:
     """Where each block of :data:`INVERTED_TERMS` starts in the packed buffer (n joints)."""
-    sizes = np.array([36, 6 * n, n * n, 6, n, 36, 6 * n, n * n, n, n * n, 6, 36])
-    offsets = np.zeros(len(sizes) + 1, dtype=np.int64)
-    offsets[1:] = np.cumsum(sizes)
-    return offsets
+    return offsets(np.array([36, 6 * n, n * n, 6, n, 36, 6 * n, n * n, n, n * n, 6, 36]))
 
 
 @kernel
@@ -156,8 +156,7 @@ def inverted_views(terms: np.ndarray, n: int) -> tuple:
 @kernel
 def _inverted_terms(M: np.ndarray, c: np.ndarray, R_world_ee: np.ndarray) -> np.ndarray:
     """The blocks of (1) in world root coordinates, with the joints put back base to tip,
-    and what (2)-(4) need, packed in one buffer (:func:`inverted_views` unpacks it: a
-    compiled call costs a boxed array per result, twelve here)."""
+    and what (2)-(4) need, packed in one buffer (:func:`inverted_views` unpacks it)."""
     n = M.shape[0] - 6
     M, c = _rotate_root(M, c, R_world_ee)
     terms = np.empty(_inverted_offsets(n)[-1])
@@ -177,13 +176,14 @@ def _inverted_terms(M: np.ndarray, c: np.ndarray, R_world_ee: np.ndarray) -> np.
 
 
 class _Term:
-    """An attribute of :class:`InvertedChain`: its block of the packed buffer, the buffer
-    unpacked on the first access (the controller's kernels read the buffer itself)."""
+    """An attribute of a chain: its block of the chain's packed buffer (``TERMS`` names
+    them in order), the buffer unpacked on the first access. A compiled call costs a boxed
+    array per result: the kernels return one buffer, and the controller's read it as is."""
 
     def __set_name__(self, owner: type, name: str) -> None:
-        self.index = INVERTED_TERMS.index(name)
+        self.index = owner.TERMS.index(name)
 
-    def __get__(self, chain: InvertedChain | None, owner: type | None = None):
+    def __get__(self, chain: InvertedChain | ForwardChain | None, owner: type | None = None):
         if chain is None:
             return self
         return chain.views[self.index]
@@ -242,6 +242,7 @@ class InvertedChain:
     def ee_pose(self) -> pin.SE3:
         return pin.SE3(self.ee_placement)
 
+    TERMS = INVERTED_TERMS
     H_e = _Term()
     H_em = _Term()
     H_m = _Term()
@@ -290,21 +291,18 @@ class InvertedChain:
 def inverted_chain(
     robot: FreeFloatingRobot, state: RobotState, kin: RelativeKinematics | None = None
 ) -> InvertedChain:
-    """Eqs (1)–(4) at ``state``, from the Pinocchio model rooted at the end-effector;
-    ``kin``: the arm's relative kinematics at ``state`` when the caller has it."""
+    """Eqs (1)–(4) at ``state``, from the Pinocchio model rooted at the end-effector; the
+    end-effector's placement and twist from one kinematics pass, or from ``kin``, the arm's
+    relative kinematics at ``state``, when the caller has it (the base-frame law)."""
     model, data = robot.inverted_model, robot.inverted_data
     phi, phi_dot = state.joint_positions, state.joint_velocities
     if kin is None:
-        kin = relative_kinematics(robot, phi, phi_dot)
-    q, v, a_bias, x_e_dot, placement = _inverted_coordinates(
-        state.base_orientation,
-        state.base_position,
-        state.base_twist,
-        kin.placement,
-        kin.twist,
-        phi,
-        phi_dot,
-    )
+        placement, x_e_dot = robot.ee_placement_twist(state)
+    else:
+        placement, x_e_dot = _ee_from_base(
+            state.base_orientation, state.base_position, state.base_twist, kin.placement, kin.twist
+        )
+    q, v, a_bias = _inverted_coordinates(placement[:3, :3], x_e_dot, phi, phi_dot)
     M = pin.crba(model, data, q)  # the full symmetric matrix (Pinocchio >= 3)
     c = pin.rnea(model, data, q, v, a_bias)
 
@@ -318,6 +316,76 @@ def inverted_chain(
         return J_e, J_base[:, 6:][:, ::-1]
 
     return InvertedChain(M, c, x_e_dot, np.array(phi_dot), placement, base_jacobian)
+
+
+#: the blocks of the forward chain, in the order of their packed buffer
+FORWARD_TERMS = (
+    "H_b", "H_bm", "H_m", "c_b", "c_m", "H_b_inv", "Hm_star", "cm_star", "Hm_star_inv",
+    "J_b", "Jm_star", "Lambda_b_inv", "Lambda_inv", "mu",
+)  # fmt: skip
+
+
+@kernel
+def _forward_offsets(n: int) -> np.ndarray:
+    """Where each block of :data:`FORWARD_TERMS` starts in the packed buffer (n joints)."""
+    return offsets(np.array([36, 6 * n, n * n, 6, n, 36, n * n, n, n * n, 36, 6 * n, 36, 36, 6]))
+
+
+@kernel
+def forward_views(terms: np.ndarray, n: int) -> tuple:
+    """The blocks of :data:`FORWARD_TERMS`, views of the packed buffer."""
+    o = _forward_offsets(n)
+    return (
+        terms[o[0] : o[1]].reshape((6, 6)),
+        terms[o[1] : o[2]].reshape((6, n)),
+        terms[o[2] : o[3]].reshape((n, n)),
+        terms[o[3] : o[4]],
+        terms[o[4] : o[5]],
+        terms[o[5] : o[6]].reshape((6, 6)),
+        terms[o[6] : o[7]].reshape((n, n)),
+        terms[o[7] : o[8]],
+        terms[o[8] : o[9]].reshape((n, n)),
+        terms[o[9] : o[10]].reshape((6, 6)),
+        terms[o[10] : o[11]].reshape((6, n)),
+        terms[o[11] : o[12]].reshape((6, 6)),
+        terms[o[12] : o[13]].reshape((6, 6)),
+        terms[o[13] : o[14]],
+    )
+
+
+@kernel
+def _forward_terms(
+    M: np.ndarray,
+    c: np.ndarray,
+    R_world_base: np.ndarray,
+    J_m: np.ndarray,
+    ee_drift: np.ndarray,
+    r_be: np.ndarray,
+) -> np.ndarray:
+    """The blocks of the base-rooted dynamics in world root coordinates and what (5), (8),
+    (9) and (11) need, packed in one buffer (:func:`forward_views` unpacks it)."""
+    n = M.shape[0] - 6
+    M, c = _rotate_root(M, c, R_world_base)
+    terms = np.empty(_forward_offsets(n)[-1])
+    (
+        H_b, H_bm, H_m, c_b, c_m, H_b_inv, Hm_star, cm_star, Hm_star_inv,
+        J_b, Jm_star, Lambda_b_inv, Lambda_inv, mu,
+    ) = forward_views(terms, n)  # fmt: skip
+    H_b[:], H_bm[:], H_m[:] = M[:6, :6], M[:6, 6:], M[6:, 6:]
+    c_b[:], c_m[:] = c[:6], c[6:]
+    H_b_inv[:], Hb_inv_Hbm, Hb_inv_cb, Hm_star[:], cm_star[:], Hm_star_inv[:] = _eliminate_root(
+        H_b, H_bm, H_m, c_b, c_m
+    )
+    J_b[:] = twist_transform(r_be)
+    Jm_star[:] = J_m - matmul(J_b, Hb_inv_Hbm)
+    Lambda_b_inv[:] = matmul(matmul(J_b, H_b_inv), J_b.T)
+    Lambda_inv[:] = matmul(matmul(Jm_star, Hm_star_inv), Jm_star.T)
+    # Jm_star_dot phi_dot + d/dt(Lambda_b^-1) [P; L] + Lambda_b^-1 [0; -v_e x P] is the
+    # rate of (9) at phi_ddot = 0, F_e = 0: the end-effector drift with the base moving
+    # under its own bias, x_b_ddot = -H_b^-1 c_b.
+    drift = ee_drift - matvec(J_b, Hb_inv_cb)
+    mu[:] = drift - matvec(Jm_star, matvec(Hm_star_inv, cm_star))
+    return terms
 
 
 class ForwardChain:
@@ -349,38 +417,47 @@ class ForwardChain:
             n >= 6 only, so (11) needs an arm that spans the 6-D task, while (4) does not.
         mu: (6,) Coriolis/centrifugal term of (11).
         x_b_dot: (6,) base twist; phi_dot: (n,) joint rates.
+        terms: the blocks above (H_b ... mu, :data:`FORWARD_TERMS`) packed in one buffer.
     """
 
     def __init__(
         self,
         M: np.ndarray,
         c: np.ndarray,
+        R_world_base: np.ndarray,
         J_m: np.ndarray,
         ee_drift: np.ndarray,
         r_be: np.ndarray,
         x_b_dot: np.ndarray,
         phi_dot: np.ndarray,
     ) -> None:
-        """From the mass matrix and bias in world root coordinates, the joints' end-effector
-        Jacobian J_m, its classical acceleration at zero world-frame q_ddot ``ee_drift``, and
-        r_be, the base-to-end-effector vector (world)."""
-        (
-            self.H_b,
-            self.H_bm,
-            self.H_m,
-            self.c_b,
-            self.c_m,
-            self.H_b_inv,
-            self.Hm_star,
-            self.cm_star,
-            self.Hm_star_inv,
-            self.J_b,
-            self.Jm_star,
-            self.Lambda_b_inv,
-            self.Lambda_inv,
-            self.mu,
-        ) = _forward_terms(M, c, J_m, ee_drift, r_be)
+        """From Pinocchio's mass matrix and bias of the base-rooted model (free-flyer in its
+        local axes) at the base orientation R_world_base, the joints' end-effector Jacobian
+        J_m, its classical acceleration at zero world-frame q_ddot ``ee_drift``, and r_be,
+        the base-to-end-effector vector (world)."""
+        self.terms = _forward_terms(M, c, R_world_base, J_m, ee_drift, r_be)
         self.J_m, self.x_b_dot, self.phi_dot = J_m, x_b_dot, phi_dot
+
+    TERMS = FORWARD_TERMS
+    H_b = _Term()
+    H_bm = _Term()
+    H_m = _Term()
+    c_b = _Term()
+    c_m = _Term()
+    H_b_inv = _Term()
+    Hm_star = _Term()
+    cm_star = _Term()
+    Hm_star_inv = _Term()
+    J_b = _Term()
+    Jm_star = _Term()
+    Lambda_b_inv = _Term()
+    Lambda_inv = _Term()
+    mu = _Term()
+
+    @cached_property
+    def views(self) -> tuple[np.ndarray, ...]:
+        """The blocks of :data:`FORWARD_TERMS` in that order."""
+        return forward_views(self.terms, len(self.phi_dot))
 
     @cached_property
     def Lambda_b(self) -> np.ndarray:
@@ -418,39 +495,18 @@ class ForwardChain:
         return self.Hm_star_inv @ (tau + self.Jm_star.T @ F_e - self.cm_star)
 
 
-@kernel
-def _forward_terms(
-    M: np.ndarray, c: np.ndarray, J_m: np.ndarray, ee_drift: np.ndarray, r_be: np.ndarray
-) -> tuple:
-    """The blocks of the base-rooted dynamics and what (5), (8), (9) and (11) need."""
-    H_b, H_bm, H_m = M[:6, :6].copy(), M[:6, 6:].copy(), M[6:, 6:].copy()
-    c_b, c_m = c[:6].copy(), c[6:].copy()
-    H_b_inv, Hb_inv_Hbm, Hb_inv_cb, Hm_star, cm_star, Hm_star_inv = _eliminate_root(
-        H_b, H_bm, H_m, c_b, c_m
-    )
-    J_b = twist_transform(r_be)
-    Jm_star = J_m - matmul(J_b, Hb_inv_Hbm)
-    Lambda_b_inv = matmul(matmul(J_b, H_b_inv), J_b.T)
-    Lambda_inv = matmul(matmul(Jm_star, Hm_star_inv), Jm_star.T)
-    # Jm_star_dot phi_dot + d/dt(Lambda_b^-1) [P; L] + Lambda_b^-1 [0; -v_e x P] is the
-    # rate of (9) at phi_ddot = 0, F_e = 0: the end-effector drift with the base moving
-    # under its own bias, x_b_ddot = -H_b^-1 c_b.
-    drift = ee_drift - matvec(J_b, Hb_inv_cb)
-    mu = drift - matvec(Jm_star, matvec(Hm_star_inv, cm_star))
-    return (
-        H_b, H_bm, H_m, c_b, c_m, H_b_inv, Hm_star, cm_star, Hm_star_inv,
-        J_b, Jm_star, Lambda_b_inv, Lambda_inv, mu,
-    )  # fmt: skip
-
-
 def forward_chain(robot: FreeFloatingRobot, state: RobotState) -> ForwardChain:
     """Eqs (5)–(11) at ``state``, from the Pinocchio model rooted at the base."""
     model, data = robot.model, robot.data
-    q, v = robot.q_forward(state), robot.v_forward(state)
-    M, c = world_mass_matrix_and_bias(model, data, q, v)
+    R_world_base = state.R_world_base
+    q = robot.q_forward(state)
+    v = root_velocity_to_pinocchio(R_world_base, state.base_twist, state.joint_velocities)
+    a_bias = root_bias_acceleration(v)
+    M = pin.crba(model, data, q)  # the full symmetric matrix (Pinocchio >= 3)
+    c = pin.rnea(model, data, q, v, a_bias)
     # end-effector twist Jacobian and the classical acceleration at zero world-frame q_ddot,
     # from one kinematics pass (the Jacobians from its placements)
-    pin.forwardKinematics(model, data, q, v, root_bias_acceleration(v))
+    pin.forwardKinematics(model, data, q, v, a_bias)
     pin.computeJointJacobians(model, data)
     oMe = pin.updateFramePlacement(model, data, robot.ee_frame_id)
     J_m = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 6:]
@@ -460,9 +516,10 @@ def forward_chain(robot: FreeFloatingRobot, state: RobotState) -> ForwardChain:
     return ForwardChain(
         M,
         c,
+        R_world_base,
         J_m,
         ee_drift,
-        oMe.translation - q[:3],
+        oMe.translation - state.base_position,
         np.array(state.base_twist),
         np.array(state.joint_velocities),
     )

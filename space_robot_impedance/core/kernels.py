@@ -41,6 +41,14 @@ def all_finite(x: np.ndarray) -> bool:
 
 
 @kernel
+def offsets(sizes: np.ndarray) -> np.ndarray:
+    """Where each of consecutive blocks of these sizes starts, and the total at the end."""
+    starts = np.zeros(len(sizes) + 1, dtype=np.int64)
+    starts[1:] = np.cumsum(sizes)
+    return starts
+
+
+@kernel
 def matmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """A @ B."""
     n, k = A.shape

@@ -423,14 +423,17 @@ class FreeFloatingRobot:
     def ee_pose_twist(self, state: RobotState) -> tuple[pin.SE3, np.ndarray]:
         """End-effector pose in ``world`` and twist x_e_dot (origin velocity, angular
         velocity) in ``world``, from one forward-kinematics pass."""
-        oMe, local = self._ee_placement_and_local_twist(state)
-        return oMe, rotate6(oMe.rotation, local)
+        placement, twist = self.ee_placement_twist(state)
+        return pin.SE3(placement), twist
 
-    def _ee_placement_and_local_twist(self, state: RobotState) -> tuple[pin.SE3, np.ndarray]:
+    def ee_placement_twist(self, state: RobotState) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`ee_pose_twist` with the pose as a (4, 4) homogeneous matrix."""
         pin.forwardKinematics(self.model, self.data, self.q_forward(state), self.v_forward(state))
-        oMe = pin.updateFramePlacement(self.model, self.data, self.ee_frame_id).copy()
-        local = pin.getFrameVelocity(self.model, self.data, self.ee_frame_id, pin.LOCAL)
-        return oMe, local.vector.copy()
+        placement = pin.updateFramePlacement(self.model, self.data, self.ee_frame_id).homogeneous
+        twist = pin.getFrameVelocity(
+            self.model, self.data, self.ee_frame_id, pin.LOCAL_WORLD_ALIGNED
+        ).vector
+        return placement, twist.copy()
 
     def ee_twist(self, state: RobotState) -> np.ndarray:
         """End-effector twist x_e_dot (origin velocity, angular velocity) in ``world``."""
@@ -446,11 +449,11 @@ class FreeFloatingRobot:
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, pin.SE3]:
         """(q, v) of the inverted-chain model (free-flyer at ``ee``, joints tip to base), and
         the end-effector twist in ``world`` and pose, from one forward-kinematics pass."""
-        oMe, local = self._ee_placement_and_local_twist(state)
+        oMe, twist = self.ee_pose_twist(state)
         quat = pin.Quaternion(oMe.rotation).coeffs()
         q = np.concatenate([oMe.translation, quat, state.joint_positions[::-1]])
-        v = np.concatenate([local, state.joint_velocities[::-1]])
-        return q, v, rotate6(oMe.rotation, local), oMe
+        v = np.concatenate([rotate6(oMe.rotation.T, twist), state.joint_velocities[::-1]])
+        return q, v, twist, oMe
 
 
 class Compound:
