@@ -25,13 +25,15 @@ LOCK_DIR = os.path.join(tempfile.gettempdir(), "space_robot_impedance-test-domai
 
 
 def _claim_domain_id() -> tuple[str, object]:
-    """A ROS_DOMAIN_ID no other test session on this host holds: the first of 100..199
-    whose lock file this process can lock (released when the process ends). The user's
-    own ROS_DOMAIN_ID is left alone for their graph; SRI_TEST_DOMAIN_ID forces one."""
+    """A ROS_DOMAIN_ID no other test session on this host holds: the first of 100, 108,
+    ..., 196 whose lock file this process can lock (released when the process ends); the
+    session holds the seven after it too, for ``run_scenarios --jobs`` (up to 8 domains
+    from ROS_DOMAIN_ID on). The user's own ROS_DOMAIN_ID is left alone for their graph;
+    SRI_TEST_DOMAIN_ID forces one."""
     if os.environ.get("SRI_TEST_DOMAIN_ID"):
         return os.environ["SRI_TEST_DOMAIN_ID"], None
     os.makedirs(LOCK_DIR, exist_ok=True)
-    for domain in range(100, 200):
+    for domain in range(100, 200, 8):
         handle = open(os.path.join(LOCK_DIR, f"{domain}.lock"), "w")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)

@@ -33,7 +33,7 @@ from space_robot_impedance.params.schema import load_parameter_files
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.study.bag_analysis import SERIES, read_run, task_errors
 from space_robot_impedance.study.closed_loop import Scenario
-from space_robot_impedance.tools.run_scenarios import run_one
+from space_robot_impedance.tools.run_scenarios import UNCLEAN, build_parser, run_all, run_one
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -513,8 +513,28 @@ def test_a_foreign_clock_does_not_retime_the_bag(node, tmp_path):
         assert reader.end_time <= 0.5e9 + 1
 
 
+def test_two_runs_at_once_are_the_in_process_loop(tmp_path):
+    """--jobs 2: each run in its own ROS domain (ROS_DOMAIN_ID and the next), and lock-step
+    makes the load irrelevant: the commands of two runs going at once are the in-process
+    loop's, sample for sample, and none was late or answered the other run's states."""
+    duration = 0.6
+    args = build_parser().parse_args(
+        ["--out", str(tmp_path), "--duration", str(duration), "--jobs", "2", "--scenarios"]
+        + ["paper/case1", "recommended/case1"]
+    )
+    results, runs = run_all(args, None)
+    assert [r["scenario"] for r in results] == args.scenarios
+    for result, (name, run) in zip(results, runs.items(), strict=True):
+        assert all(result[counter] == 0 for counter in UNCLEAN), result
+        family, case = name.split("/")
+        scenario = Scenario.from_files(scenario_files(family, case, args.sensor))
+        expected = scenario.run(duration + 1e-3, record_every=1)
+        np.testing.assert_allclose(run.data["command"], expected.tau, rtol=0, atol=1e-10)
+
+
 @pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 130), (signal.SIGKILL, -9)])
 def test_the_runner_takes_its_children_with_it(tmp_path, sig, status):
+    """Two runs at once (six children): all of them stop with the runner, bags closed."""
     runner = subprocess.Popen(
         [
             sys.executable,
@@ -524,6 +544,9 @@ def test_the_runner_takes_its_children_with_it(tmp_path, sig, status):
             str(tmp_path / "out"),
             "--scenarios",
             "recommended/case1",
+            "paper/case2",
+            "--jobs",
+            "2",
             "--duration",
             "60",
         ],
@@ -534,10 +557,10 @@ def test_the_runner_takes_its_children_with_it(tmp_path, sig, status):
     try:
         deadline = time.monotonic() + 60.0
         children = []
-        while len(children) < 3 and time.monotonic() < deadline:
+        while len(children) < 6 and time.monotonic() < deadline:
             time.sleep(0.5)
             children = _children_of(runner.pid)
-        assert len(children) == 3, children
+        assert len(children) == 6, children
         time.sleep(3.0)  # running
         runner.send_signal(sig)
         output, _ = runner.communicate(timeout=60)
@@ -548,8 +571,9 @@ def test_the_runner_takes_its_children_with_it(tmp_path, sig, status):
         while any(_alive(pid) for pid in children) and time.monotonic() < deadline:
             time.sleep(0.2)
         assert not any(_alive(pid) for pid in children), children
-        bag = tmp_path / "out" / "recommended_case1" / "bag"
-        assert (bag / "metadata.yaml").exists()  # the recorder closed its bag
+        for folder in ("recommended_case1", "paper_case2"):
+            bag = tmp_path / "out" / folder / "bag"
+            assert (bag / "metadata.yaml").exists(), folder  # the recorder closed its bag
     finally:
         if runner.poll() is None:
             runner.kill()
@@ -593,6 +617,7 @@ def _tool(name: str, *args: str) -> subprocess.CompletedProcess:
         (["--duration", "-5"], "--duration -5: must be a positive number of seconds"),
         (["--duration", "0"], "--duration 0: must be a positive number of seconds"),
         (["--scenarios", "paper/case9"], "case = 'case9'"),
+        (["--jobs", "0"], "--jobs 0: must be 1 to 8"),
     ],
 )
 def test_the_runner_refuses_bad_arguments_at_once(tmp_path, args, message):

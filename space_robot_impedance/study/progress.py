@@ -24,6 +24,7 @@ class Progress:
         initial: float = 0,
         enabled: bool = True,
         stream: TextIO | None = None,
+        position: int = 0,
     ) -> None:
         self.stream = stream if stream is not None else sys.stderr
         self.total, self.unit, self.desc, self.enabled = total, unit, desc, enabled
@@ -37,6 +38,7 @@ class Progress:
             disable=not self.tty,
             smoothing=0.1,
             dynamic_ncols=True,
+            position=position,  # the terminal line of this bar, when several run at once
         )
         self.value = initial
         self.next_line = LINE_EVERY * total

@@ -28,10 +28,13 @@ import shutil
 import signal
 import subprocess
 import sys
+import threading
 import time
+from concurrent.futures import FIRST_EXCEPTION, Future, ThreadPoolExecutor, wait
 
 import rclpy
 import yaml
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
@@ -57,6 +60,11 @@ EXECUTABLES = {
 # a faithful lock-step run has none of these
 UNCLEAN = ("timeouts", "late_answers", "rejected_commands")
 ALL_SCENARIOS = [f"{family}/{case}" for family in FAMILIES for case in CASES]
+#: a lock-step run keeps about one core and a quarter busy (it waits on its two hops):
+#: two at once on two cores finish in less time than one after the other
+DEFAULT_JOBS = 2
+MAX_JOBS = 8
+MAX_DOMAIN_ID = 232  # the highest domain id that DDS maps to ports on every vendor
 
 
 class RunFailed(RuntimeError):
@@ -129,7 +137,12 @@ def run_one(
     status_node=None,
     timeout_factor: float = 20.0,
     sensor: str = "ideal",
+    stop: threading.Event | None = None,
+    progress_position: int = 0,
 ) -> tuple[dict, RunData | None]:
+    """One scenario: its three nodes started in ``status_node``'s ROS domain (the children
+    inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped, judged. ``stop``,
+    when set, ends the run as an interrupt does (another run of the same job failed)."""
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
@@ -150,7 +163,8 @@ def run_one(
     bag = os.path.join(folder, "bag")
     if os.path.exists(bag):
         shutil.rmtree(bag)
-    env = dict(os.environ)
+    env = {**os.environ, "ROS_DOMAIN_ID": str(status_node.context.get_domain_id())}
+    executor = SingleThreadedExecutor(context=status_node.context)
     status: dict = {}
     subscription = status_node.create_subscription(
         String,
@@ -160,7 +174,7 @@ def run_one(
     )
     children: list[Child] = []
     start = time.monotonic()
-    progress = Progress(duration, "s", desc=scenario)
+    progress = Progress(duration, "s", desc=scenario, position=progress_position)
     try:
         if record:
             children.append(
@@ -179,7 +193,9 @@ def run_one(
         deadline = start + 60.0 + timeout_factor * duration
         first_step = None
         while not status.get("finished"):
-            rclpy.spin_once(status_node, timeout_sec=0.2)
+            rclpy.spin_once(status_node, executor=executor, timeout_sec=0.2)
+            if stop is not None and stop.is_set():
+                raise KeyboardInterrupt
             for child in children:
                 child.check()
             if status.get("diverged"):
@@ -206,6 +222,7 @@ def run_one(
         for child in children:  # recorder first: it closes the bag with everything in it
             child.stop()
         status_node.destroy_subscription(subscription)
+        executor.shutdown()
     result = {
         "scenario": scenario,
         "sensor": sensor,
@@ -306,7 +323,84 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--overwrite", action="store_true", help="remove an existing --out folder first"
     )
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=DEFAULT_JOBS,
+        help="scenarios run at once, each in its own ROS domain (ROS_DOMAIN_ID, ROS_DOMAIN_ID "
+        "+ 1, ...); lock-step gives the same bags whatever the load (default: %(default)s)",
+    )
     return parser
+
+
+class Domain:
+    """A ROS domain of one run at a time: the runner's context and status node in it."""
+
+    def __init__(self, domain_id: int) -> None:
+        self.context = rclpy.Context()
+        rclpy.init(
+            context=self.context,
+            domain_id=domain_id,
+            signal_handler_options=SignalHandlerOptions.NO,
+        )
+        # rosout off: its publisher is per process and per node name, and the runner logs nothing
+        self.node = rclpy.create_node(
+            topics.RUNNER_NODE, context=self.context, enable_rosout=False
+        )
+
+    def close(self) -> None:
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.context)
+
+
+def run_all(args, feedback: bool | None) -> tuple[list[dict], dict]:
+    """Every scenario of ``args``, ``args.jobs`` at a time; the results in the order asked.
+    A failure or an interrupt stops the runs still going (their bags closed) and is raised."""
+    jobs = min(args.jobs, len(args.scenarios))
+    first = int(os.environ.get("ROS_DOMAIN_ID", "0"))
+    domains = [Domain(first + k) for k in range(jobs)]
+    free = list(range(jobs))
+    lock, stop = threading.Lock(), threading.Event()
+
+    def one(name: str) -> tuple[dict, RunData | None]:
+        with lock:
+            slot = free.pop(0)
+        try:
+            return run_one(
+                name,
+                args.out,
+                args.duration,
+                feedback,
+                not args.no_record,
+                domains[slot].node,
+                sensor=args.sensor,
+                stop=stop,
+                progress_position=slot,
+            )
+        finally:
+            with lock:
+                free.append(slot)
+
+    pool = ThreadPoolExecutor(jobs)
+    futures: list[Future] = [pool.submit(one, name) for name in args.scenarios]
+    try:
+        while True:  # short waits: SIGINT and SIGTERM reach this thread between them
+            done, pending = wait(futures, timeout=0.5, return_when=FIRST_EXCEPTION)
+            if not pending or any(f.exception() is not None for f in done):
+                break
+        for future in futures:
+            if future.done() and future.exception() is not None:
+                raise future.exception()
+        outcomes = [future.result() for future in futures]
+    finally:
+        stop.set()
+        for future in futures:
+            future.cancel()
+        pool.shutdown(wait=True)
+        for domain in domains:
+            domain.close()
+    results = [result for result, _ in outcomes]
+    return results, {name: run for name, (_, run) in zip(args.scenarios, outcomes, strict=True)}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -319,6 +413,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(str(error))
     if not (math.isfinite(args.duration) and args.duration > 0):
         parser.error(f"--duration {args.duration:g}: must be a positive number of seconds")
+    first = os.environ.get("ROS_DOMAIN_ID", "0")
+    if not 1 <= args.jobs <= MAX_JOBS:
+        parser.error(f"--jobs {args.jobs}: must be 1 to {MAX_JOBS}")
+    if not (first.isdigit() and int(first) + args.jobs - 1 <= MAX_DOMAIN_ID):
+        parser.error(
+            f"ROS_DOMAIN_ID={first!r} with --jobs {args.jobs}: the runs need domains "
+            f"{first} to {first}+{args.jobs - 1}, at most {MAX_DOMAIN_ID}"
+        )
     if os.path.isdir(args.out) and os.listdir(args.out):
         if not args.overwrite:
             parser.error(
@@ -328,32 +430,16 @@ def main(argv: list[str] | None = None) -> int:
         shutil.rmtree(args.out)
     os.makedirs(args.out, exist_ok=True)
     # SIGTERM takes the SIGINT path: children stopped, bags closed, exit 130
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     signal.signal(signal.SIGTERM, _raise_interrupt)
-    node = rclpy.create_node(topics.RUNNER_NODE)
-    results, runs = [], {}
     try:
         feedback = {"on": True, "off": False, "family": None}[args.force_feedback]
-        for name in args.scenarios:
-            result, runs[name] = run_one(
-                name,
-                args.out,
-                args.duration,
-                feedback,
-                not args.no_record,
-                node,
-                sensor=args.sensor,
-            )
-            results.append(result)
+        results, runs = run_all(args, feedback)
     except RunFailed as error:
         print(f"\nrun_scenarios: FAILED: {error}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
         print("\nrun_scenarios: interrupted", file=sys.stderr)
         return 130
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
     if not args.no_record:
         for family in FAMILIES:
             of_family = [r for r in results if r["family"] == family]
