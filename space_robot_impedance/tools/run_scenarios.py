@@ -1,6 +1,7 @@
 """``run_scenarios``: the paper's simulation study over ROS topics, recorded and plotted.
 
     run_scenarios --out runs/study [--duration 60] [--scenarios paper/case1 recommended/impact ...]
+                  [--jobs 2]
 
 For each scenario it starts ``free_floating_sim``, ``impedance_controller`` and
 ``bag_recorder`` as separate processes, the way ``ros2 run`` does (the installed
@@ -8,7 +9,10 @@ executables with ``--ros-args --params-file``), runs the pre-contact phase
 (``grasp.contact_time``) and then ``--duration`` seconds of simulation time from the contact in
 lock-step, stops them cleanly (recorder first, so the bag holds every message),
 and leaves in ``<out>/<family>_<case>/``: the parameter files used, the bag, the nodes'
-logs. Then the figures of each family (``<out>/figures/<family>/``), ``summary.json`` and
+logs. ``--jobs`` scenarios run at once, each in its own ROS domain (``ROS_DOMAIN_ID``, the
+next, ...): a lock-step run waits on its messages' latency more than it computes, so two share
+two cores well, and lock-step makes each bag the same whatever the load. Then the figures
+of each family (``<out>/figures/<family>/``), ``summary.json`` and
 a results table.
 
 The paper's Figs. 4–7 were made without force measurement, so ``config/paper.yaml`` sets
