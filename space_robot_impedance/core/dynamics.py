@@ -33,7 +33,7 @@ from .frames import (
     rotation_matrix,
     twist_transform,
 )
-from .kernels import kernel, matmul, matvec, offsets, spd_inverse
+from .kernels import block, kernel, matmul, matvec, offsets, spd_inverse
 from .kinematics import RelativeKinematics
 from .model import FreeFloatingRobot, RobotState
 
@@ -138,19 +138,11 @@ def inverted_views(terms: np.ndarray, n: int) -> tuple:
     """The blocks of :data:`INVERTED_TERMS`, views of the packed buffer."""
     o = _inverted_offsets(n)
     return (
-        terms[o[0] : o[1]].reshape((6, 6)),
-        terms[o[1] : o[2]].reshape((6, n)),
-        terms[o[2] : o[3]].reshape((n, n)),
-        terms[o[3] : o[4]],
-        terms[o[4] : o[5]],
-        terms[o[5] : o[6]].reshape((6, 6)),
-        terms[o[6] : o[7]].reshape((6, n)),
-        terms[o[7] : o[8]].reshape((n, n)),
-        terms[o[8] : o[9]],
-        terms[o[9] : o[10]].reshape((n, n)),
-        terms[o[10] : o[11]],
-        terms[o[11] : o[12]].reshape((6, 6)),
-    )
+        block(terms, o, 0, 6, 6), block(terms, o, 1, 6, n), block(terms, o, 2, n, n),
+        terms[o[3] : o[4]], terms[o[4] : o[5]], block(terms, o, 5, 6, 6),
+        block(terms, o, 6, 6, n), block(terms, o, 7, n, n), terms[o[8] : o[9]],
+        block(terms, o, 9, n, n), terms[o[10] : o[11]], block(terms, o, 11, 6, 6),
+    )  # fmt: skip
 
 
 @kernel
@@ -175,21 +167,29 @@ def _inverted_terms(M: np.ndarray, c: np.ndarray, R_world_ee: np.ndarray) -> np.
     return terms
 
 
-class _Term:
-    """An attribute of a chain: its block of the chain's packed buffer (``TERMS`` names
-    them in order), the buffer unpacked on the first access. A compiled call costs a boxed
-    array per result: the kernels return one buffer, and the controller's read it as is."""
+class _PackedTerms:
+    """What the two chains share: their blocks (``TERMS``, in order) are one buffer,
+    ``terms``, that one kernel filled (a compiled call costs a boxed array per result). Each
+    block is an attribute of its name, a view of the buffer; the buffer is unpacked on the
+    first access (by ``unpack``, the kernel that slices it), and the controller's kernels
+    read it as it is."""
 
-    def __set_name__(self, owner: type, name: str) -> None:
-        self.index = owner.TERMS.index(name)
+    TERMS: tuple[str, ...] = ()
+    terms: np.ndarray
+    phi_dot: np.ndarray
 
-    def __get__(self, chain: InvertedChain | ForwardChain | None, owner: type | None = None):
-        if chain is None:
-            return self
-        return chain.views[self.index]
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        for index, name in enumerate(cls.TERMS):
+            setattr(cls, name, property(lambda chain, index=index: chain.views[index]))
+
+    @cached_property
+    def views(self) -> tuple[np.ndarray, ...]:
+        """The blocks of ``TERMS`` in that order."""
+        return self.unpack(self.terms, len(self.phi_dot))
 
 
-class InvertedChain:
+class InvertedChain(_PackedTerms):
     """Eqs (1)–(4): the dynamics of the model rooted at the end-effector.
 
     (1)  [H_e  H_em; H_em^T  H_m] [x_e_ddot; phi_ddot] + [c_e; c_m] = [F_e; tau]   (F_b = 0)
@@ -243,23 +243,7 @@ class InvertedChain:
         return pin.SE3(self.ee_placement)
 
     TERMS = INVERTED_TERMS
-    H_e = _Term()
-    H_em = _Term()
-    H_m = _Term()
-    c_e = _Term()
-    c_m = _Term()
-    H_e_inv = _Term()
-    He_inv_Hem = _Term()
-    Hm_hat = _Term()
-    cm_hat = _Term()
-    Hm_hat_inv = _Term()
-    d = _Term()
-    G = _Term()
-
-    @cached_property
-    def views(self) -> tuple[np.ndarray, ...]:
-        """The blocks of :data:`INVERTED_TERMS` in that order."""
-        return inverted_views(self.terms, len(self.phi_dot))
+    unpack = staticmethod(inverted_views)
 
     @property
     def momentum(self) -> np.ndarray:
@@ -336,21 +320,12 @@ def forward_views(terms: np.ndarray, n: int) -> tuple:
     """The blocks of :data:`FORWARD_TERMS`, views of the packed buffer."""
     o = _forward_offsets(n)
     return (
-        terms[o[0] : o[1]].reshape((6, 6)),
-        terms[o[1] : o[2]].reshape((6, n)),
-        terms[o[2] : o[3]].reshape((n, n)),
-        terms[o[3] : o[4]],
-        terms[o[4] : o[5]],
-        terms[o[5] : o[6]].reshape((6, 6)),
-        terms[o[6] : o[7]].reshape((n, n)),
-        terms[o[7] : o[8]],
-        terms[o[8] : o[9]].reshape((n, n)),
-        terms[o[9] : o[10]].reshape((6, 6)),
-        terms[o[10] : o[11]].reshape((6, n)),
-        terms[o[11] : o[12]].reshape((6, 6)),
-        terms[o[12] : o[13]].reshape((6, 6)),
-        terms[o[13] : o[14]],
-    )
+        block(terms, o, 0, 6, 6), block(terms, o, 1, 6, n), block(terms, o, 2, n, n),
+        terms[o[3] : o[4]], terms[o[4] : o[5]], block(terms, o, 5, 6, 6),
+        block(terms, o, 6, n, n), terms[o[7] : o[8]], block(terms, o, 8, n, n),
+        block(terms, o, 9, 6, 6), block(terms, o, 10, 6, n), block(terms, o, 11, 6, 6),
+        block(terms, o, 12, 6, 6), terms[o[13] : o[14]],
+    )  # fmt: skip
 
 
 @kernel
@@ -388,7 +363,7 @@ def _forward_terms(
     return terms
 
 
-class ForwardChain:
+class ForwardChain(_PackedTerms):
     """Eqs (5)–(11): the textbook dynamics of the model rooted at the base.
 
     (5)  Hm_star phi_ddot + cm_star = tau + Jm_star^T F_e
@@ -439,25 +414,7 @@ class ForwardChain:
         self.J_m, self.x_b_dot, self.phi_dot = J_m, x_b_dot, phi_dot
 
     TERMS = FORWARD_TERMS
-    H_b = _Term()
-    H_bm = _Term()
-    H_m = _Term()
-    c_b = _Term()
-    c_m = _Term()
-    H_b_inv = _Term()
-    Hm_star = _Term()
-    cm_star = _Term()
-    Hm_star_inv = _Term()
-    J_b = _Term()
-    Jm_star = _Term()
-    Lambda_b_inv = _Term()
-    Lambda_inv = _Term()
-    mu = _Term()
-
-    @cached_property
-    def views(self) -> tuple[np.ndarray, ...]:
-        """The blocks of :data:`FORWARD_TERMS` in that order."""
-        return forward_views(self.terms, len(self.phi_dot))
+    unpack = staticmethod(forward_views)
 
     @cached_property
     def Lambda_b(self) -> np.ndarray:

@@ -49,6 +49,12 @@ def offsets(sizes: np.ndarray) -> np.ndarray:
 
 
 @kernel
+def block(buffer: np.ndarray, starts: np.ndarray, k: int, rows: int, cols: int) -> np.ndarray:
+    """Block k of a packed buffer (``starts`` from :func:`offsets`) as a (rows, cols) view."""
+    return buffer[starts[k] : starts[k + 1]].reshape((rows, cols))
+
+
+@kernel
 def matmul(A: np.ndarray, B: np.ndarray) -> np.ndarray:
     """A @ B."""
     n, k = A.shape
