@@ -579,6 +579,53 @@ def test_the_runner_takes_its_children_with_it(tmp_path, sig, status):
             runner.kill()
 
 
+def test_a_failed_run_stops_the_one_beside_it(tmp_path):
+    """--jobs 2, one simulator killed: the runner names that run, stops the other (all six
+    children gone, both bags closed) and exits 1."""
+    runner = subprocess.Popen(
+        [sys.executable, "-m", "space_robot_impedance.tools.run_scenarios"]
+        + ["--out", str(tmp_path / "out"), "--jobs", "2", "--duration", "60"]
+        + ["--scenarios", "recommended/case1", "paper/case2"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        deadline = time.monotonic() + 60.0
+        children = []
+        while len(children) < 6 and time.monotonic() < deadline:
+            time.sleep(0.5)
+            children = _children_of(runner.pid)
+        assert len(children) == 6, children
+        time.sleep(3.0)  # both running
+        sims = [pid for pid in children if "free_floating_sim" in _cmdline(pid)]
+        assert len(sims) == 2, [_cmdline(pid) for pid in children]
+        killed = sims[0]
+        scenario = "paper/case2" if "paper_case2" in _cmdline(killed) else "recommended/case1"
+        os.kill(killed, signal.SIGKILL)
+        output, _ = runner.communicate(timeout=60)
+        assert runner.returncode == 1, output
+        assert f"FAILED: {scenario}: free_floating_sim exited with status -9" in output, output
+        assert "Traceback" not in output
+        deadline = time.monotonic() + 30.0
+        while any(_alive(pid) for pid in children) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        assert not any(_alive(pid) for pid in children), children
+        for folder in ("recommended_case1", "paper_case2"):
+            assert (tmp_path / "out" / folder / "bag" / "metadata.yaml").exists(), folder
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as handle:
+            return handle.read().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
+
+
 def _children_of(pid: int) -> list[int]:
     found = []
     for entry in os.listdir("/proc"):

@@ -200,8 +200,11 @@ def run_one(
             rclpy.spin_once(status_node, executor=executor, timeout_sec=0.2)
             if stop is not None and stop.is_set():
                 raise KeyboardInterrupt
-            for child in children:
-                child.check()
+            try:
+                for child in children:
+                    child.check()
+            except RunFailed as error:  # named by its scenario: another may run beside it
+                raise RunFailed(f"{scenario}: {error}") from None
             if status.get("diverged"):
                 raise RunFailed(
                     f"{scenario}: the simulation diverged at t = {status.get('sim_time')} s"
