@@ -532,60 +532,17 @@ def test_two_runs_at_once_are_the_in_process_loop(tmp_path):
         np.testing.assert_allclose(run.data["command"], expected.tau, rtol=0, atol=1e-10)
 
 
-@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 130), (signal.SIGKILL, -9)])
-def test_the_runner_takes_its_children_with_it(tmp_path, sig, status):
-    """Two runs at once (six children): all of them stop with the runner, bags closed."""
-    runner = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "space_robot_impedance.tools.run_scenarios",
-            "--out",
-            str(tmp_path / "out"),
-            "--scenarios",
-            "recommended/case1",
-            "paper/case2",
-            "--jobs",
-            "2",
-            "--duration",
-            "60",
-        ],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        text=True,
-    )
-    try:
-        deadline = time.monotonic() + 60.0
-        children = []
-        while len(children) < 6 and time.monotonic() < deadline:
-            time.sleep(0.5)
-            children = _children_of(runner.pid)
-        assert len(children) == 6, children
-        time.sleep(3.0)  # running
-        runner.send_signal(sig)
-        output, _ = runner.communicate(timeout=60)
-        assert runner.returncode == status, output
-        if sig == signal.SIGTERM:
-            assert "Traceback" not in output and "interrupted" in output
-        deadline = time.monotonic() + 30.0
-        while any(_alive(pid) for pid in children) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert not any(_alive(pid) for pid in children), children
-        for folder in ("recommended_case1", "paper_case2"):
-            bag = tmp_path / "out" / folder / "bag"
-            assert (bag / "metadata.yaml").exists(), folder  # the recorder closed its bag
-    finally:
-        if runner.poll() is None:
-            runner.kill()
+TWO_RUNS = ("recommended/case1", "paper/case2")
 
 
-def test_a_failed_run_stops_the_one_beside_it(tmp_path):
-    """--jobs 2, one simulator killed: the runner names that run, stops the other (all six
-    children gone, both bags closed) and exits 1."""
+@contextmanager
+def _two_run_job(tmp_path):
+    """``run_scenarios --jobs 2`` on :data:`TWO_RUNS` as a process, once its six children (two
+    simulators, controllers and recorders) have run for a few seconds: (runner, children)."""
     runner = subprocess.Popen(
         [sys.executable, "-m", "space_robot_impedance.tools.run_scenarios"]
         + ["--out", str(tmp_path / "out"), "--jobs", "2", "--duration", "60"]
-        + ["--scenarios", "recommended/case1", "paper/case2"],
+        + ["--scenarios", *TWO_RUNS],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,
@@ -598,24 +555,48 @@ def test_a_failed_run_stops_the_one_beside_it(tmp_path):
             children = _children_of(runner.pid)
         assert len(children) == 6, children
         time.sleep(3.0)  # both running
+        yield runner, children
+    finally:
+        if runner.poll() is None:
+            runner.kill()
+
+
+def _assert_stopped_with_their_bags_closed(children: list[int], tmp_path) -> None:
+    deadline = time.monotonic() + 30.0
+    while any(_alive(pid) for pid in children) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert not any(_alive(pid) for pid in children), children
+    for scenario in TWO_RUNS:
+        folder = scenario.replace("/", "_")
+        assert (tmp_path / "out" / folder / "bag" / "metadata.yaml").exists(), folder
+
+
+@pytest.mark.parametrize("sig, status", [(signal.SIGTERM, 130), (signal.SIGKILL, -9)])
+def test_the_runner_takes_its_children_with_it(tmp_path, sig, status):
+    """Two runs at once (six children): all of them stop with the runner, bags closed."""
+    with _two_run_job(tmp_path) as (runner, children):
+        runner.send_signal(sig)
+        output, _ = runner.communicate(timeout=60)
+        assert runner.returncode == status, output
+        if sig == signal.SIGTERM:
+            assert "Traceback" not in output and "interrupted" in output
+        _assert_stopped_with_their_bags_closed(children, tmp_path)
+
+
+def test_a_failed_run_stops_the_one_beside_it(tmp_path):
+    """--jobs 2, one simulator killed: the runner names that run, stops the other (all six
+    children gone, both bags closed) and exits 1."""
+    with _two_run_job(tmp_path) as (runner, children):
         sims = [pid for pid in children if "free_floating_sim" in _cmdline(pid)]
         assert len(sims) == 2, [_cmdline(pid) for pid in children]
         killed = sims[0]
-        scenario = "paper/case2" if "paper_case2" in _cmdline(killed) else "recommended/case1"
+        scenario = next(s for s in TWO_RUNS if s.replace("/", "_") in _cmdline(killed))
         os.kill(killed, signal.SIGKILL)
         output, _ = runner.communicate(timeout=60)
         assert runner.returncode == 1, output
         assert f"FAILED: {scenario}: free_floating_sim exited with status -9" in output, output
         assert "Traceback" not in output
-        deadline = time.monotonic() + 30.0
-        while any(_alive(pid) for pid in children) and time.monotonic() < deadline:
-            time.sleep(0.2)
-        assert not any(_alive(pid) for pid in children), children
-        for folder in ("recommended_case1", "paper_case2"):
-            assert (tmp_path / "out" / folder / "bag" / "metadata.yaml").exists(), folder
-    finally:
-        if runner.poll() is None:
-            runner.kill()
+        _assert_stopped_with_their_bags_closed(children, tmp_path)
 
 
 def _cmdline(pid: int) -> str:
