@@ -4,9 +4,9 @@
 
 Each piece of a period of recommended/case1 with the realistic sensor, at its contact state:
 the plant's state and step, the reference, the wrist sensor's true wrench and readings, the
-controller step; and, for scale, the bare Pinocchio calls the recommended step makes (two
-forward-kinematics passes, the frame placement, velocity, Jacobian and drift, crba and rnea
-of the inverted model, log3). Best of five repeats of ``--number`` calls, µs per call.
+controller step; and, for scale, the bare Pinocchio calls the recommended step makes (one
+forward-kinematics pass of the arm with its Jacobians, the frame placement, Jacobian and drift,
+crba and rnea of the inverted model). Best of five repeats of ``--number`` calls, µs per call.
 """
 
 from __future__ import annotations
@@ -50,17 +50,13 @@ def main() -> None:
     frame = robot.ee_frame_id
 
     def pinocchio_calls() -> None:
-        pin.forwardKinematics(model, data, q, v)
-        pin.updateFramePlacement(model, data, frame)
-        pin.getFrameVelocity(model, data, frame, pin.LOCAL)
-        pin.crba(inverted_model, inverted_data, q_inv)
-        pin.rnea(inverted_model, inverted_data, q_inv, v_inv, zero)
         pin.forwardKinematics(model, data, q, v, zero)
         pin.computeJointJacobians(model, data)
         pin.updateFramePlacement(model, data, frame)
         pin.getFrameJacobian(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
         pin.getFrameClassicalAcceleration(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-        pin.log3(np.eye(3))
+        pin.crba(inverted_model, inverted_data, q_inv)
+        pin.rnea(inverted_model, inverted_data, q_inv, v_inv, zero)
 
     reading = measured()
     pieces = {
