@@ -90,7 +90,8 @@ def main() -> int:
             node.destroy_node()
             rclpy.try_shutdown()
         run = read_run(result["bag"])
-    steps = int(round(args.duration * 1000)) + 1
+    steps = run.counts["/effort_controller/commands"]  # every state is answered, the last too
+    every_10_ms = (steps - 1) // 10 + 1
     n = run.data["joints"].shape[1] // 3
     commands = dict(
         zip(np.round(run.time["command"] * 1e9).astype(np.int64), run.data["command"], strict=True)
@@ -118,7 +119,11 @@ def main() -> int:
         )
         print(f"| {name} | {rss[0]:.0f} / {rss[-1]:.0f} / {max(rss):.0f} | {cpu:.2f} |")
     checks = {
-        f"state messages = {steps} on every state topic": all(c == steps for c in counts.values()),
+        f"state messages = {steps} on every per-step topic, {every_10_ms} on /clock and "
+        "/target/odom (every 10 ms)": all(
+            c == (every_10_ms if topic in ("/clock", "/target/odom") else steps)
+            for topic, c in counts.items()
+        ),
         "no mis-paired step": mispaired == 0,
         "no zero-torque step": result["timeouts"] == 0,
         "no rejected command": result["rejected_commands"] == 0,

@@ -1,7 +1,8 @@
 """``free_floating_sim``: the plant as a ROS 2 node (a thin adapter over the core's
 :class:`~space_robot_impedance.core.plant.FreeFloatingPlant` and :mod:`sim_node.lockstep`).
 
-Publishes, every control period, in simulation time:
+Publishes, every control period, in simulation time (``/clock`` every ``clock_period`` and
+``/target/odom`` every ``target_odom_period`` of it, 0 = every step):
 
 * ``/clock`` (rosgraph_msgs/Clock)
 * ``/joint_states`` (sensor_msgs/JointState): URDF joint names in chain order; ``effort``
@@ -82,6 +83,11 @@ DIAGNOSTIC_WARNINGS = tuple(c for c in topics.SIM_COUNTERS if c != "late_answers
 )
 
 
+def _on_grid(ns: int, period_ns: int) -> bool:
+    """A topic with a sim-time period (0 = every step) is due at ``ns``."""
+    return period_ns == 0 or ns % period_ns == 0
+
+
 class FreeFloatingSimNode(Node):
     """The plant node. ``**kwargs`` go to ``rclpy.node.Node`` (e.g. parameter_overrides)."""
 
@@ -133,6 +139,12 @@ class FreeFloatingSimNode(Node):
             self.create_timer(self.control_period_ns * 1e-9, self._free_running_tick, clock=steady)
         self.create_timer(1.0, self._publish_status, clock=steady)
         self._diagnostics = Diagnostics(self, self._health, DIAGNOSTIC_WARNINGS)
+        if self.mode != "lockstep" and self.clock_ns > self.control_period_ns:
+            self.get_logger().warning(
+                f"free-running with clock_period = {self.clock_ns * 1e-9:g} s: timers on "
+                "simulation time (a 'latest' controller's) fire at most that often; set "
+                "clock_period: 0.0 for one /clock per step"
+            )
         self.get_logger().info(
             f"{self.mode}, control period {self.control_period_ns * 1e-6:g} ms, "
             f"{self.substeps} RK4 step(s) per period, robot {self.robot.n_joints} joints from "
@@ -152,7 +164,10 @@ class FreeFloatingSimNode(Node):
         self.substeps, self.control_period_ns = config.substeps, config.control_period_ns
         self.mode, self.command_timeout = p["mode"], p["command_timeout"]
         self.max_sim_ns = int(round(p["max_sim_time"] * 1e9))
-        self.ground_truth_ns = int(round(p["ground_truth_period"] * 1e9))
+        self.ground_truth_ns, self.target_odom_ns, self.clock_ns = (
+            int(round(p[name] * 1e9))
+            for name in ("ground_truth_period", "target_odom_period", "clock_period")
+        )
         self.contact_steps = pre_contact_steps(p["grasp.contact_time"], p["control_period"])
         self.world_frame, self.ee_frame = p["world_frame"], p["ee_frame"]
         self.urdf = urdf_file(p)
@@ -299,7 +314,8 @@ class FreeFloatingSimNode(Node):
         if self._measured is None or self._measured[0] != self.step_index:
             self._measured = (self.step_index, self._measure(ns))
         clock, joints, wrench, base, target, true_joints, base_pose = self._measured[1]
-        self._clock_pub.publish(clock)
+        if _on_grid(ns, self.clock_ns):
+            self._clock_pub.publish(clock)
         self._state_pub.publish(joints)
         if true_joints is not None:
             self._true_state_pub.publish(true_joints)
@@ -316,7 +332,8 @@ class FreeFloatingSimNode(Node):
                 )
         self._wrench_pub.publish(wrench)
         self._base_pub.publish(base)
-        self._target_pub.publish(target)
+        if _on_grid(ns, self.target_odom_ns):
+            self._target_pub.publish(target)
 
     def _measure(self, ns: int) -> tuple:
         """The serialized messages of the state at ``ns`` (:mod:`.templates`), and the base's
@@ -334,9 +351,7 @@ class FreeFloatingSimNode(Node):
         base_pose, base_twist = conv.odometry_fields(base, state.base_twist)
         target_pose, target_twist = conv.odometry_fields(*self.plant.target_pose_twist())
         t = self._templates
-        ground_truth = self._true_state_pub is not None and (
-            self.ground_truth_ns == 0 or ns % self.ground_truth_ns == 0
-        )
+        ground_truth = self._true_state_pub is not None and _on_grid(ns, self.ground_truth_ns)
         return (
             t["clock"].serialize(ns),
             t["joints"].serialize(

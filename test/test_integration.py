@@ -106,11 +106,15 @@ def test_recorded_bag_has_every_message_in_sim_time(
         assert run.msgtypes[topic] == msgtype
     # the ideal sensor: the encoders are the ground truth, which is not sent twice
     assert not run.counts.get("/free_floating_sim/ground_truth/joint_states")
-    for topic in ("/joint_states", "/ft_sensor/wrench", "/base/odom", "/target/odom", "/clock"):
+    for topic in ("/joint_states", "/ft_sensor/wrench", "/base/odom"):
         # the pre-contact states, then states 0..N from the contact
         assert run.counts[topic] == CONTACT_STEPS + steps + 1, (topic, run.counts[topic])
         if topic in SERIES:  # the analysis keeps the states from the contact on
             assert len(run.time[SERIES[topic]]) == steps + 1
+    # ground truth and /clock every 10 ms (target_odom_period; the runner's clock_period)
+    for topic in ("/target/odom", "/clock"):
+        assert run.counts[topic] == (CONTACT_STEPS + steps) // 10 + 1, (topic, run.counts[topic])
+    np.testing.assert_allclose(np.diff(run.time["target"]), 0.01, atol=1e-12)
     # the last state is answered too
     assert run.counts["/effort_controller/commands"] == CONTACT_STEPS + steps + 1
     assert run.counts["/impedance/twist"] == int(DURATION / 0.01) + 1

@@ -57,7 +57,7 @@ def test_the_launch_plan_is_the_runners():
     contact = load_parameter_files(list(plan.files), SIM_NODE)["grasp.contact_time"]
     sim = plan.overrides[SIM_NODE]["ros__parameters"]
     controller = plan.overrides[CONTROLLER_NODE]["ros__parameters"]
-    assert sim == {"max_sim_time": contact + 12.5, "wait_for_subscribers": 2}
+    assert sim == {"max_sim_time": contact + 12.5, "wait_for_subscribers": 2, "clock_period": 0.01}
     assert controller == {"wait_for_subscribers": 1, "force_feedback": True}
     assert plan.topics == tuple(t.name for t in RECORDED_TOPICS)
     # 'family' leaves the family file's switch alone; without a recorder nobody else waits

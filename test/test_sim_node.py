@@ -138,14 +138,15 @@ def _sine(k, _msg):
 
 def test_lockstep_topics_frames_stamps_and_causal_wrench(controller):
     ctl = controller(_sine)
-    with node_process(SIM, *params(max_sim_time=0.3)) as sim:
+    with node_process(SIM, *params(max_sim_time=0.3, clock_period=0.005)) as sim:
         assert ctl.spin_until(lambda: ctl.status.get("finished"), 30.0), sim.output()
-        ctl.spin_until(lambda: len(ctl.msgs["target"]) >= 301, 5.0)
-    for name in ctl.msgs:
+        ctl.spin_until(lambda: len(ctl.msgs["target"]) >= 31 and len(ctl.msgs["clock"]) >= 61, 5.0)
+    # states 0..300, 1 ms apart in sim time; /target/odom every target_odom_period (10 ms by
+    # default), /clock every clock_period, both on the states' stamps
+    periods_ms = {"joints": 1, "wrench": 1, "base": 1, "target": 10, "clock": 5}
+    for name, period in periods_ms.items():
         stamps = ctl.stamps(name)
-        assert len(stamps) == 301, (name, len(stamps))  # states 0..300, 1 ms apart, in sim time
-        np.testing.assert_array_equal(np.diff(stamps), 1_000_000)
-        assert stamps[0] == 0
+        np.testing.assert_array_equal(stamps, np.arange(0, 301, period) * 1_000_000, name)
     joints = ctl.msgs["joints"]
     assert list(joints[0].name) == [f"joint{i}" for i in range(1, 8)]
     assert ctl.msgs["wrench"][0].header.frame_id == "ee"
@@ -425,14 +426,21 @@ def test_pause_resume_reset(controller):
 
 
 def test_free_running_paces_in_real_time(controller):
+    """... and a /clock slower than the steps is said at start-up (timers on sim time)."""
     ctl = controller()
-    with node_process(SIM, *params(mode="free_running", control_period=0.01)) as sim:
+    with node_process(
+        SIM, *params(mode="free_running", control_period=0.01, clock_period=0.05)
+    ) as sim:
         assert ctl.spin_until(lambda: len(ctl.msgs["joints"]) >= 5, 20.0), sim.output()
         start = len(ctl.msgs["joints"])
         ctl.spin_until(lambda: False, 2.0)
         count = len(ctl.msgs["joints"]) - start
+        output = sim.output()
     assert 100 <= count <= 260, count  # 200 expected at 100 Hz, loose for a loaded machine
     np.testing.assert_array_equal(np.diff(ctl.stamps()), 10_000_000)
+    assert "free-running with clock_period = 0.05 s" in output
+    clock = ctl.stamps("clock")
+    assert len(clock) >= 2 and np.all(clock % 50_000_000 == 0), clock
 
 
 def test_divergence_stops_stepping_and_keeps_services(controller):

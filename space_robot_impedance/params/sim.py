@@ -109,6 +109,25 @@ SIM_PARAMETERS = (
             high=1.0,
         ),
         ParamSpec(
+            "target_odom_period",
+            0.01,
+            "sim-time period of /target/odom (the target's pose and twist: ground truth, "
+            "which no controller input needs) [s]; 0 = every step",
+            (finite,),
+            low=0.0,
+            high=1.0,
+        ),
+        ParamSpec(
+            "clock_period",
+            0.0,
+            "sim-time period of /clock [s]; 0 = every step, which a node whose timers run on "
+            "simulation time needs (a 'latest' controller); lock-step runs need no more than "
+            "the recorder's and the viewers' rate",
+            (finite,),
+            low=0.0,
+            high=1.0,
+        ),
+        ParamSpec(
             "markers_rate",
             30.0,
             "sim-time rate of ~/markers (base, arm and target as shapes in the world frame, "

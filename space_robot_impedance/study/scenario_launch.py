@@ -43,9 +43,15 @@ LAUNCH_ARGUMENTS = (
 def runner_overrides(duration: float, force_feedback: bool | None, record: bool) -> dict:
     """The parameter file layered last by the runner and the launch file: run length,
     start-up matching (the simulator waits for the controller and, recording, the recorder),
-    and the force-feedback switch only when it overrides the family file (the controller's
-    ``use_sim_time: true`` is in common.yaml)."""
-    sim = {"max_sim_time": float(duration), "wait_for_subscribers": 2 if record else 1}
+    ``/clock`` at the telemetry's 100 Hz (these runs are lock-step: no node's timer runs on
+    it; a publication fewer per step for every reader), and the force-feedback switch only
+    when it overrides the family file (the controller's ``use_sim_time: true`` is in
+    common.yaml)."""
+    sim = {
+        "max_sim_time": float(duration),
+        "wait_for_subscribers": 2 if record else 1,
+        "clock_period": 0.01,
+    }
     controller: dict = {"wait_for_subscribers": 1 if record else 0}
     if force_feedback is not None:
         controller["force_feedback"] = bool(force_feedback)
