@@ -13,7 +13,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.ros import templates
+from space_robot_impedance.ros import inputs, templates
 
 RNG = np.random.default_rng(3)
 NAMES = [f"joint_{i}" for i in range(7)]
@@ -79,3 +79,69 @@ def test_the_callers_message_is_left_as_it_was():
     message = JointState(name=NAMES, position=[1.0] * 7, velocity=[2.0] * 7, effort=[3.0] * 7)
     templates.MessageTemplate(message, {"position": ["position"]})
     assert list(message.position) == [1.0] * 7 and message.header.stamp.sec == 0
+
+
+@pytest.mark.parametrize("ns", STAMPS)
+def test_the_input_reader_reads_any_publishers_message_as_the_templates(ns):
+    """The controller's inputs: the simulator's bytes read at the template's offsets, any
+    other layout (joints in another order, no efforts, another frame, a foreign serializer's
+    padding) deserialized; the same numbers either way, with the checks of conversions."""
+    reader = inputs.InputReader(NAMES, "world", "base_link", "ee")
+    sim = {
+        "joints": templates.joint_state_template(NAMES),
+        "base": templates.odometry_template("world", "base_link"),
+        "wrench": templates.wrench_template("ee"),
+    }
+    q, v, tau = RNG.normal(size=(3, 7))
+    placement, twist = pin.SE3.Random(), RNG.normal(size=6)
+    pose, child_twist = conv.odometry_fields(placement, twist)
+    w = RNG.normal(size=6) * 100
+    fast = {
+        "joints": reader._joints.read(
+            sim["joints"].serialize(ns, position=q, velocity=v, effort=tau)
+        ),
+        "base": reader._base.read(sim["base"].serialize(ns, pose=pose, twist=child_twist)),
+        "wrench": reader._wrench.read(sim["wrench"].serialize(ns, wrench=w)),
+    }
+    assert all(value is not None for value in fast.values())  # the simulator's layout
+    got_ns, joints = reader.joints(sim["joints"].serialize(ns, position=q, velocity=v, effort=tau))
+    assert got_ns == ns
+    for got, expected in zip(joints, (q, v, tau), strict=True):
+        np.testing.assert_array_equal(got, expected)
+    # the same joints in reverse order, from rclpy's serializer: deserialized and reordered
+    message = conv.joint_state_message(ns, NAMES[::-1], q[::-1], v[::-1], tau[::-1])
+    raw = serialize_message(message)
+    assert reader._joints.read(raw) is None
+    got_ns, joints = reader.joints(raw)
+    assert got_ns == ns
+    for got, expected in zip(joints, (q, v, tau), strict=True):
+        np.testing.assert_array_equal(got, expected)
+    message.effort = []  # a driver without torques
+    assert reader.joints(serialize_message(message))[1].efforts is None
+    message.velocity = []
+    with pytest.raises(ValueError, match="JointState.velocity has 0 values"):
+        reader.joints(serialize_message(message))
+    # the base from the template and from a message object; the state from either
+    base_ns, base = reader.base(sim["base"].serialize(ns, pose=pose, twist=child_twist))
+    raw = serialize_message(conv.odometry_message(ns, "world", "base_link", placement, twist))
+    other_ns, other = reader.base(raw)
+    assert base_ns == other_ns == ns
+    for got, expected in zip(other, base, strict=True):
+        np.testing.assert_array_equal(got, expected)
+    state = conv.robot_state(q, v, *base)
+    np.testing.assert_allclose(state.base_twist, twist, atol=1e-12)  # world axes again
+    np.testing.assert_allclose(state.R_world_base, placement.rotation, atol=1e-12)
+    with pytest.raises(ValueError, match="not a unit quaternion"):
+        conv.robot_state(q, v, base.position, 2 * base.orientation, base.twist)
+    # a wrench in another frame is read with its frame (the controller rejects it)
+    assert reader.wrench(sim["wrench"].serialize(ns, wrench=w)) == (ns, ("ee", pytest.approx(w)))
+    frame, wrench = reader.wrench(serialize_message(conv.wrench_stamped_message(ns, "tool0", w)))[
+        1
+    ]
+    assert frame == "tool0"
+    np.testing.assert_array_equal(wrench, w)
+    # a padding byte that is not the template's: not this layout, deserialized
+    raw = bytearray(sim["wrench"].serialize(ns, wrench=w))
+    pad = len(raw) - 6 * 8 - 1  # the last byte before the doubles (the frame id's padding)
+    raw[pad] ^= 0xFF
+    assert reader._wrench.read(bytes(raw)) is None

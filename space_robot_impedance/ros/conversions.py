@@ -27,7 +27,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..core.frames import rotate6
+from ..core.frames import rotate6, rotation_matrix
 from ..core.model import RobotState
 from ..core.visual import BodyShape
 from ..protocol import command_label, parse_command_tag, split_ns, stamp_ns
@@ -232,20 +232,36 @@ def joints_from_message(
     return positions, velocities, efforts
 
 
-def robot_state_from_messages(joints: JointState, base: Odometry, names: list[str]) -> RobotState:
-    positions, velocities, _ = joints_from_message(joints, names)
-    base_position, base_orientation = pose_from_message(base.pose.pose)
+def base_from_message(msg: Odometry) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(position, quaternion x, y, z, w, twist in the child frame) of an Odometry."""
+    position, orientation = pose_from_message(msg.pose.pose)
+    return position, orientation, twist_from_message(msg.twist.twist)
+
+
+def robot_state(
+    positions: np.ndarray,
+    velocities: np.ndarray,
+    base_position: np.ndarray,
+    base_orientation: np.ndarray,
+    base_twist_child: np.ndarray,
+) -> RobotState:
+    """The state from the joints and the base odometry's fields (twist in the base frame,
+    REP 105); MessageError if the orientation is not a unit quaternion (to 1e-3)."""
     norm = np.linalg.norm(base_orientation)
     if not abs(norm - 1.0) <= 1e-3:
         raise MessageError(
             f"Odometry.pose.pose.orientation {base_orientation.tolist()} is not a unit "
             f"quaternion (norm {norm:.6g})"
         )
-    R_world_base = pin.Quaternion(base_orientation / norm).toRotationMatrix()
     return RobotState(
         base_position,
         base_orientation,
-        rotate6(R_world_base, twist_from_message(base.twist.twist)),
+        rotate6(rotation_matrix(base_orientation / norm), base_twist_child),
         positions,
         velocities,
     )
+
+
+def robot_state_from_messages(joints: JointState, base: Odometry, names: list[str]) -> RobotState:
+    positions, velocities, _ = joints_from_message(joints, names)
+    return robot_state(positions, velocities, *base_from_message(base))

@@ -51,6 +51,7 @@ from ..params.sim import SIM_PARAMETERS
 from ..protocol import ExactStampSync, LatestSync
 from . import conversions as conv
 from .diagnostics import Diagnostics, Health
+from .inputs import InputReader
 from .node_main import ThrottledWarnings, run_node
 from .params import declare_and_read, live_update_validator
 from .qos import INPUT_QOS, publisher, subscription
@@ -121,10 +122,13 @@ class ImpedanceControllerNode(Node):
         self._last_telemetry_ns: int | None = None
         self._last_state_wall, self._silence_reported = 0.0, False
         # inputs keep only their newest sample: a controller that falls behind (free-running)
-        # answers the newest state instead of working through a backlog
-        subscription(self, topics.JOINT_STATES, self._on_joints, INPUT_QOS)
-        subscription(self, topics.BASE_ODOM, self._on_base, INPUT_QOS)
-        subscription(self, topics.WRIST_WRENCH, self._on_wrench, INPUT_QOS)
+        # answers the newest state instead of working through a backlog; taken as bytes
+        self.inputs = InputReader(
+            self.robot.joint_names, self.world_frame, self.robot.base_link, self.ee_frame
+        )
+        subscription(self, topics.JOINT_STATES, self._on_joints, INPUT_QOS, raw=True)
+        subscription(self, topics.BASE_ODOM, self._on_base, INPUT_QOS, raw=True)
+        subscription(self, topics.WRIST_WRENCH, self._on_wrench, INPUT_QOS, raw=True)
         self._telemetry = {topic.name: publisher(self, topic) for topic in topics.TELEMETRY_TOPICS}
         # the command publisher last: the simulator offers its first state once it sees it
         self._command_pub = publisher(self, topics.COMMANDS)
@@ -181,29 +185,34 @@ class ImpedanceControllerNode(Node):
 
     # --- inputs -------------------------------------------------------------------
 
-    def _on_joints(self, msg) -> None:
+    def _on_joints(self, raw: bytes) -> None:
         self._last_state_wall = time.monotonic()
-        self._put("joints", msg)
+        try:
+            ns, joints = self.inputs.joints(raw)
+        except ValueError as error:  # a joint or a field missing
+            self._count("dropped_inputs")
+            self._warn(f"state dropped: {error}")
+            return
+        self._put("joints", ns, joints)
 
-    def _on_base(self, msg) -> None:
-        self._put("base", msg)
+    def _on_base(self, raw: bytes) -> None:
+        self._put("base", *self.inputs.base(raw))
 
-    def _put(self, kind: str, msg) -> None:
+    def _put(self, kind: str, ns: int, value) -> None:
         """Keep the input; in lock-step, answer as soon as a state is complete (in 'latest'
         the control timer answers)."""
-        self.sync.put(kind, conv.nanoseconds(msg.header.stamp), msg)
+        self.sync.put(kind, ns, value)
         if not self.latest_mode:
             self._try_answer()
 
-    def _on_wrench(self, msg) -> None:
-        if msg.header.frame_id != self.ee_frame:
+    def _on_wrench(self, raw: bytes) -> None:
+        ns, (frame, wrench) = self.inputs.wrench(raw)
+        if frame != self.ee_frame:
             self._count("dropped_inputs")
             self._warn(
-                f"wrench in frame '{msg.header.frame_id}' rejected: "
-                f"the sensor frame is '{self.ee_frame}'"
+                f"wrench in frame '{frame}' rejected: the sensor frame is '{self.ee_frame}'"
             )
             return
-        wrench = conv.wrench_from_message(msg.wrench)
         if not np.all(np.isfinite(wrench)):
             self._count("dropped_inputs")
             self._warn("non-finite wrench dropped")
@@ -215,7 +224,7 @@ class ImpedanceControllerNode(Node):
                 "dropped (not a sensor reading)"
             )
             return
-        self._put("wrench", msg)
+        self._put("wrench", ns, wrench)
 
     def _ready_to_publish(self) -> bool:
         """The simulator and everyone who records the telemetry are matched (checked once)."""
@@ -294,11 +303,10 @@ class ImpedanceControllerNode(Node):
             return  # this state was dropped already: counted and warned once
         joints = self.sync.message("joints")
         try:
-            state = conv.robot_state_from_messages(
-                joints, self.sync.message("base"), self.robot.joint_names
+            state = conv.robot_state(
+                joints.positions, joints.velocities, *self.sync.message("base")
             )
-            _, _, efforts = conv.joints_from_message(joints, self.robot.joint_names)
-        except ValueError as error:
+        except ValueError as error:  # not a unit quaternion
             self._drop(t_ns)
             self._warn(f"state dropped: {error}")
             return
@@ -318,7 +326,7 @@ class ImpedanceControllerNode(Node):
                 self._origin_ns = None
         if self._origin_ns is None:
             self._origin_ns = t_ns
-        self._answer(t_ns, state, self._held_torque(efforts, t_ns))
+        self._answer(t_ns, state, self._held_torque(joints.efforts, t_ns))
 
     def _held_torque(self, efforts: np.ndarray | None, t_ns: int) -> np.ndarray:
         """The torque the wrist wrench was read under: the joint state's effort when it is
@@ -368,7 +376,7 @@ class ImpedanceControllerNode(Node):
     def _answer(self, t_ns: int, state: RobotState, tau_prev: np.ndarray) -> None:
         reading = None
         if self.controller.settings.force_feedback:
-            reading = conv.wrench_from_message(self.sync.message("wrench").wrench)
+            reading = self.sync.message("wrench")
         if self._tare(t_ns, reading):
             self._publish_command(t_ns, np.zeros(self.robot.n_joints))
             return

@@ -43,5 +43,10 @@ def publisher(
     )
 
 
-def subscription(node: Node, topic: Topic, callback, qos: QoSProfile = STATE_QOS):
-    return node.create_subscription(message_class(topic.type), topic.relative, callback, qos)
+def subscription(
+    node: Node, topic: Topic, callback, qos: QoSProfile = STATE_QOS, raw: bool = False
+):
+    """``raw``: the callback takes the serialized bytes (no message object is built)."""
+    return node.create_subscription(
+        message_class(topic.type), topic.relative, callback, qos, raw=raw
+    )

@@ -11,12 +11,19 @@ The byte offsets are not hand-written: the template serializes the message with 
 sentinel value in every field it will write and finds each one in the bytes, so the layout is
 the installed rmw's CDR. A field whose sentinel is not found exactly once, or a block whose
 fields are not consecutive doubles, is refused at construction.
+
+The same offsets read a received message (``read``) when its bytes are the template's outside
+the stamp and the blocks (same frame ids, joint names and order, array lengths, padding):
+taking a message as bytes costs the subscriber about two thirds of taking it as an object
+(``bench/bench_messages.py``), and no Python object is built. Any other layout is the
+caller's to deserialize.
 """
 
 from __future__ import annotations
 
 import array
 import copy
+import functools
 import struct
 from collections.abc import Sequence
 from typing import Any
@@ -26,13 +33,29 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
+from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from ..protocol import split_ns
+from ..protocol import NS_PER_S, split_ns
 
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
 _SENTINEL_STAMP = (0x5EC0_0DD5, 0x0BAD_CAFE)
+
+
+@functools.cache
+def _typestore():
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+def _zero_padded(raw: bytes, message_type: type) -> bytes:
+    """The same CDR with zero padding bytes: rclpy's serializer leaves in them whatever its
+    memory held, so two serializations of one message can differ there; ``rosbags``' writes
+    zeros. Every template of a layout is then the same bytes, in any process."""
+    package = message_type.__module__.split(".")[0]
+    name = f"{package}/msg/{message_type.__name__}"
+    store = _typestore()
+    return bytes(store.serialize_cdr(store.deserialize_cdr(raw, name), name))
 
 
 def _resolve(message: Any, path: str) -> tuple[Any, str]:
@@ -85,12 +108,13 @@ class MessageTemplate:
                 count += size
                 setattr(owner, name, values[0] if isinstance(current, float) else values)
                 sentinels[block].extend(values)
-        raw = serialize_message(probe)
+        raw = _zero_padded(serialize_message(probe), self.message_type)
         if raw[:4] != b"\x00\x01\x00\x00":
             raise ValueError(f"{self.message_type.__name__}: not little-endian CDR ({raw[:4]!r})")
         self._buffer = bytearray(raw)
         self._stamp_offset = self._find(_STAMP.pack(*_SENTINEL_STAMP), stamp)
         self._views: dict[str, np.ndarray] = {}
+        self._offsets: dict[str, int] = {}
         for block, values in sentinels.items():
             offsets = [
                 self._find(struct.pack("<d", v), f"{block}[{i}]") for i, v in enumerate(values)
@@ -99,9 +123,22 @@ class MessageTemplate:
                 raise ValueError(
                     f"{self.message_type.__name__}: block {block!r} is not consecutive doubles"
                 )
+            self._offsets[block] = offsets[0]
             self._views[block] = np.frombuffer(
                 self._buffer, dtype="<f8", count=len(values), offset=offsets[0]
             )
+        self._blocks = {block: (self._offsets[block], len(v)) for block, v in self._views.items()}
+        written = sorted(
+            [(self._stamp_offset, self._stamp_offset + _STAMP.size)]
+            + [(offset, offset + 8 * count) for offset, count in self._blocks.values()]
+        )
+        edges = [0, *(edge for span in written for edge in span), len(self._buffer)]
+        #: (start, end, bytes): what a message of this layout has as the template, padding too
+        self._constant = [
+            (a, b, bytes(self._buffer[a:b]))
+            for a, b in zip(edges[::2], edges[1::2], strict=True)
+            if b > a
+        ]
         self.serialize(0, **{block: np.zeros(len(v)) for block, v in self._views.items()})
 
     def _find(self, pattern: bytes, what: str) -> int:
@@ -123,6 +160,19 @@ class MessageTemplate:
             self._views[block][:] = values
         _STAMP.pack_into(self._buffer, self._stamp_offset, *split_ns(ns))
         return bytes(self._buffer)
+
+    def read(self, raw: bytes) -> tuple[int, dict[str, np.ndarray]] | None:
+        """(stamp in ns, each block's values) of a message with this template's layout, or
+        None when ``raw`` differs from the template anywhere but the stamp and the blocks."""
+        if len(raw) != len(self._buffer) or any(
+            raw[a:b] != constant for a, b, constant in self._constant
+        ):
+            return None
+        sec, nanosec = _STAMP.unpack_from(raw, self._stamp_offset)
+        return sec * NS_PER_S + nanosec, {
+            block: np.frombuffer(raw, dtype="<f8", count=count, offset=offset).copy()
+            for block, (offset, count) in self._blocks.items()
+        }
 
 
 def _xyz(path: str) -> list[str]:
