@@ -52,7 +52,8 @@ import pinocchio as pin
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
-from std_msgs.msg import String
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64MultiArray, String
 from std_srvs.srv import Trigger
 
 from space_robot_impedance import topics
@@ -124,7 +125,7 @@ class FreeFloatingSimNode(Node):
             if self.sensor.ideal
             else publisher(self, topics.TRUE_JOINT_STATES, name="~/ground_truth/joint_states")
         )
-        subscription(self, topics.COMMANDS, self._on_command)
+        subscription(self, topics.COMMANDS, self._on_command, raw=True)
         self.create_service(Trigger, "~/reset", self._on_reset)
         self.create_service(Trigger, "~/pause", lambda req, res: self._set_paused(True, res))
         self.create_service(Trigger, "~/resume", lambda req, res: self._set_paused(False, res))
@@ -185,6 +186,7 @@ class FreeFloatingSimNode(Node):
             "base": templates.odometry_template(self.world_frame, self.robot.base_link),
             "target": templates.odometry_template(self.world_frame, "target"),
         }
+        self._command_template = templates.command_template(self.robot.n_joints)
 
     # --- stepping -----------------------------------------------------------------
 
@@ -236,8 +238,13 @@ class FreeFloatingSimNode(Node):
             self.get_logger().info(f"reached max_sim_time at step {self.step_index}")
             self._publish_status()
 
-    def _on_command(self, msg) -> None:
-        tau, answers_ns = conv.parse_command(msg)
+    def _on_command(self, raw: bytes) -> None:
+        tagged = self._command_template.read(raw)  # our controller's layout, else any other
+        if tagged is not None:
+            answers_ns, blocks = tagged
+            tau = blocks["data"]
+        else:
+            tau, answers_ns = conv.parse_command(deserialize_message(raw, Float64MultiArray))
         if self.mode == "free_running":
             self._warn(self.pairing.on_free_running_command(tau, answers_ns, self.sim_ns))
             return

@@ -2,7 +2,8 @@
 nanoseconds, and the tag that pairs a command with the state it answers.
 
 Our controller tags each ``Float64MultiArray`` command with the stamp of the state it
-answers, in the label of its single layout dimension (``answers_ns=<nanoseconds>``);
+answers, in the label of its single layout dimension (``answers_ns=<nanoseconds>``, 19
+digits, zero-padded);
 ros2_control ignores the layout, and the lock-step simulator uses the tag so that a late
 command never answers a later step (docs/design.md, "Commands").
 """
@@ -27,8 +28,13 @@ def split_ns(ns: int) -> tuple[int, int]:
     return int(ns // NS_PER_S), int(ns % NS_PER_S)
 
 
+#: the tag's stamp is written with this many digits (zero-padded: int64 nanoseconds have at
+#: most 19), so that every tagged command of n joints has the same bytes on the wire
+TAG_DIGITS = 19
+
+
 def command_label(answers_ns: int) -> str:
-    return f"{COMMAND_TAG}{int(answers_ns)}"
+    return f"{COMMAND_TAG}{int(answers_ns):0{TAG_DIGITS}d}"
 
 
 def parse_command_tag(labels: Iterable[str]) -> int | None:

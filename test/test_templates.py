@@ -11,6 +11,7 @@ from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros import inputs, templates
@@ -71,8 +72,30 @@ def test_template_refuses_missing_or_partial_blocks():
         templates.MessageTemplate(WrenchStamped(), {"force": ["wrench.force.w"]})
     with pytest.raises(ValueError, match="name is not a float64 field"):
         templates.MessageTemplate(JointState(name=NAMES), {"names": ["name"]})
-    with pytest.raises(ValueError, match="header.frame_id is not a Time"):
+    with pytest.raises(ValueError, match="header.frame_id = '' does not end in 19 digits"):
         templates.MessageTemplate(WrenchStamped(), {}, stamp="header.frame_id")
+    with pytest.raises(ValueError, match="wrench.force.x is not a Time or a tag"):
+        templates.MessageTemplate(WrenchStamped(), {}, stamp="wrench.force.x")
+
+
+@pytest.mark.parametrize("ns", STAMPS)
+def test_the_command_template_is_the_tagged_command(ns):
+    """The controller's command as bytes: the message conversions builds (tag zero-padded to
+    a fixed width, so one layout for every stamp), read back by the simulator's template."""
+    controller, simulator = templates.command_template(7), templates.command_template(7)
+    for _ in range(5):
+        tau = RNG.normal(size=7) * 50
+        raw = controller.serialize(ns, data=tau)
+        assert _same(raw, conv.command_message(tau, ns))
+        answers_ns, blocks = simulator.read(raw)
+        assert answers_ns == ns
+        np.testing.assert_array_equal(blocks["data"], tau)
+        assert conv.parse_command(deserialize_message(raw, Float64MultiArray))[1] == ns
+    # what another serializer, another length or an untagged command sends: not this layout
+    assert simulator.read(serialize_message(conv.command_message(tau))) is None
+    assert simulator.read(templates.command_template(6).serialize(ns, data=tau[:6])) is None
+    with pytest.raises(ValueError, match="does not fit 19 digits"):
+        controller.serialize(10**19, data=tau)
 
 
 def test_the_callers_message_is_left_as_it_was():

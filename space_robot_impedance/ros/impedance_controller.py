@@ -50,6 +50,7 @@ from ..params.schema import ParameterError
 from ..params.sim import SIM_PARAMETERS
 from ..protocol import ExactStampSync, LatestSync
 from . import conversions as conv
+from . import templates
 from .diagnostics import Diagnostics, Health
 from .inputs import InputReader
 from .node_main import ThrottledWarnings, run_node
@@ -132,6 +133,7 @@ class ImpedanceControllerNode(Node):
         self._telemetry = {topic.name: publisher(self, topic) for topic in topics.TELEMETRY_TOPICS}
         # the command publisher last: the simulator offers its first state once it sees it
         self._command_pub = publisher(self, topics.COMMANDS)
+        self._command_template = templates.command_template(self.robot.n_joints)
         self._matched = False
         self.counts = dict.fromkeys(topics.CONTROLLER_COUNTERS, 0)
         self._nonfinite_state = False
@@ -418,7 +420,7 @@ class ImpedanceControllerNode(Node):
         return True
 
     def _publish_command(self, t_ns: int, tau: np.ndarray) -> None:
-        self._last_command = conv.command_message(tau, t_ns)
+        self._last_command = self._command_template.serialize(t_ns, data=tau)
         self._command_pub.publish(self._last_command)
         self.sync.answered(t_ns)
         self._tau_prev = tau

@@ -36,11 +36,13 @@ from rclpy.serialization import serialize_message
 from rosbags.typesys import Stores, get_typestore
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..protocol import NS_PER_S, split_ns
+from ..protocol import NS_PER_S, TAG_DIGITS, command_label, split_ns
 
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
 _SENTINEL_STAMP = (0x5EC0_0DD5, 0x0BAD_CAFE)
+_SENTINEL_DIGITS = b"4710937502816482093"[:TAG_DIGITS]
 
 
 @functools.cache
@@ -59,11 +61,15 @@ def _zero_padded(raw: bytes, message_type: type) -> bytes:
 
 
 def _resolve(message: Any, path: str) -> tuple[Any, str]:
-    """(the object holding the field at ``path``, the field's name)."""
+    """(the object holding the field at ``path``, the field's name); a number in the path
+    indexes a sequence (``"layout.dim.0.label"``)."""
     *parents, name = path.split(".")
     owner = message
     for parent in parents:
-        owner = getattr(owner, parent, None)
+        if parent.isdigit():
+            owner = owner[int(parent)] if int(parent) < len(owner) else None
+        else:
+            owner = getattr(owner, parent, None)
     if owner is None or not hasattr(owner, name):
         raise ValueError(f"{type(message).__name__} has no field {path!r}")
     return owner, name
@@ -77,7 +83,9 @@ class MessageTemplate:
             must already have their length.
         blocks: block name -> the field paths it writes, in order (``"pose.pose.position.x"``,
             or a float64 sequence such as ``"position"``, which writes all its elements).
-        stamp: path of the builtin_interfaces/Time written by ``ns``.
+        stamp: path of what ``ns`` writes: a builtin_interfaces/Time, or a string that ends
+            in a number of :data:`~space_robot_impedance.protocol.TAG_DIGITS` digits (the
+            command's tag, :func:`~space_robot_impedance.protocol.command_label`).
     """
 
     def __init__(
@@ -85,10 +93,20 @@ class MessageTemplate:
     ) -> None:
         self.message_type = type(message)
         probe = copy.deepcopy(message)
-        time = getattr(*_resolve(probe, stamp))
-        if not isinstance(time, Time):
-            raise ValueError(f"{self.message_type.__name__}.{stamp} is not a Time")
-        time.sec, time.nanosec = _SENTINEL_STAMP
+        owner, name = _resolve(probe, stamp)
+        time = getattr(owner, name)
+        self._tagged = isinstance(time, str)
+        if self._tagged:
+            if not (len(time) >= TAG_DIGITS and time[-TAG_DIGITS:].isdigit()):
+                raise ValueError(
+                    f"{self.message_type.__name__}.{stamp} = {time!r} does not end in "
+                    f"{TAG_DIGITS} digits"
+                )
+            setattr(owner, name, time[:-TAG_DIGITS] + _SENTINEL_DIGITS.decode())
+        elif isinstance(time, Time):
+            time.sec, time.nanosec = _SENTINEL_STAMP
+        else:
+            raise ValueError(f"{self.message_type.__name__}.{stamp} is not a Time or a tag")
         count = 0
         sentinels: dict[str, list[float]] = {}
         for block, paths in blocks.items():
@@ -112,7 +130,10 @@ class MessageTemplate:
         if raw[:4] != b"\x00\x01\x00\x00":
             raise ValueError(f"{self.message_type.__name__}: not little-endian CDR ({raw[:4]!r})")
         self._buffer = bytearray(raw)
-        self._stamp_offset = self._find(_STAMP.pack(*_SENTINEL_STAMP), stamp)
+        self._stamp_offset = self._find(
+            _SENTINEL_DIGITS if self._tagged else _STAMP.pack(*_SENTINEL_STAMP), stamp
+        )
+        self._stamp_size = TAG_DIGITS if self._tagged else _STAMP.size
         self._views: dict[str, np.ndarray] = {}
         self._offsets: dict[str, int] = {}
         for block, values in sentinels.items():
@@ -129,7 +150,7 @@ class MessageTemplate:
             )
         self._blocks = {block: (self._offsets[block], len(v)) for block, v in self._views.items()}
         written = sorted(
-            [(self._stamp_offset, self._stamp_offset + _STAMP.size)]
+            [(self._stamp_offset, self._stamp_offset + self._stamp_size)]
             + [(offset, offset + 8 * count) for offset, count in self._blocks.values()]
         )
         edges = [0, *(edge for span in written for edge in span), len(self._buffer)]
@@ -158,7 +179,13 @@ class MessageTemplate:
             )
         for block, values in blocks.items():
             self._views[block][:] = values
-        _STAMP.pack_into(self._buffer, self._stamp_offset, *split_ns(ns))
+        if self._tagged:
+            digits = b"%0*d" % (TAG_DIGITS, ns)
+            if len(digits) != TAG_DIGITS:
+                raise ValueError(f"stamp {ns} does not fit {TAG_DIGITS} digits")
+            self._buffer[self._stamp_offset : self._stamp_offset + TAG_DIGITS] = digits
+        else:
+            _STAMP.pack_into(self._buffer, self._stamp_offset, *split_ns(ns))
         return bytes(self._buffer)
 
     def read(self, raw: bytes) -> tuple[int, dict[str, np.ndarray]] | None:
@@ -168,8 +195,15 @@ class MessageTemplate:
             raw[a:b] != constant for a, b, constant in self._constant
         ):
             return None
-        sec, nanosec = _STAMP.unpack_from(raw, self._stamp_offset)
-        return sec * NS_PER_S + nanosec, {
+        if self._tagged:
+            digits = raw[self._stamp_offset : self._stamp_offset + TAG_DIGITS]
+            if not digits.isdigit():
+                return None
+            ns = int(digits)
+        else:
+            sec, nanosec = _STAMP.unpack_from(raw, self._stamp_offset)
+            ns = sec * NS_PER_S + nanosec
+        return ns, {
             block: np.frombuffer(raw, dtype="<f8", count=count, offset=offset).copy()
             for block, (offset, count) in self._blocks.items()
         }
@@ -207,3 +241,12 @@ def wrench_template(frame: str) -> MessageTemplate:
 def clock_template() -> MessageTemplate:
     """rosgraph_msgs/Clock; no blocks."""
     return MessageTemplate(Clock(), {}, stamp="clock")
+
+
+def command_template(n: int) -> MessageTemplate:
+    """std_msgs/Float64MultiArray of ``n`` torques tagged with the stamp they answer
+    (:func:`.conversions.command_message`); block ``data``. The tag's fixed width gives every
+    command one layout."""
+    message = Float64MultiArray(data=[0.0] * n)
+    message.layout.dim = [MultiArrayDimension(label=command_label(0), size=n, stride=n)]
+    return MessageTemplate(message, {"data": ["data"]}, stamp="layout.dim.0.label")

@@ -61,8 +61,9 @@ EXECUTABLES = {
     topics.CONTROLLER_NODE: "space_robot_impedance.ros.impedance_controller",
     topics.RECORDER_NODE: "space_robot_impedance.ros.bag_recorder",
 }
-# a faithful lock-step run has none of these
-UNCLEAN = ("timeouts", "late_answers", "rejected_commands")
+# a faithful lock-step run has none of these (late answers were waited for: the bag is the
+# same whatever the load, so they are listed in the table but do not fail the job)
+UNCLEAN = ("timeouts", "rejected_commands")
 ALL_SCENARIOS = [f"{family}/{case}" for family in FAMILIES for case in CASES]
 #: a lock-step run keeps about one core and a quarter busy (it waits on its two hops):
 #: two at once on two cores finish in less time than one after the other
@@ -477,7 +478,7 @@ def main(argv: list[str] | None = None) -> int:
     unclean = [r["scenario"] for r in results if any(r.get(name, 0) for name in UNCLEAN)]
     if unclean:
         print(
-            f"run_scenarios: not clean (zero-torque, rejected or late steps): {unclean}",
+            f"run_scenarios: not clean (zero-torque or rejected steps): {unclean}",
             file=sys.stderr,
         )
         return 3
