@@ -1,6 +1,6 @@
 """Lock-step over DDS: the two nodes as processes, with and without the recorder.
 
-    python bench/bench_dds.py [--seconds 10]
+    python bench/bench_dds.py [--seconds 10] [--against COMMIT [--rounds 3]]
 
 Runs recommended/case1 with run_scenarios' machinery, without and with the bag recorder,
 each twice: once alone (the real-time factor), once with a probe node in this process that
@@ -8,15 +8,29 @@ measures the time from receiving a state on /joint_states to receiving the comma
 answers it (median, p99: one DDS hop, the controller's work, and a second hop). The probe
 is a third and fourth reader of those topics, whose CPU the nodes share: its run's
 real-time factor is shown beside.
+
+``--against COMMIT``: then the nodes of that commit (its ``git archive``, put first on the
+children's ``PYTHONPATH``, started outside the repository; the runner and the parameter files
+are this tree's) and of this
+tree, with the recorder, alternated ``--rounds`` times after one warm-up run of each (numba
+compiles the other tree's kernels there): each run's real-time factor and the three
+processes' CPU per simulated step (start-up included), medians and their ratio. This
+machine's real-time factor moves by ±25 % between runs; alternating is what makes the
+comparison.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import shutil
+import subprocess
+import sys
 import tempfile
 import threading
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -24,6 +38,8 @@ import numpy as np
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--against", help="a commit whose nodes to run beside this tree's")
+    parser.add_argument("--rounds", type=int, default=3)
     args = parser.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -102,6 +118,90 @@ def main() -> None:
             f"{np.median(latency):.0f} | {np.percentile(latency, 99):.0f} |"
         )
     print(f"\nratio without / with recorder: {rows[0][1] / rows[1][1]:.2f}")
+    if args.against:
+        against(args)
+
+
+def against(args) -> None:
+    """The nodes of ``args.against`` and of this tree, alternated, with the recorder."""
+    import resource
+
+    import rclpy
+    from side_by_side import REPO, baseline_tree
+
+    from space_robot_impedance import topics
+    from space_robot_impedance.study import scenario_launch as launch
+    from space_robot_impedance.tools.run_scenarios import run_one
+
+    # the other tree's nodes refuse a parameter they do not have (this tree's clock_period)
+    this_trees_overrides = launch.runner_overrides
+
+    def known_parameters(tree) -> dict[str, set[str]]:
+        """Each node's parameter names in ``tree`` (the runner's overrides are this tree's)."""
+        script = (
+            "import json; from space_robot_impedance.params.sim import SIM_PARAMETERS as s; "
+            "from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS as c; "
+            "print(json.dumps([[p.name for p in s], [p.name for p in c]]))"
+        )
+        env = {**os.environ, "PYTHONPATH": str(tree)}
+        output = subprocess.run(
+            [sys.executable, "-c", script], env=env, cwd=folder, capture_output=True, check=True
+        ).stdout
+        sim, controller = json.loads(output)
+        return {topics.SIM_NODE: set(sim), topics.CONTROLLER_NODE: set(controller)}
+
+    def one_run(tree, out) -> tuple[float, float]:
+        os.environ["PYTHONPATH"] = str(tree)  # the children's imports come from ``tree``
+        known = known_parameters(tree)
+        launch.runner_overrides = lambda *a, **k: {
+            node: {
+                "ros__parameters": {
+                    n: v for n, v in section["ros__parameters"].items() if n in known[node]
+                }
+            }
+            for node, section in this_trees_overrides(*a, **k).items()
+        }
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        result, _ = run_one("recommended/case1", out, args.seconds, True, True, status_node)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
+        return result["real_time_factor"], cpu / ((args.seconds + result["contact_time"]) * 1e3)
+
+    rclpy.init()
+    status_node = rclpy.create_node("bench_against")
+    folder = tempfile.mkdtemp()
+    try:
+        trees = {args.against: baseline_tree(args.against, Path(folder)), "this tree": REPO}
+        # ``python -m`` puts the working directory first on a child's path: not the repository
+        os.chdir(folder)
+        rows: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
+        with tempfile.TemporaryDirectory() as out:
+            for tree in trees.values():
+                one_run(tree, out)  # warm-up: the kernels' caches
+            for _ in range(args.rounds):
+                for name, tree in trees.items():
+                    rows[name].append(one_run(tree, out))
+    finally:
+        shutil.rmtree(folder)
+    status_node.destroy_node()
+    rclpy.try_shutdown()
+    print(
+        f"\nlock-step with the recorder, recommended/case1, {args.seconds:g} s, the nodes of "
+        f"{args.against} and of this tree alternated {args.rounds} times"
+    )
+    print("| nodes | real-time factor per run | median | CPU per step, median [ms] |")
+    print("|---|---|---:|---:|")
+    medians = {}
+    for name, runs in rows.items():
+        rtf, cpu = (np.median([run[i] for run in runs]) for i in (0, 1))
+        medians[name] = (rtf, cpu)
+        listed = " / ".join(f"{run[0]:.2f}" for run in runs)
+        print(f"| {name} | {listed} | {rtf:.2f} | {1e3 * cpu:.2f} |")
+    (old_rtf, old_cpu), (new_rtf, new_cpu) = medians.values()
+    print(
+        f"\nthis tree / {args.against}: real-time factor {new_rtf / old_rtf:.2f}×, CPU per step "
+        f"{new_cpu / old_cpu:.2f}×"
+    )
 
 
 if __name__ == "__main__":
