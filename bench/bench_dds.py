@@ -152,11 +152,11 @@ def against(args) -> None:
 
     def one_run(tree, out) -> tuple[float, float]:
         os.environ["PYTHONPATH"] = str(tree)  # the children's imports come from ``tree``
-        known = known_parameters(tree)
+        declared = known[tree]
         launch.runner_overrides = lambda *a, **k: {
             node: {
                 "ros__parameters": {
-                    n: v for n, v in section["ros__parameters"].items() if n in known[node]
+                    n: v for n, v in section["ros__parameters"].items() if n in declared[node]
                 }
             }
             for node, section in this_trees_overrides(*a, **k).items()
@@ -174,6 +174,7 @@ def against(args) -> None:
         trees = {args.against: baseline_tree(args.against, Path(folder)), "this tree": REPO}
         # ``python -m`` puts the working directory first on a child's path: not the repository
         os.chdir(folder)
+        known = {tree: known_parameters(tree) for tree in trees.values()}
         rows: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
         with tempfile.TemporaryDirectory() as out:
             for tree in trees.values():

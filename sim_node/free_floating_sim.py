@@ -52,8 +52,7 @@ import pinocchio as pin
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
 from rclpy.node import Node
-from rclpy.serialization import deserialize_message
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from space_robot_impedance import topics
@@ -66,6 +65,7 @@ from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros import templates
 from space_robot_impedance.ros.diagnostics import Diagnostics, Health
+from space_robot_impedance.ros.inputs import CommandReader
 from space_robot_impedance.ros.node_main import ThrottledWarnings, run_node
 from space_robot_impedance.ros.params import declare_and_read
 from space_robot_impedance.ros.qos import LATCHED_QOS, publisher, subscription
@@ -186,7 +186,7 @@ class FreeFloatingSimNode(Node):
             "base": templates.odometry_template(self.world_frame, self.robot.base_link),
             "target": templates.odometry_template(self.world_frame, "target"),
         }
-        self._command_template = templates.command_template(self.robot.n_joints)
+        self._commands = CommandReader(self.robot.n_joints)
 
     # --- stepping -----------------------------------------------------------------
 
@@ -239,12 +239,7 @@ class FreeFloatingSimNode(Node):
             self._publish_status()
 
     def _on_command(self, raw: bytes) -> None:
-        tagged = self._command_template.read(raw)  # our controller's layout, else any other
-        if tagged is not None:
-            answers_ns, blocks = tagged
-            tau = blocks["data"]
-        else:
-            tau, answers_ns = conv.parse_command(deserialize_message(raw, Float64MultiArray))
+        tau, answers_ns = self._commands.read(raw)
         if self.mode == "free_running":
             self._warn(self.pairing.on_free_running_command(tau, answers_ns, self.sim_ns))
             return

@@ -96,6 +96,16 @@ def test_the_command_template_is_the_tagged_command(ns):
     assert simulator.read(templates.command_template(6).serialize(ns, data=tau[:6])) is None
     with pytest.raises(ValueError, match="does not fit 19 digits"):
         controller.serialize(10**19, data=tau)
+    # the simulator's reader: the same torques and tag by either path; untagged -> None
+    reader = inputs.CommandReader(7)
+    for raw in (
+        controller.serialize(ns, data=tau),
+        serialize_message(conv.command_message(tau, ns)),
+    ):
+        got, answers_ns = reader.read(raw)
+        assert answers_ns == ns
+        np.testing.assert_array_equal(got, tau)
+    assert reader.read(serialize_message(conv.command_message(tau)))[1] is None
 
 
 def test_the_callers_message_is_left_as_it_was():

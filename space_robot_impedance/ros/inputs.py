@@ -1,4 +1,5 @@
-"""The controller's inputs from their serialized bytes (its subscriptions are ``raw``).
+"""The nodes' per-step inputs from their serialized bytes (their subscriptions are ``raw``):
+the controller's joint state, base odometry and wrench, the simulator's command.
 
 A message laid out as the simulator's (:mod:`.templates`: same frame ids, joint names in the
 same order, same array lengths, zero padding) is read at the template's offsets; any other
@@ -19,6 +20,7 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
 from . import conversions as conv
 from . import templates
@@ -86,3 +88,19 @@ class InputReader:
         return conv.nanoseconds(msg.header.stamp), Wrench(
             msg.header.frame_id, conv.wrench_from_message(msg.wrench)
         )
+
+
+class CommandReader:
+    """``read(raw)`` -> (torques, the stamp answered or None) of a command: our controller's
+    (:func:`.templates.command_template`) at the template's offsets, any other deserialized
+    (untagged ros2_control commands, another length, another serializer's padding)."""
+
+    def __init__(self, n_joints: int) -> None:
+        self._template = templates.command_template(n_joints)
+
+    def read(self, raw: bytes) -> tuple[np.ndarray, int | None]:
+        tagged = self._template.read(raw)
+        if tagged is not None:
+            answers_ns, blocks = tagged
+            return blocks["data"], answers_ns
+        return conv.parse_command(deserialize_message(raw, Float64MultiArray))

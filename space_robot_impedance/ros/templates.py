@@ -135,7 +135,8 @@ class MessageTemplate:
         )
         self._stamp_size = TAG_DIGITS if self._tagged else _STAMP.size
         self._views: dict[str, np.ndarray] = {}
-        self._offsets: dict[str, int] = {}
+        #: block -> (byte offset, number of doubles)
+        self._blocks: dict[str, tuple[int, int]] = {}
         for block, values in sentinels.items():
             offsets = [
                 self._find(struct.pack("<d", v), f"{block}[{i}]") for i, v in enumerate(values)
@@ -144,11 +145,10 @@ class MessageTemplate:
                 raise ValueError(
                     f"{self.message_type.__name__}: block {block!r} is not consecutive doubles"
                 )
-            self._offsets[block] = offsets[0]
+            self._blocks[block] = (offsets[0], len(values))
             self._views[block] = np.frombuffer(
                 self._buffer, dtype="<f8", count=len(values), offset=offsets[0]
             )
-        self._blocks = {block: (self._offsets[block], len(v)) for block, v in self._views.items()}
         written = sorted(
             [(self._stamp_offset, self._stamp_offset + self._stamp_size)]
             + [(offset, offset + 8 * count) for offset, count in self._blocks.values()]
