@@ -5,6 +5,8 @@ PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# pytest-xdist workers of `make test` (1: serial); each worker claims its own ROS domain
+TEST_WORKERS ?= 2
 
 .PHONY: setup run test bench clean
 
@@ -21,7 +23,7 @@ run: setup
 	$(VENV)/bin/run_scenarios --out runs/study --overwrite $(ARGS)
 
 test: setup
-	$(PY) -m pytest -q test
+	$(PY) -m pytest -q test $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist worksteal)
 
 bench: setup
 	$(PY) bench/bench_dynamics.py
