@@ -37,17 +37,14 @@ class RelativeKinematics:
         return pin.SE3(self.placement)
 
 
-_BASE_AS_WORLD = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-
-
 def relative_kinematics(
     robot: FreeFloatingRobot, phi: np.ndarray, phi_dot: np.ndarray
 ) -> RelativeKinematics:
     """One forward-kinematics pass of the arm with the base frame as the world."""
     model, data = robot.model, robot.data
-    q = np.concatenate([_BASE_AS_WORLD, phi])
-    v = np.concatenate([np.zeros(6), phi_dot])
-    pin.forwardKinematics(model, data, q, v, np.zeros(model.nv))
+    q, v, a = robot.relative_coordinates
+    q[7:], v[6:] = phi, phi_dot
+    pin.forwardKinematics(model, data, q, v, a)
     pin.computeJointJacobians(model, data)  # from the placements of that pass
     placement = pin.updateFramePlacement(model, data, robot.ee_frame_id).homogeneous
     J = pin.getFrameJacobian(model, data, robot.ee_frame_id, pin.LOCAL_WORLD_ALIGNED)[:, 6:]

@@ -124,6 +124,8 @@ class SerialChain:
         return model
 
 
+#: a free-flyer at the world origin: position 0, quaternion (x, y, z, w) = (0, 0, 0, 1)
+_BASE_AT_ORIGIN = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 _STATE_FIELDS = (
     "base_position",
     "base_orientation",
@@ -302,6 +304,13 @@ class FreeFloatingRobot:
         self.inverted_data = self.inverted_model.createData()
         self.ee_frame_id = self.model.getFrameId(self.chain.tip_name)
         self.base_frame_id = self.inverted_model.getFrameId(self.chain.root_name)
+        #: relative_kinematics' (q, v, a) with the base at the world origin and at rest; each
+        #: call writes the arm's part (Pinocchio copies them: nothing keeps a reference)
+        self.relative_coordinates = (
+            np.concatenate([_BASE_AT_ORIGIN, np.zeros(self.model.nq - 7)]),
+            np.zeros(self.model.nv),
+            np.zeros(self.model.nv),
+        )
 
     @property
     def n_joints(self) -> int:
