@@ -307,20 +307,37 @@ class FreeFloatingSimNode(Node):
     # --- publishing ---------------------------------------------------------------
 
     def _publish_state(self, again: bool = False) -> None:
-        """Publish the state of this step. The sensors are read once per step: a state
+        """Publish the state of this step: the controller's three inputs first (in
+        lock-step it computes while the rest is published), then the clock, the ground truth
+        and the visuals, each on its own grid. The sensors are read once per step: a state
         published again (a re-offer) carries the same readings, so the noise sequence is the
         in-process runner's whatever the graph does."""
         ns = self.sim_ns
         if not again:
             self.pairing.state_published(self._state_pub.get_subscription_count())
         if self._measured is None or self._measured[0] != self.step_index:
-            self._measured = (self.step_index, self._measure(ns))
-        clock, joints, wrench, base, target, true_joints, base_pose = self._measured[1]
-        if _on_grid(ns, self.clock_ns):
-            self._clock_pub.publish(clock)
+            self._measured = (self.step_index, *self._measure(ns))
+        _, joints, wrench, base, state, base_pose = self._measured
         self._state_pub.publish(joints)
-        if true_joints is not None:
-            self._true_state_pub.publish(true_joints)
+        self._wrench_pub.publish(wrench)
+        self._base_pub.publish(base)
+        t = self._templates
+        if _on_grid(ns, self.clock_ns):
+            self._clock_pub.publish(t["clock"].serialize(ns))
+        if self._true_state_pub is not None and _on_grid(ns, self.ground_truth_ns):
+            self._true_state_pub.publish(
+                t["joints"].serialize(
+                    ns,
+                    position=state.joint_positions,
+                    velocity=state.joint_velocities,
+                    effort=self.held_tau,
+                )
+            )
+        if _on_grid(ns, self.target_odom_ns):
+            target_pose, target_twist = conv.odometry_fields(*self.plant.target_pose_twist())
+            self._target_pub.publish(
+                t["target"].serialize(ns, pose=target_pose, twist=target_twist)
+            )
         if self.markers_ns and ns >= self._next_markers_ns and not again:
             self._next_markers_ns = ns + self.markers_ns
             shapes = self.shapes.shapes(self.plant.q)
@@ -332,15 +349,12 @@ class FreeFloatingSimNode(Node):
                 self._tf_pub.publish(
                     TFMessage(transforms=[conv.transform_from_odometry(odometry)])
                 )
-        self._wrench_pub.publish(wrench)
-        self._base_pub.publish(base)
-        if _on_grid(ns, self.target_odom_ns):
-            self._target_pub.publish(target)
 
     def _measure(self, ns: int) -> tuple:
-        """The serialized messages of the state at ``ns`` (:mod:`.templates`), and the base's
-        pose and twist: the encoders and the wrist sensor read through the sensor model
-        (joints first, then the wrench, as the in-process runner does)."""
+        """The serialized controller inputs of the state at ``ns`` (:mod:`.templates`:
+        joints, wrench, base odometry), the plant's state and the base's pose and twist: the
+        encoders and the wrist sensor read through the sensor model (joints first, then the
+        wrench, as the in-process runner does)."""
         state = self.plant.state()
         positions, velocities = self.sensor.joints(state.joint_positions, state.joint_velocities)
         true_wrench = (
@@ -351,25 +365,14 @@ class FreeFloatingSimNode(Node):
         wrench = self.sensor.wrench(true_wrench, self.control_period_ns * 1e-9)
         base = pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation])
         base_pose, base_twist = conv.odometry_fields(base, state.base_twist)
-        target_pose, target_twist = conv.odometry_fields(*self.plant.target_pose_twist())
         t = self._templates
-        ground_truth = self._true_state_pub is not None and _on_grid(ns, self.ground_truth_ns)
         return (
-            t["clock"].serialize(ns),
             t["joints"].serialize(
                 ns, position=positions, velocity=velocities, effort=self.held_tau
             ),
             t["wrench"].serialize(ns, wrench=wrench),
             t["base"].serialize(ns, pose=base_pose, twist=base_twist),
-            t["target"].serialize(ns, pose=target_pose, twist=target_twist),
-            t["joints"].serialize(
-                ns,
-                position=state.joint_positions,
-                velocity=state.joint_velocities,
-                effort=self.held_tau,
-            )
-            if ground_truth
-            else None,
+            state,
             (base, state.base_twist),
         )
 
