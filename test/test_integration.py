@@ -523,7 +523,8 @@ def test_two_runs_at_once_are_the_in_process_loop(tmp_path):
     loop's, sample for sample, and none was late or answered the other run's states."""
     duration = 0.6
     args = build_parser().parse_args(
-        ["--out", str(tmp_path), "--duration", str(duration), "--jobs", "2", "--scenarios"]
+        ["--out", str(tmp_path), "--duration", str(duration), "--jobs", "2"]
+        + ["--capture-frames", "0", "--scenarios"]
         + ["paper/case1", "recommended/case1"]
     )
     results, runs = run_all(args, None)
@@ -650,6 +651,7 @@ def _tool(name: str, *args: str) -> subprocess.CompletedProcess:
         (["--duration", "0"], "--duration 0: must be a positive number of seconds"),
         (["--scenarios", "paper/case9"], "case = 'case9'"),
         (["--jobs", "0"], "--jobs 0: must be 1 to 8"),
+        (["--capture-frames", "-1"], "--capture-frames -1: must be >= 0"),
     ],
 )
 def test_the_runner_refuses_bad_arguments_at_once(tmp_path, args, message):

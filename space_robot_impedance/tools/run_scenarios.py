@@ -1,7 +1,7 @@
 """``run_scenarios``: the paper's simulation study over ROS topics, recorded and plotted.
 
     run_scenarios --out runs/study [--duration 60] [--scenarios paper/case1 recommended/impact ...]
-                  [--jobs 2]
+                  [--jobs 2] [--capture-frames 100]
 
 For each scenario it starts ``free_floating_sim``, ``impedance_controller`` and
 ``bag_recorder`` as separate processes, the way ``ros2 run`` does (the installed
@@ -9,11 +9,11 @@ executables with ``--ros-args --params-file``), runs the pre-contact phase
 (``grasp.contact_time``) and then ``--duration`` seconds of simulation time from the contact in
 lock-step, stops them cleanly (recorder first, so the bag holds every message),
 and leaves in ``<out>/<family>_<case>/``: the parameter files used, the bag, the nodes'
-logs. ``--jobs`` scenarios run at once, each in its own ROS domain (``ROS_DOMAIN_ID``, the
-next, ...): a lock-step run waits on its messages' latency more than it computes, so two share
-two cores well, and lock-step makes each bag the same whatever the load. Then the figures
-of each family (``<out>/figures/<family>/``), ``summary.json`` and
-a results table.
+logs and ``capture.gif`` (rendered as the run ends, while the others go on). ``--jobs``
+scenarios run at once, each in its own ROS domain (``ROS_DOMAIN_ID``, the next, ...): a
+lock-step run waits on its messages' latency more than it computes, so two share two cores
+well, and lock-step makes each bag the same whatever the load. Then the figures of each family
+(``<out>/figures/<family>/``), ``summary.json`` and a results table.
 
 The paper's Figs. 4–7 were made without force measurement, so ``config/paper.yaml`` sets
 ``force_feedback: false`` and ``config/recommended.yaml`` ``true``; ``--force-feedback
@@ -144,10 +144,13 @@ def run_one(
     sensor: str = "ideal",
     stop: threading.Event | None = None,
     progress_position: int = 0,
+    capture_frames: int = 0,
 ) -> tuple[dict, RunData | None]:
     """One scenario: its three nodes started in ``status_node``'s ROS domain (the children
-    inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped, judged. ``stop``,
-    when set, ends the run as an interrupt does (another run of the same job failed)."""
+    inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped, judged, and its
+    capture rendered (``capture_frames`` frames, 0 = none) while the other runs go on.
+    ``stop``, when set, ends the run as an interrupt does (another run of the same job
+    failed)."""
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
@@ -189,8 +192,7 @@ def run_one(
                     os.path.join(folder, "recorder.log"),
                     env,
                 )
-            )
-            time.sleep(1.0)  # let it load before the first state is published
+            )  # the simulator waits for it (wait_for_subscribers) before the first state
         children.append(Child(topics.SIM_NODE, params, os.path.join(folder, "sim.log"), env))
         children.append(
             Child(topics.CONTROLLER_NODE, params, os.path.join(folder, "controller.log"), env)
@@ -260,6 +262,14 @@ def run_one(
         result["verdict"] = verdict.as_dict()
         result["failed"] = verdict.failed + ([verdict.why_diverged] if verdict.diverged else [])
         result["bag"] = bag
+        if capture_frames:
+            result["capture"] = render_capture(
+                run,
+                read_description(bag),
+                os.path.join(folder, "capture.gif"),
+                frames=capture_frames,
+                title=f"{scenario}, {sensor} sensor",
+            )
         return result, run
     return result, None
 
@@ -321,6 +331,13 @@ def build_parser() -> argparse.ArgumentParser:
         "recommended on)",
     )
     parser.add_argument("--no-record", action="store_true", help="no bag, no figures (benchmarks)")
+    parser.add_argument(
+        "--capture-frames",
+        type=int,
+        default=100,
+        help="frames of each run's capture.gif, rendered as the run ends (0: none; "
+        "default: %(default)s)",
+    )
     parser.add_argument(
         "--sensor",
         choices=SENSOR_PROFILES,
@@ -384,6 +401,7 @@ def run_all(args, feedback: bool | None) -> tuple[list[dict], dict]:
                 sensor=args.sensor,
                 stop=stop,
                 progress_position=slot,
+                capture_frames=args.capture_frames,
             )
         finally:
             with lock:
@@ -422,6 +440,8 @@ def main(argv: list[str] | None = None) -> int:
     if not (math.isfinite(args.duration) and args.duration > 0):
         parser.error(f"--duration {args.duration:g}: must be a positive number of seconds")
     first = os.environ.get("ROS_DOMAIN_ID", "0")
+    if args.capture_frames < 0:
+        parser.error(f"--capture-frames {args.capture_frames}: must be >= 0")
     if not 1 <= args.jobs <= MAX_JOBS:
         parser.error(f"--jobs {args.jobs}: must be 1 to {MAX_JOBS}")
     if not (first.isdigit() and int(first) + args.jobs - 1 <= MAX_DOMAIN_ID):
@@ -460,18 +480,9 @@ def main(argv: list[str] | None = None) -> int:
                     {r["case"]: r["verdict"] for r in of_family},
                 ):
                     print(path)
-        for name, run in runs.items():  # an animation of each capture, beside its bag
-            if run is not None:
-                folder = os.path.dirname(run.path)
-                print(
-                    render_capture(
-                        run,
-                        read_description(run.path),
-                        f"{folder}/capture.gif",
-                        frames=100,
-                        title=f"{name}, {args.sensor} sensor",
-                    )
-                )
+        for result in results:
+            if "capture" in result:
+                print(result["capture"])
     with open(os.path.join(args.out, "summary.json"), "w") as handle:
         json.dump(results, handle, indent=2)
     print(results_table(results))
