@@ -457,6 +457,25 @@ def _wait_until_written(bag: Path, quiet: float = 2.0, timeout: float = 60.0) ->
         time.sleep(0.2)
 
 
+def test_a_recorder_interrupted_while_subscribing_closes_its_bag(ros, tmp_path, monkeypatch):
+    """SIGINT between opening the bag and the first message (the recorder is still making its
+    subscriptions): the bag is closed all the same, readable, with its metadata."""
+    from rclpy.parameter import Parameter
+
+    from space_robot_impedance.ros.bag_recorder import BagRecorderNode
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(BagRecorderNode, "_subscribe", interrupted)
+    bag = tmp_path / "bag"
+    with pytest.raises(KeyboardInterrupt):
+        BagRecorderNode(parameter_overrides=[Parameter("output", value=str(bag))])
+    assert "ros_distro: jazzy" in (bag / "metadata.yaml").read_text()
+    with AnyReader([bag]) as reader:
+        assert reader.message_count == 0
+
+
 def test_a_recorder_killed_with_sigkill_loses_at_most_one_chunk(node, tmp_path):
     from mcap.reader import make_reader
 

@@ -119,12 +119,16 @@ class BagRecorderNode(Node):
         self.counts: dict[str, int] = {}
         self.newest_stamp_ns = 0
         self.chunk_messages, self.unflushed = values["chunk_messages"], 0
-        for topic in self.topics:  # the package's own at once: nothing is missed during discovery
-            if (type_name := topics.topic_type(topic)) is not None:
-                self._subscribe(
-                    topic, type_name, ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
-                )
-        self._discover()
+        try:
+            for topic in self.topics:  # the package's own at once: none missed in discovery
+                if (type_name := topics.topic_type(topic)) is not None:
+                    self._subscribe(
+                        topic, type_name, ReliabilityPolicy.RELIABLE, DurabilityPolicy.VOLATILE
+                    )
+            self._discover()
+        except BaseException:  # SIGINT while subscribing: the bag is closed all the same
+            self._close_bag()
+            raise
         # a steady clock: discovery must run while simulation time stands still
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._discover, clock=steady)
@@ -190,6 +194,10 @@ class BagRecorderNode(Node):
         self.unflushed = 0
 
     def destroy_node(self) -> None:
+        self._close_bag()
+        super().destroy_node()
+
+    def _close_bag(self) -> None:
         self.writer.close()
         mark_jazzy(Path(self.output))
         # after SIGINT the context is gone, and with it /rosout: plain stderr
@@ -199,7 +207,6 @@ class BagRecorderNode(Node):
             f"topics in {self.output}",
             file=sys.stderr,
         )
-        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> None:
