@@ -34,7 +34,6 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
 from concurrent.futures import FIRST_EXCEPTION, Future, ThreadPoolExecutor, wait
 
 import rclpy
@@ -146,13 +145,12 @@ def run_one(
     stop: threading.Event | None = None,
     progress_position: int = 0,
     capture_frames: int = 0,
-    nodes_stopped: Callable[[], None] | None = None,
 ) -> tuple[dict, RunData | None]:
     """One scenario: its three nodes started in ``status_node``'s ROS domain (the children
-    inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped (then
-    ``nodes_stopped`` is called: the domain is free for another run), judged, and its
-    capture rendered (``capture_frames`` frames, 0 = none). ``stop``, when set, ends the run
-    as an interrupt does (another run of the same job failed)."""
+    inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped, judged, and its
+    capture rendered (``capture_frames`` frames, 0 = none) while the other runs go on.
+    ``stop``, when set, ends the run as an interrupt does (another run of the same job
+    failed)."""
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
@@ -247,8 +245,6 @@ def run_one(
             child.stop()
         status_node.destroy_subscription(subscription)
         executor.shutdown()
-        if nodes_stopped is not None:
-            nodes_stopped()
     result = {
         "scenario": scenario,
         "sensor": sensor,
@@ -398,34 +394,16 @@ class Domain:
 
 def run_all(args, feedback: bool | None) -> tuple[list[dict], dict]:
     """Every scenario of ``args``, ``args.jobs`` at a time; the results in the order asked.
-    A run's domain is handed to the next run as soon as its nodes have stopped, so reading,
-    judging and rendering one run's bag overlaps the next run. A failure or an interrupt
-    stops the runs still going (their bags closed) and is raised."""
+    A failure or an interrupt stops the runs still going (their bags closed) and is raised."""
     jobs = min(args.jobs, len(args.scenarios))
     first = int(os.environ.get("ROS_DOMAIN_ID", "0"))
     domains = [Domain(first + k) for k in range(jobs)]
     free = list(range(jobs))
-    turn = [0]  # the runs start in the order asked
-    condition, stop = threading.Condition(), threading.Event()
+    lock, stop = threading.Lock(), threading.Event()
 
-    def one(index: int, name: str) -> tuple[dict, RunData | None]:
-        with condition:  # short waits: a failed run elsewhere stops the ones not started
-            while not (stop.is_set() or (turn[0] == index and free)):
-                condition.wait(timeout=0.2)
-            if stop.is_set():
-                raise KeyboardInterrupt
+    def one(name: str) -> tuple[dict, RunData | None]:
+        with lock:
             slot = free.pop(0)
-            turn[0] += 1
-            condition.notify_all()
-        released = threading.Event()
-
-        def release() -> None:
-            with condition:
-                if not released.is_set():
-                    released.set()
-                    free.append(slot)
-                    condition.notify_all()
-
         try:
             return run_one(
                 name,
@@ -438,15 +416,13 @@ def run_all(args, feedback: bool | None) -> tuple[list[dict], dict]:
                 stop=stop,
                 progress_position=slot,
                 capture_frames=args.capture_frames,
-                nodes_stopped=release,
             )
         finally:
-            release()
+            with lock:
+                free.append(slot)
 
-    pool = ThreadPoolExecutor(len(args.scenarios))  # the runs wait for a free domain
-    futures: list[Future] = [
-        pool.submit(one, index, name) for index, name in enumerate(args.scenarios)
-    ]
+    pool = ThreadPoolExecutor(jobs)
+    futures: list[Future] = [pool.submit(one, name) for name in args.scenarios]
     try:
         while True:  # short waits: SIGINT and SIGTERM reach this thread between them
             done, pending = wait(futures, timeout=0.5, return_when=FIRST_EXCEPTION)
