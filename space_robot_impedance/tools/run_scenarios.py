@@ -182,6 +182,18 @@ def run_one(
     )
     children: list[Child] = []
     start = time.monotonic()
+
+    def check() -> None:
+        """Raise when the job is ending or a child has died (named by its scenario: another
+        run may be going beside this one)."""
+        if stop is not None and stop.is_set():
+            raise KeyboardInterrupt
+        try:
+            for child in children:
+                child.check()
+        except RunFailed as error:
+            raise RunFailed(f"{scenario}: {error}") from None
+
     progress = Progress(duration, "s", desc=scenario, position=progress_position)
     try:
         if record:
@@ -196,12 +208,7 @@ def run_one(
             # its bag open and its subscriptions made before anything is published (a
             # fixed wait was too short under load and too long when quiet)
             while status_node.count_subscribers(topics.JOINT_STATES.name) < 1:
-                if stop is not None and stop.is_set():
-                    raise KeyboardInterrupt
-                try:
-                    children[-1].check()
-                except RunFailed as error:
-                    raise RunFailed(f"{scenario}: {error}") from None
+                check()
                 if time.monotonic() > start + 60.0:
                     raise RunFailed(f"{scenario}: the recorder did not subscribe within 60 s")
                 time.sleep(0.05)
@@ -213,13 +220,7 @@ def run_one(
         first_step = None
         while not status.get("finished"):
             rclpy.spin_once(status_node, executor=executor, timeout_sec=0.2)
-            if stop is not None and stop.is_set():
-                raise KeyboardInterrupt
-            try:
-                for child in children:
-                    child.check()
-            except RunFailed as error:  # named by its scenario: another may run beside it
-                raise RunFailed(f"{scenario}: {error}") from None
+            check()
             if status.get("diverged"):
                 raise RunFailed(
                     f"{scenario}: the simulation diverged at t = {status.get('sim_time')} s"
