@@ -124,8 +124,6 @@ class SerialChain:
         return model
 
 
-#: a free-flyer at the world origin: position 0, quaternion (x, y, z, w) = (0, 0, 0, 1)
-_BASE_AT_ORIGIN = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 _STATE_FIELDS = (
     "base_position",
     "base_orientation",
@@ -307,7 +305,7 @@ class FreeFloatingRobot:
         #: relative_kinematics' (q, v, a) with the base at the world origin and at rest; each
         #: call writes the arm's part (Pinocchio copies them: nothing keeps a reference)
         self.relative_coordinates = (
-            np.concatenate([_BASE_AT_ORIGIN, np.zeros(self.model.nq - 7)]),
+            pin.neutral(self.model),
             np.zeros(self.model.nv),
             np.zeros(self.model.nv),
         )
