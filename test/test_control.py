@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pickle
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -14,6 +16,7 @@ from space_robot_impedance.core.control import (
     log3,
 )
 from space_robot_impedance.core.estimation import GraspedInertiaEstimator
+from space_robot_impedance.core.model import RobotState
 from space_robot_impedance.core.planner import StabilizationPlan, predict_nominal
 from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
 from space_robot_impedance.params.scenarios import scenario_files
@@ -212,6 +215,28 @@ def test_estimator_refuses_a_non_finite_sample(case1):
     with pytest.raises(ValueError, match="non-finite"):
         estimator.update(np.zeros(6), np.r_[np.nan, np.zeros(5)], 1e-3)
     assert estimator.samples == 0 and np.array_equal(estimator.parameters, before)
+
+
+def test_warm_up_leaves_the_controller_as_it_was():
+    """The controller node warms its controller up before its first state (the first step
+    loads the compiled kernels): nothing in the controller changes — tare, estimate, filters,
+    the predictor's memory, the counters — so the loop run after ``warm_up`` is the loop run
+    without it, bit for bit."""
+    files = scenario_files("recommended", "case1", "realistic")
+    cold, warm = Scenario.from_files(files), Scenario.from_files(files)
+    before = pickle.dumps(warm.controller)
+    state = warm.plant.state()
+    moving = RobotState(
+        state.base_position,
+        state.base_orientation,
+        state.base_twist + 0.01,
+        state.joint_positions + 0.1,
+        state.joint_velocities + 0.05,
+    )
+    warm.controller.warm_up(moving, warm.plan.reference(1.0))
+    assert pickle.dumps(warm.controller) == before
+    a, b = cold.run(0.3, record_every=1), warm.run(0.3, record_every=1)
+    np.testing.assert_array_equal(a.tau, b.tau)
 
 
 @pytest.mark.parametrize("task_frame", ["base", "inertial"])

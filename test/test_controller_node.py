@@ -328,6 +328,7 @@ def test_sync_latest_commands_at_its_rate_from_inputs_at_their_own(peer, referen
     controller's for those inputs at that plan time; with the inputs stopped, commands stop."""
     import time
 
+    WINDOW = 3.0  # s: long enough that a loaded machine's one slow moment is not the count
     sync_file = Path(tempfile.mkdtemp()) / "sync_latest.yaml"
     sync_file.write_text(
         "/**:\n  ros__parameters:\n    control_period: 0.005\n"
@@ -341,9 +342,9 @@ def test_sync_latest_commands_at_its_rate_from_inputs_at_their_own(peer, referen
     with node_process(CONTROLLER, *_params_files(), "--params-file", str(sync_file)) as ctl:
         assert peer.wait_for_controller(), ctl.output()
         clock = peer.node.get_clock()
-        start = time.monotonic()
+        start = due = time.monotonic()
         last = {"base": -1.0, "wrench": -1.0}
-        while time.monotonic() - start < 1.5:
+        while time.monotonic() - start < WINDOW:
             ns = clock.now().nanoseconds
             parts = ["joints"]
             for kind, period in (("base", 0.01), ("wrench", 0.002)):
@@ -352,16 +353,18 @@ def test_sync_latest_commands_at_its_rate_from_inputs_at_their_own(peer, referen
                     last[kind] = time.monotonic()
             peer.publish(reference, ns, effort, wrench_ee, parts=tuple(parts))
             published.append(ns)
-            deadline = time.monotonic() + rng.uniform(0.0006, 0.0012)
-            while time.monotonic() < deadline:
+            for _ in range(2):  # the commands since (at most one per period)
                 rclpy.spin_once(peer.node, timeout_sec=0.0)
+            # sleep, not spin, until the next state: a busy peer would take the controller's core
+            due += rng.uniform(0.0006, 0.0012)
+            time.sleep(max(0.0, due - time.monotonic()))
         peer.spin(lambda: False, 0.3)
         count = len(peer.commands)
         peer.spin(lambda: False, 0.5)  # nothing fresh any more: no command
         assert len(peer.commands) - count <= 2, "commanded on stale inputs"
         assert "Traceback" not in ctl.output()
     tags = np.array([conv.parse_command(c)[1] for c in peer.commands])
-    assert 0.6 * 1.5 / 0.005 <= len(tags) <= 1.2 * 1.5 / 0.005 + 5, len(tags)
+    assert 0.6 * WINDOW / 0.005 <= len(tags) <= 1.2 * WINDOW / 0.005 + 5, len(tags)
     assert set(tags) <= set(published) and np.all(np.diff(tags) >= 0)
     assert 0.004 <= np.median(np.diff(tags)) * 1e-9 <= 0.006
     scenario = Scenario.from_files(FILES)

@@ -38,6 +38,7 @@ Null-space joint damping ``-k (I - A^+ A) phi_dot`` (A = H_em or J) leaves it un
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -477,6 +478,15 @@ class ImpedanceController:
         self.predictor.reset()
         if self.estimator is not None:
             self.estimator.reset()
+
+    def warm_up(self, state: RobotState, reference: TaskReference) -> None:
+        """Two steps on a copy of this controller, which stays as it was: a process's first
+        step loads the compiled kernels from disk (~0.2 s), which a node must not spend on
+        its first state."""
+        twin = copy.deepcopy(self)
+        reading = np.zeros(6) if self.settings.force_feedback else None
+        for _ in range(2):
+            twin.step(state, reference, reading, np.zeros(self.robot.n_joints))
 
     def law(self, state: RobotState, reference: TaskReference) -> ImpedanceLaw:
         s = self.settings

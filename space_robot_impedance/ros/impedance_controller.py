@@ -42,7 +42,7 @@ from .. import topics
 from ..core.control import ControlStep, TaskReference
 from ..core.grasp import pre_contact_steps
 from ..core.model import RobotState
-from ..core.planner import predict_nominal
+from ..core.planner import expected_contact_state, predict_nominal
 from ..core.wrist import WristTare
 from ..params.common import urdf_file
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
@@ -95,6 +95,10 @@ class ImpedanceControllerNode(Node):
             self.plan,
             NOMINAL_HORIZON,
             NOMINAL_DT,
+        )
+        self.controller.warm_up(
+            expected_contact_state(self.robot, self.config.estimated_target, self.config.grasp),
+            self.plan.reference(0.0),
         )
         self.ee_frame, self.world_frame = self.values["ee_frame"], self.values["world_frame"]
         self.task_frame_id = (
