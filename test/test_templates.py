@@ -13,6 +13,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from space_robot_impedance.protocol import COMMAND_TAG
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros import inputs, templates
 
@@ -178,3 +179,100 @@ def test_the_input_reader_reads_any_publishers_message_as_the_templates(ns):
     pad = len(raw) - 6 * 8 - 1  # the last byte before the doubles (the frame id's padding)
     raw[pad] ^= 0xFF
     assert reader._wrench.read(bytes(raw)) is None
+
+
+def _mixed_messages() -> dict[str, list[bytes]]:
+    """Per kind, the nodes' layout at several stamps (NaN values too) among other layouts:
+    another frame, joint order or joint count, a foreign serializer's padding, an untagged
+    command and a tag past int64."""
+    ns = [0, 1_000_000, 2**31 * 1_000_000_000 - 1, 59_999_000_000]
+    joints, odometry = (
+        templates.joint_state_template(NAMES),
+        templates.odometry_template("world", "base_link"),
+    )
+    wrench, command = templates.wrench_template("ee"), templates.command_template(7)
+    q, v, tau = RNG.normal(size=(3, 7))
+    q[2] = np.nan
+    placement, twist = pin.SE3.Random(), RNG.normal(size=6)
+    pose, child_twist = conv.odometry_fields(placement, twist)
+    w = RNG.normal(size=6)
+    padded = bytearray(wrench.serialize(5, wrench=w))
+    padded[len(padded) - 6 * 8 - 1] ^= 0xFF
+    long_tag = conv.command_message(tau, 1)
+    long_tag.layout.dim[0].label = f"{COMMAND_TAG}{10**19 - 1}"  # past int64
+    return {
+        "joints": [joints.serialize(t, position=q + t, velocity=v, effort=tau) for t in ns]
+        + [
+            serialize_message(conv.joint_state_message(7, NAMES[::-1], q, v, tau)),
+            serialize_message(JointState(name=NAMES[:6], position=q, velocity=v, effort=tau)),
+        ],
+        "base": [odometry.serialize(t, pose=pose, twist=child_twist) for t in ns]
+        + [serialize_message(conv.odometry_message(9, "map", "base_link", placement, twist))],
+        "wrench": [wrench.serialize(t, wrench=w * t) for t in ns] + [bytes(padded)],
+        "command": [command.serialize(t, data=tau + t) for t in ns]
+        + [
+            serialize_message(conv.command_message(tau, 3)),
+            serialize_message(long_tag),
+            serialize_message(Float64MultiArray(data=list(tau))),
+        ],
+    }
+
+
+def test_reading_all_at_once_is_reading_each():
+    """read_all (a bag's topic at once) decides and reads as read, message by message."""
+    layouts = {
+        "joints": templates.joint_state_template(NAMES),
+        "base": templates.odometry_template("world", "base_link"),
+        "wrench": templates.wrench_template("ee"),
+        "command": templates.command_template(7),
+    }
+    for kind, raws in _mixed_messages().items():
+        template = layouts[kind]
+        each = [template.read(raw) for raw in raws]
+        matched, ns, blocks = template.read_all(raws)
+        assert matched.tolist() == [one is not None and one[0] < 2**63 for one in each], kind
+        assert 0 < matched.sum() < len(raws), kind  # both kinds of message are in the mix
+        kept = [one for one in each if one is not None and one[0] < 2**63]
+        assert ns.tolist() == [one[0] for one in kept]
+        for block, values in blocks.items():
+            np.testing.assert_array_equal(values, [one[1][block] for one in kept])
+
+
+def test_a_bag_reads_the_same_at_the_offsets_as_deserialized(tmp_path, monkeypatch):
+    """read_run with the templates' fast path gives the RunData of deserializing every
+    message (stamps, rows in the bag's order, NaN included)."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    from space_robot_impedance import topics
+    from space_robot_impedance.study import bag_analysis
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    topic_of = {
+        "joints": topics.JOINT_STATES,
+        "base": topics.BASE_ODOM,
+        "wrench": topics.WRIST_WRENCH,
+        "command": topics.COMMANDS,
+    }
+    with Writer(tmp_path / "bag", version=8, storage_plugin=StoragePlugin.MCAP) as writer:
+        for kind, raws in _mixed_messages().items():
+            topic = topic_of[kind]
+            connection = writer.add_connection(topic.name, topic.type, typestore=store)
+            for k, raw in enumerate(raws):
+                writer.write(connection, k, raw)
+    read_all, fast_reads = templates.MessageTemplate.read_all, []
+
+    def counted(self, raws):
+        matched, *rest = read_all(self, raws)
+        fast_reads.append(0 < matched.sum() < len(raws))
+        return matched, *rest
+
+    monkeypatch.setattr(templates.MessageTemplate, "read_all", counted)
+    fast = bag_analysis.read_run(tmp_path / "bag")
+    assert fast_reads == [True] * 4  # each topic read at the offsets and deserialized
+    monkeypatch.setattr(bag_analysis, "_layout", lambda kind, first: None)
+    slow = bag_analysis.read_run(tmp_path / "bag")
+    assert fast.data.keys() == slow.data.keys() == set(topic_of)
+    for kind in topic_of:
+        np.testing.assert_array_equal(fast.time[kind], slow.time[kind])
+        np.testing.assert_array_equal(fast.data[kind], slow.data[kind])

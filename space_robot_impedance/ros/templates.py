@@ -24,13 +24,14 @@ from __future__ import annotations
 import array
 import copy
 import functools
+import itertools
 import struct
 from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from geometry_msgs.msg import WrenchStamped
+from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import serialize_message
 from rosbags.typesys import Stores, get_typestore
@@ -43,6 +44,7 @@ from ..protocol import NS_PER_S, TAG_DIGITS, command_label, split_ns
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
 _SENTINEL_STAMP = (0x5EC0_0DD5, 0x0BAD_CAFE)
 _SENTINEL_DIGITS = b"4710937502816482093"[:TAG_DIGITS]
+_INT64_MAX = 2**63 - 1
 
 
 @functools.cache
@@ -208,6 +210,40 @@ class MessageTemplate:
             for block, (offset, count) in self._blocks.items()
         }
 
+    def read_all(
+        self, raws: Sequence[bytes]
+    ) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
+        """``read`` of many messages at once (a bag's topic): (which of ``raws`` have this
+        layout, their stamps [ns], each block's values as one row per such message). The
+        same bytes decide as in ``read``; the others are the caller's to deserialize."""
+        size = len(self._buffer)
+        matched = np.fromiter((len(raw) == size for raw in raws), dtype=bool, count=len(raws))
+        rows = np.frombuffer(b"".join(itertools.compress(raws, matched)), dtype=np.uint8)
+        rows = rows.reshape(-1, size)
+        same = np.ones(len(rows), dtype=bool)
+        for a, b, constant in self._constant:
+            same &= (rows[:, a:b] == np.frombuffer(constant, dtype=np.uint8)).all(axis=1)
+        stamp = rows[:, self._stamp_offset : self._stamp_offset + self._stamp_size]
+        if self._tagged:
+            same &= ((stamp >= ord("0")) & (stamp <= ord("9"))).all(axis=1)
+            tags = [int(bytes(digits)) for digits in stamp[same]]
+            fits = np.array([tag <= _INT64_MAX for tag in tags], dtype=bool)
+            same[np.flatnonzero(same)[~fits]] = False
+            ns = np.array([tag for tag in tags if tag <= _INT64_MAX], dtype=np.int64)
+        else:
+            sec = np.ascontiguousarray(stamp[same, :4]).view("<i4")[:, 0].astype(np.int64)
+            ns = sec * NS_PER_S + np.ascontiguousarray(stamp[same, 4:]).view("<u4")[:, 0]
+        matched[np.flatnonzero(matched)[~same]] = False
+        rows = rows[same]
+        return (
+            matched,
+            ns,
+            {
+                block: np.ascontiguousarray(rows[:, offset : offset + 8 * count]).view("<f8")
+                for block, (offset, count) in self._blocks.items()
+            },
+        )
+
 
 def _xyz(path: str) -> list[str]:
     return [f"{path}.{axis}" for axis in "xyz"]
@@ -236,6 +272,22 @@ def wrench_template(frame: str) -> MessageTemplate:
     message = WrenchStamped()
     message.header.frame_id = frame
     return MessageTemplate(message, {"wrench": [*_xyz("wrench.force"), *_xyz("wrench.torque")]})
+
+
+def pose_stamped_template(frame: str) -> MessageTemplate:
+    """geometry_msgs/PoseStamped in ``frame``; block ``pose`` (position, quaternion x, y, z,
+    w)."""
+    message = PoseStamped()
+    message.header.frame_id = frame
+    pose = [*_xyz("pose.position"), *_xyz("pose.orientation"), "pose.orientation.w"]
+    return MessageTemplate(message, {"pose": pose})
+
+
+def twist_stamped_template(frame: str) -> MessageTemplate:
+    """geometry_msgs/TwistStamped in ``frame``; block ``twist`` (linear, angular)."""
+    message = TwistStamped()
+    message.header.frame_id = frame
+    return MessageTemplate(message, {"twist": [*_xyz("twist.linear"), *_xyz("twist.angular")]})
 
 
 def clock_template() -> MessageTemplate:

@@ -1,7 +1,10 @@
 """Read a recorded run (rosbag2, any storage) into numpy arrays, and summarize it.
 
 Uses ``rosbags.highlevel.AnyReader``: no ROS installation is needed to analyse a bag.
-Times are the message header stamps (simulation time) where the message has one.
+Times are the message header stamps (simulation time) where the message has one. The
+per-step topics in the layout the package's nodes publish are read at their templates'
+byte offsets (:mod:`space_robot_impedance.ros.templates`, when the ROS message packages are
+importable), every other message is deserialized: the same numbers, a third of the time.
 """
 
 from __future__ import annotations
@@ -10,6 +13,7 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -144,17 +148,65 @@ class RunData:
         return out
 
 
+def _layout(kind: str, first) -> tuple[Any, tuple[str, ...]] | None:
+    """(the template of the layout the package's nodes publish ``kind`` in, given the topic's
+    first message; its blocks in row order), or None: no template for this kind, or no ROS
+    message packages to build one (the bag is then deserialized message by message)."""
+    try:
+        from ..ros import templates
+    except ImportError:
+        return None
+    if kind in ("joints", "true_joints"):
+        return templates.joint_state_template(list(first.name)), ("position", "velocity", "effort")
+    if kind in ("base", "target"):
+        template = templates.odometry_template(first.header.frame_id, first.child_frame_id)
+        return template, ("pose", "twist")
+    if kind in ("wrench", "nominal_wrench", "wrench_used"):
+        return templates.wrench_template(first.header.frame_id), ("wrench",)
+    if kind in ("twist", "twist_desired"):
+        return templates.twist_stamped_template(first.header.frame_id), ("twist",)
+    if kind in ("pose", "pose_desired", "base_nominal"):
+        return templates.pose_stamped_template(first.header.frame_id), ("pose",)
+    if kind == "command":
+        return templates.command_template(len(first.data)), ("data",)
+    return None
+
+
+def _series(kind: str, raws: list[bytes], deserialize) -> tuple[np.ndarray, np.ndarray]:
+    """(stamps [s], rows) of one series in the bag's order: read at the template's offsets
+    where a message has the nodes' layout (the per-step topics: nine tenths of a bag), and
+    deserialized where it has not (another publisher's, a tool's, a foreign tag)."""
+    stamps = np.full(len(raws), np.nan)
+    layout = _layout(kind, deserialize(raws[0]))
+    if layout is None:
+        matched, rows = np.zeros(len(raws), dtype=bool), None
+    else:
+        template, blocks = layout
+        matched, ns, values = template.read_all(raws)
+        stamps[matched] = ns * 1e-9
+        rows = np.empty((len(raws), sum(values[block].shape[1] for block in blocks)))
+        rows[matched] = np.hstack([values[block] for block in blocks])
+    others = np.flatnonzero(~matched)
+    read = [_row(kind, deserialize(raws[i])) for i in others]
+    stamps[others] = [np.nan if ns is None else ns * 1e-9 for ns, _ in read]
+    if rows is None:
+        return stamps, np.array([row for _, row in read], dtype=float)
+    if read:
+        rows[others] = [row for _, row in read]
+    return stamps, rows
+
+
 def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
     """The series of the bag at ``path``, from the contact on: samples stamped before
     ``contact_time`` (the pre-contact phase) are left out and times count from the contact
     (``counts`` stay the topics' message counts)."""
     run = RunData(path=str(path))
-    rows: dict[str, list] = {}
-    stamps: dict[str, list] = {}
+    raws: dict[str, list[bytes]] = {}
     with AnyReader([Path(path)]) as reader:
+        msgtypes = {}
         for connection in reader.connections:
             run.counts[connection.topic] = connection.msgcount
-            run.msgtypes[connection.topic] = connection.msgtype
+            run.msgtypes[connection.topic] = msgtypes[connection.topic] = connection.msgtype
         wanted = [
             c for c in reader.connections if c.topic in SERIES or c.topic == topics.SIM_STATUS.name
         ]
@@ -163,20 +215,23 @@ def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
             if connection.topic == topics.SIM_STATUS.name:  # in log time: the last one wins
                 last_status = (raw, connection.msgtype)
                 continue
-            kind = SERIES[connection.topic]
-            ns, row = _row(kind, reader.deserialize(raw, connection.msgtype))
-            stamps.setdefault(kind, []).append(np.nan if ns is None else ns * 1e-9)
-            rows.setdefault(kind, []).append(row)
+            raws.setdefault(connection.topic, []).append(raw)
         if last_status is not None:
             run.status = json.loads(reader.deserialize(*last_status).data)
-    for kind in rows:
+        series = {
+            SERIES[topic]: _series(
+                SERIES[topic], messages, lambda raw, t=msgtypes[topic]: reader.deserialize(raw, t)
+            )
+            for topic, messages in raws.items()
+        }
+    for kind, (stamps, rows) in series.items():
         # by stamp: the bag's log times order messages by arrival, and a command is logged
         # at the newest state stamp the recorder had seen, which may be the next one
-        order = np.argsort(np.array(stamps[kind]), kind="stable")
-        time = np.array(stamps[kind])[order] - contact_time
+        order = np.argsort(stamps, kind="stable")
+        time = stamps[order] - contact_time
         keep = ~(time < -1e-9)  # a message without a stamp (nan) is kept
         run.time[kind] = time[keep]
-        run.data[kind] = np.array(rows[kind], dtype=float)[order][keep]
+        run.data[kind] = rows[order][keep]
     return run
 
 
