@@ -124,6 +124,13 @@ def render_capture(
         getattr(ax, f"set_{axis}lim")(c - half, c + half)
         getattr(ax, f"set_{axis}label")(f"{axis} [m]")
     ax.set_title(title or Path(run.path).name, fontsize=10)
+    # the axes (panes, ticks, labels, title) are the same in every frame and most of a
+    # frame's drawing: drawn once into the figure's background, then only the lines move
+    fig.canvas.draw()
+    fig.figimage(np.asarray(fig.canvas.buffer_rgba()).copy(), zorder=-1)
+    ax.set_axis_off()
+    ax.patch.set_visible(False)
+    ax.set_title("")
 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
