@@ -443,9 +443,20 @@ def _saturate(tau: np.ndarray, limit: np.ndarray) -> tuple[np.ndarray, bool]:
 
 
 @kernel
-def _held_wrench(F0: np.ndarray, W: np.ndarray, tau_held: np.ndarray, R: np.ndarray) -> np.ndarray:
-    """F_hat(tau_held) = F_hat0 + W_hat tau_held, from world to the sensor frame."""
-    return rotate6(R.T, F0 + matvec(W, tau_held))
+def _remedy_inputs(
+    I_ee: np.ndarray,
+    R: np.ndarray,
+    x_e_dot: np.ndarray,
+    terms: np.ndarray,
+    n: int,
+    tau_held: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What the remedy needs at this state, in one compiled call: (F_hat0, W_hat) of
+    :func:`_predicted_wrench`; F_hat(tau_held) = F_hat0 + W_hat tau_held in the sensor frame
+    (the prediction the reading is compared with); the ee twist in its own axes (the
+    estimator's sample)."""
+    F0, W = _predicted_wrench(I_ee, R, x_e_dot, terms, n)
+    return F0, W, rotate6(R.T, F0 + matvec(W, tau_held)), rotate6(R.T, x_e_dot)
 
 
 @dataclass
@@ -540,17 +551,18 @@ class ImpedanceController:
             raise ValueError(f"non-finite held torque {tau_held.tolist()}")
         inv = law.inverted
         R = inv.R_world_ee
-        F0, W = self.predicted_wrench(law)
+        F0, W, held, ee_twist_local = _remedy_inputs(
+            self.estimator.inertia_matrix, R, inv.x_e_dot, inv.terms, len(inv.phi_dot), tau_held
+        )
         before = self.predictor.memory
         if self.predictor.correction_bandwidth > 0:
-            held = _held_wrench(F0, W, tau_held, R)
             F0 = F0 + rotate6(R, self.predictor.correction(reading, held, period))
         tau, F_used = self.solve_with_wrench_model(law, F0, W)
         if not all_finite(tau):
             self.predictor.set_memory(before)
             raise ValueError("non-finite torque: the sample is refused, the estimate kept")
         if adapt:
-            self.estimator.update(rotate6(R.T, inv.x_e_dot), reading, period)
+            self.estimator.update(ee_twist_local, reading, period)
         return tau, F_used
 
     def step(

@@ -120,6 +120,25 @@ def _inverted_coordinates(
     return q, v, root_bias_acceleration(v)
 
 
+@kernel
+def _inverted_coordinates_from_base(
+    base_orientation: np.ndarray,
+    base_position: np.ndarray,
+    base_twist: np.ndarray,
+    placement_base_ee: np.ndarray,
+    relative_twist: np.ndarray,
+    phi: np.ndarray,
+    phi_dot: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`_ee_from_base`'s placement and twist, then :func:`_inverted_coordinates`'
+    (q, v, bias acceleration), in one compiled call."""
+    placement, x_e_dot = _ee_from_base(
+        base_orientation, base_position, base_twist, placement_base_ee, relative_twist
+    )
+    q, v, a_bias = _inverted_coordinates(placement[:3, :3], x_e_dot, phi, phi_dot)
+    return placement, x_e_dot, q, v, a_bias
+
+
 #: the blocks of the inverted chain, in the order of their packed buffer
 INVERTED_TERMS = (
     "H_e", "H_em", "H_m", "c_e", "c_m", "H_e_inv", "He_inv_Hem", "Hm_hat", "cm_hat",
@@ -282,11 +301,17 @@ def inverted_chain(
     phi, phi_dot = state.joint_positions, state.joint_velocities
     if kin is None:
         placement, x_e_dot = robot.ee_placement_twist(state)
+        q, v, a_bias = _inverted_coordinates(placement[:3, :3], x_e_dot, phi, phi_dot)
     else:
-        placement, x_e_dot = _ee_from_base(
-            state.base_orientation, state.base_position, state.base_twist, kin.placement, kin.twist
+        placement, x_e_dot, q, v, a_bias = _inverted_coordinates_from_base(
+            state.base_orientation,
+            state.base_position,
+            state.base_twist,
+            kin.placement,
+            kin.twist,
+            phi,
+            phi_dot,
         )
-    q, v, a_bias = _inverted_coordinates(placement[:3, :3], x_e_dot, phi, phi_dot)
     M = pin.crba(model, data, q)  # the full symmetric matrix (Pinocchio >= 3)
     c = pin.rnea(model, data, q, v, a_bias)
 
