@@ -55,8 +55,8 @@ def publish_to(readers: list[bool], messages: int) -> tuple[np.ndarray, list[dic
     import rclpy
 
     from space_robot_impedance import topics
+    from space_robot_impedance.protocol.templates import joint_state_template
     from space_robot_impedance.ros.qos import publisher
-    from space_robot_impedance.ros.templates import joint_state_template
 
     procs = [
         subprocess.Popen(

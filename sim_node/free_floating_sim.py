@@ -62,8 +62,8 @@ from space_robot_impedance.core.visual import CaptureShapes
 from space_robot_impedance.params.common import urdf_file
 from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
+from space_robot_impedance.protocol import templates
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.ros import templates
 from space_robot_impedance.ros.diagnostics import Diagnostics, Health
 from space_robot_impedance.ros.inputs import CommandReader
 from space_robot_impedance.ros.node_main import ThrottledWarnings, run_node

@@ -6,16 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from space_robot_impedance.protocol import COMMAND_TAG
+from space_robot_impedance.protocol import COMMAND_TAG, templates
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.ros import inputs, templates
+from space_robot_impedance.ros import inputs
 
 RNG = np.random.default_rng(3)
 NAMES = [f"joint_{i}" for i in range(7)]
@@ -65,18 +64,18 @@ def test_template_refuses_missing_or_partial_blocks():
     with pytest.raises(ValueError, match="could not broadcast|shape"):
         wrench.serialize(0, wrench=np.zeros(5))
     # a block that is not consecutive doubles in the bytes
+    wrench_message = templates.make_message("geometry_msgs/msg/WrenchStamped")
     with pytest.raises(ValueError, match="not consecutive"):
-        templates.MessageTemplate(
-            WrenchStamped(), {"split": ["wrench.force.x", "wrench.torque.z"]}
-        )
+        templates.MessageTemplate(wrench_message, {"split": ["wrench.force.x", "wrench.torque.z"]})
     with pytest.raises(ValueError, match="no field 'wrench.force.w'"):
-        templates.MessageTemplate(WrenchStamped(), {"force": ["wrench.force.w"]})
+        templates.MessageTemplate(wrench_message, {"force": ["wrench.force.w"]})
+    joints = templates.make_message("sensor_msgs/msg/JointState", name=NAMES)
     with pytest.raises(ValueError, match="name is not a float64 field"):
-        templates.MessageTemplate(JointState(name=NAMES), {"names": ["name"]})
+        templates.MessageTemplate(joints, {"names": ["name"]})
     with pytest.raises(ValueError, match="header.frame_id = '' does not end in 19 digits"):
-        templates.MessageTemplate(WrenchStamped(), {}, stamp="header.frame_id")
+        templates.MessageTemplate(wrench_message, {}, stamp="header.frame_id")
     with pytest.raises(ValueError, match="wrench.force.x is not a Time or a tag"):
-        templates.MessageTemplate(WrenchStamped(), {}, stamp="wrench.force.x")
+        templates.MessageTemplate(wrench_message, {}, stamp="wrench.force.x")
 
 
 @pytest.mark.parametrize("ns", STAMPS)
@@ -110,9 +109,25 @@ def test_the_command_template_is_the_tagged_command(ns):
 
 
 def test_the_callers_message_is_left_as_it_was():
-    message = JointState(name=NAMES, position=[1.0] * 7, velocity=[2.0] * 7, effort=[3.0] * 7)
+    message = templates.make_message(
+        "sensor_msgs/msg/JointState",
+        name=NAMES,
+        position=np.ones(7),
+        velocity=np.full(7, 2.0),
+        effort=np.full(7, 3.0),
+    )
     templates.MessageTemplate(message, {"position": ["position"]})
     assert list(message.position) == [1.0] * 7 and message.header.stamp.sec == 0
+
+
+def test_a_default_message_is_the_ros_default():
+    """The templates' messages start as rclpy's defaults (zeros, empty strings and sequences,
+    the identity quaternion)."""
+    store = templates._typestore()
+    for cls in (Odometry, JointState, Float64MultiArray, Clock):
+        name = f"{cls.__module__.split('.')[0]}/msg/{cls.__name__}"
+        raw = bytes(store.serialize_cdr(templates.make_message(name), name))
+        assert deserialize_message(raw, cls) == cls(), name
 
 
 @pytest.mark.parametrize("ns", STAMPS)

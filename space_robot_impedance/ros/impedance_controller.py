@@ -48,9 +48,8 @@ from ..params.common import urdf_file
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
 from ..params.schema import ParameterError
 from ..params.sim import SIM_PARAMETERS
-from ..protocol import ExactStampSync, LatestSync
+from ..protocol import ExactStampSync, LatestSync, templates
 from . import conversions as conv
-from . import templates
 from .diagnostics import Diagnostics, Health
 from .inputs import InputReader
 from .node_main import ThrottledWarnings, run_node

@@ -22,8 +22,8 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from ..protocol import templates
 from . import conversions as conv
-from . import templates
 
 
 class Joints(NamedTuple):

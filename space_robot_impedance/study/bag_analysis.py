@@ -3,8 +3,8 @@
 Uses ``rosbags.highlevel.AnyReader``: no ROS installation is needed to analyse a bag.
 Times are the message header stamps (simulation time) where the message has one. The
 per-step topics in the layout the package's nodes publish are read at their templates'
-byte offsets (:mod:`space_robot_impedance.ros.templates`, when the ROS message packages are
-importable), every other message is deserialized: the same numbers, a third of the time.
+byte offsets (:mod:`space_robot_impedance.protocol.templates`), every other message is
+deserialized: the same numbers, a third of the time.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from ..core.frames import rotate6
 from ..core.kinematics import relative_kinematics
 from ..core.model import Compound, RobotState, TargetParams
 from ..core.planner import task_pose_twist
-from ..protocol import parse_command_tag
+from ..protocol import parse_command_tag, templates
 from ..protocol import stamp_ns as _ns
 from .verdict import Verdict, VerdictBands, judge
 
@@ -150,12 +150,8 @@ class RunData:
 
 def _layout(kind: str, first) -> tuple[Any, tuple[str, ...]] | None:
     """(the template of the layout the package's nodes publish ``kind`` in, given the topic's
-    first message; its blocks in row order), or None: no template for this kind, or no ROS
-    message packages to build one (the bag is then deserialized message by message)."""
-    try:
-        from ..ros import templates
-    except ImportError:
-        return None
+    first message; its blocks in row order), or None when there is none for this kind (its
+    messages are then deserialized one by one)."""
     if kind in ("joints", "true_joints"):
         return templates.joint_state_template(list(first.name)), ("position", "velocity", "effort")
     if kind in ("base", "target"):

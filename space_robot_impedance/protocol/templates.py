@@ -1,4 +1,4 @@
-"""Serialized message templates: the simulator's per-step messages without message objects.
+"""Serialized message templates: the per-step messages without message objects (ROS-free).
 
 rclpy publishes ``bytes`` as they are (``Publisher.publish`` of a serialized message): an
 Odometry costs about a fifth of publishing the message object, which rclpy converts to C and
@@ -7,21 +7,23 @@ times more again. A template is one message serialized once with its constant fi
 (frame ids, joint names, array lengths); each step writes the stamp and the float64 fields
 into that buffer.
 
-The byte offsets are not hand-written: the template serializes the message with a distinct
-sentinel value in every field it will write and finds each one in the bytes, so the layout is
-the installed rmw's CDR. A field whose sentinel is not found exactly once, or a block whose
-fields are not consecutive doubles, is refused at construction.
+The messages are ``rosbags``' (the Jazzy type store) and its CDR serializer writes them, with
+zero padding, so every process's template of a layout is the same bytes, and no ROS
+installation is needed: the nodes publish and read them, the bag analysis reads a recorded
+topic at their offsets. The byte offsets are not hand-written: the template serializes the
+message with a distinct sentinel value in every field it will write and finds each one in
+the bytes. A field whose sentinel is not found exactly once, or a block whose fields are not
+consecutive doubles, is refused at construction.
 
-The same offsets read a received message (``read``) when its bytes are the template's outside
-the stamp and the blocks (same frame ids, joint names and order, array lengths, padding):
-taking a message as bytes costs the subscriber about two thirds of taking it as an object
-(``bench/bench_messages.py``), and no Python object is built. Any other layout is the
-caller's to deserialize.
+The same offsets read a received message (``read``, or ``read_all`` for many) when its bytes
+are the template's outside the stamp and the blocks (same frame ids, joint names and order,
+array lengths, padding): taking a message as bytes costs the subscriber about two thirds of
+taking it as an object (``bench/bench_messages.py``), and no Python object is built. Any
+other layout is the caller's to deserialize.
 """
 
 from __future__ import annotations
 
-import array
 import copy
 import functools
 import itertools
@@ -30,16 +32,9 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from builtin_interfaces.msg import Time
-from geometry_msgs.msg import PoseStamped, TwistStamped, WrenchStamped
-from nav_msgs.msg import Odometry
-from rclpy.serialization import serialize_message
 from rosbags.typesys import Stores, get_typestore
-from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from ..protocol import NS_PER_S, TAG_DIGITS, command_label, split_ns
+from . import NS_PER_S, TAG_DIGITS, command_label, split_ns
 
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
 _SENTINEL_STAMP = (0x5EC0_0DD5, 0x0BAD_CAFE)
@@ -52,14 +47,29 @@ def _typestore():
     return get_typestore(Stores.ROS2_JAZZY)
 
 
-def _zero_padded(raw: bytes, message_type: type) -> bytes:
-    """The same CDR with zero padding bytes: rclpy's serializer leaves in them whatever its
-    memory held, so two serializations of one message can differ there; ``rosbags``' writes
-    zeros. Every template of a layout is then the same bytes, in any process."""
-    package = message_type.__module__.split(".")[0]
-    name = f"{package}/msg/{message_type.__name__}"
+def make_message(type_name: str, **fields: Any) -> Any:
+    """A ``rosbags`` message of ``type_name`` (``"sensor_msgs/msg/JointState"``), its fields
+    given or zero: numbers 0, strings empty, sequences empty, nested messages so (a
+    quaternion is the identity, as in ROS)."""
     store = _typestore()
-    return bytes(store.serialize_cdr(store.deserialize_cdr(raw, name), name))
+    cls = store.types[type_name]
+    values = {}
+    for name, kind in store.get_msgdef(type_name).fields:
+        if name in fields:
+            values[name] = fields[name]
+        elif kind[0] == 2:  # a nested message
+            values[name] = make_message(kind[1])
+        elif kind[0] == 1:  # a base type
+            values[name] = "" if kind[1][0] == "string" else 0.0 if "float" in kind[1][0] else 0
+        elif kind[0] == 3:  # a fixed-length array (of numbers, in these messages)
+            values[name] = np.zeros(kind[1][1], dtype=kind[1][0][1][0])
+        else:  # a sequence: numbers as numpy, strings and messages as lists
+            element = kind[1][0]
+            numeric = element[0] == 1 and element[1][0] != "string"
+            values[name] = np.zeros(0, dtype=element[1][0]) if numeric else []
+    if type_name == "geometry_msgs/msg/Quaternion" and "w" not in fields:
+        values["w"] = 1.0
+    return cls(**values)
 
 
 def _resolve(message: Any, path: str) -> tuple[Any, str]:
@@ -81,8 +91,8 @@ class MessageTemplate:
     """``serialize(ns, **blocks)`` -> the bytes of ``message`` with that stamp and values.
 
     Args:
-        message: the message with its constant fields set; sequences that a block writes
-            must already have their length.
+        message: the ``rosbags`` message (:func:`make_message`) with its constant fields set;
+            sequences that a block writes must already have their length.
         blocks: block name -> the field paths it writes, in order (``"pose.pose.position.x"``,
             or a float64 sequence such as ``"position"``, which writes all its elements).
         stamp: path of what ``ns`` writes: a builtin_interfaces/Time, or a string that ends
@@ -93,7 +103,7 @@ class MessageTemplate:
     def __init__(
         self, message: Any, blocks: dict[str, Sequence[str]], stamp: str = "header.stamp"
     ) -> None:
-        self.message_type = type(message)
+        self.type_name = message.__msgtype__
         probe = copy.deepcopy(message)
         owner, name = _resolve(probe, stamp)
         time = getattr(owner, name)
@@ -101,14 +111,13 @@ class MessageTemplate:
         if self._tagged:
             if not (len(time) >= TAG_DIGITS and time[-TAG_DIGITS:].isdigit()):
                 raise ValueError(
-                    f"{self.message_type.__name__}.{stamp} = {time!r} does not end in "
-                    f"{TAG_DIGITS} digits"
+                    f"{self.type_name}.{stamp} = {time!r} does not end in {TAG_DIGITS} digits"
                 )
             setattr(owner, name, time[:-TAG_DIGITS] + _SENTINEL_DIGITS.decode())
-        elif isinstance(time, Time):
+        elif hasattr(time, "sec") and hasattr(time, "nanosec"):
             time.sec, time.nanosec = _SENTINEL_STAMP
         else:
-            raise ValueError(f"{self.message_type.__name__}.{stamp} is not a Time or a tag")
+            raise ValueError(f"{self.type_name}.{stamp} is not a Time or a tag")
         count = 0
         sentinels: dict[str, list[float]] = {}
         for block, paths in blocks.items():
@@ -118,19 +127,17 @@ class MessageTemplate:
                 current = getattr(owner, name)
                 if isinstance(current, float):
                     size = 1
-                elif isinstance(current, array.array) and current.typecode == "d":
+                elif isinstance(current, np.ndarray) and current.dtype == np.float64:
                     size = len(current)
                 else:
-                    raise ValueError(
-                        f"{self.message_type.__name__}.{path} is not a float64 field or sequence"
-                    )
+                    raise ValueError(f"{self.type_name}.{path} is not a float64 field or sequence")
                 values = [float(np.ldexp(1.0 + (count + k) / 4096.0, -900)) for k in range(size)]
                 count += size
-                setattr(owner, name, values[0] if isinstance(current, float) else values)
+                setattr(owner, name, values[0] if isinstance(current, float) else np.array(values))
                 sentinels[block].extend(values)
-        raw = _zero_padded(serialize_message(probe), self.message_type)
+        raw = bytes(_typestore().serialize_cdr(probe, self.type_name))
         if raw[:4] != b"\x00\x01\x00\x00":
-            raise ValueError(f"{self.message_type.__name__}: not little-endian CDR ({raw[:4]!r})")
+            raise ValueError(f"{self.type_name}: not little-endian CDR ({raw[:4]!r})")
         self._buffer = bytearray(raw)
         self._stamp_offset = self._find(
             _SENTINEL_DIGITS if self._tagged else _STAMP.pack(*_SENTINEL_STAMP), stamp
@@ -144,9 +151,7 @@ class MessageTemplate:
                 self._find(struct.pack("<d", v), f"{block}[{i}]") for i, v in enumerate(values)
             ]
             if offsets != list(range(offsets[0], offsets[0] + 8 * len(offsets), 8)):
-                raise ValueError(
-                    f"{self.message_type.__name__}: block {block!r} is not consecutive doubles"
-                )
+                raise ValueError(f"{self.type_name}: block {block!r} is not consecutive doubles")
             self._blocks[block] = (offsets[0], len(values))
             self._views[block] = np.frombuffer(
                 self._buffer, dtype="<f8", count=len(values), offset=offsets[0]
@@ -167,17 +172,14 @@ class MessageTemplate:
     def _find(self, pattern: bytes, what: str) -> int:
         first = self._buffer.find(pattern)
         if first < 0 or self._buffer.find(pattern, first + 1) >= 0:
-            raise ValueError(
-                f"{self.message_type.__name__}: the sentinel of {what} is not found exactly once"
-            )
+            raise ValueError(f"{self.type_name}: the sentinel of {what} is not found exactly once")
         return first
 
     def serialize(self, ns: int, **blocks: np.ndarray) -> bytes:
         """The message at stamp ``ns`` with every block's values (all blocks, each in full)."""
         if blocks.keys() != self._views.keys():
             raise ValueError(
-                f"{self.message_type.__name__}: blocks {sorted(blocks)}, expected "
-                f"{sorted(self._views)}"
+                f"{self.type_name}: blocks {sorted(blocks)}, expected {sorted(self._views)}"
             )
         for block, values in blocks.items():
             self._views[block][:] = values
@@ -249,11 +251,15 @@ def _xyz(path: str) -> list[str]:
     return [f"{path}.{axis}" for axis in "xyz"]
 
 
+def _header(frame: str) -> Any:
+    return make_message("std_msgs/msg/Header", frame_id=frame)
+
+
 def odometry_template(frame: str, child: str) -> MessageTemplate:
     """nav_msgs/Odometry of ``child`` in ``frame``; blocks ``pose`` (position, quaternion
-    x, y, z, w) and ``twist`` (linear, angular), as :func:`.conversions.odometry_fields`."""
-    message = Odometry()
-    message.header.frame_id, message.child_frame_id = frame, child
+    x, y, z, w) and ``twist`` (linear, angular), as
+    :func:`~space_robot_impedance.ros.conversions.odometry_fields`."""
+    message = make_message("nav_msgs/msg/Odometry", header=_header(frame), child_frame_id=child)
     pose = [*_xyz("pose.pose.position"), *_xyz("pose.pose.orientation"), "pose.pose.orientation.w"]
     twist = [*_xyz("twist.twist.linear"), *_xyz("twist.twist.angular")]
     return MessageTemplate(message, {"pose": pose, "twist": twist})
@@ -261,44 +267,50 @@ def odometry_template(frame: str, child: str) -> MessageTemplate:
 
 def joint_state_template(names: Sequence[str]) -> MessageTemplate:
     """sensor_msgs/JointState of ``names``; blocks ``position``, ``velocity``, ``effort``."""
-    message = JointState(name=list(names))
-    for field in ("position", "velocity", "effort"):
-        setattr(message, field, [0.0] * len(names))
-    return MessageTemplate(message, {f: [f] for f in ("position", "velocity", "effort")})
+    fields = ("position", "velocity", "effort")
+    message = make_message(
+        "sensor_msgs/msg/JointState",
+        name=list(names),
+        **{field: np.zeros(len(names)) for field in fields},
+    )
+    return MessageTemplate(message, {field: [field] for field in fields})
 
 
 def wrench_template(frame: str) -> MessageTemplate:
     """geometry_msgs/WrenchStamped in ``frame``; block ``wrench`` (force, torque)."""
-    message = WrenchStamped()
-    message.header.frame_id = frame
+    message = make_message("geometry_msgs/msg/WrenchStamped", header=_header(frame))
     return MessageTemplate(message, {"wrench": [*_xyz("wrench.force"), *_xyz("wrench.torque")]})
 
 
 def pose_stamped_template(frame: str) -> MessageTemplate:
     """geometry_msgs/PoseStamped in ``frame``; block ``pose`` (position, quaternion x, y, z,
     w)."""
-    message = PoseStamped()
-    message.header.frame_id = frame
+    message = make_message("geometry_msgs/msg/PoseStamped", header=_header(frame))
     pose = [*_xyz("pose.position"), *_xyz("pose.orientation"), "pose.orientation.w"]
     return MessageTemplate(message, {"pose": pose})
 
 
 def twist_stamped_template(frame: str) -> MessageTemplate:
     """geometry_msgs/TwistStamped in ``frame``; block ``twist`` (linear, angular)."""
-    message = TwistStamped()
-    message.header.frame_id = frame
+    message = make_message("geometry_msgs/msg/TwistStamped", header=_header(frame))
     return MessageTemplate(message, {"twist": [*_xyz("twist.linear"), *_xyz("twist.angular")]})
 
 
 def clock_template() -> MessageTemplate:
     """rosgraph_msgs/Clock; no blocks."""
-    return MessageTemplate(Clock(), {}, stamp="clock")
+    return MessageTemplate(make_message("rosgraph_msgs/msg/Clock"), {}, stamp="clock")
 
 
 def command_template(n: int) -> MessageTemplate:
     """std_msgs/Float64MultiArray of ``n`` torques tagged with the stamp they answer
-    (:func:`.conversions.command_message`); block ``data``. The tag's fixed width gives every
-    command one layout."""
-    message = Float64MultiArray(data=[0.0] * n)
-    message.layout.dim = [MultiArrayDimension(label=command_label(0), size=n, stride=n)]
+    (:func:`~space_robot_impedance.ros.conversions.command_message`); block ``data``. The
+    tag's fixed width gives every command one layout."""
+    dimension = make_message(
+        "std_msgs/msg/MultiArrayDimension", label=command_label(0), size=n, stride=n
+    )
+    message = make_message(
+        "std_msgs/msg/Float64MultiArray",
+        layout=make_message("std_msgs/msg/MultiArrayLayout", dim=[dimension]),
+        data=np.zeros(n),
+    )
     return MessageTemplate(message, {"data": ["data"]}, stamp="layout.dim.0.label")
