@@ -76,6 +76,8 @@ def test_template_refuses_missing_or_partial_blocks():
         templates.MessageTemplate(wrench_message, {}, stamp="header.frame_id")
     with pytest.raises(ValueError, match="wrench.force.x is not a Time or a tag"):
         templates.MessageTemplate(wrench_message, {}, stamp="wrench.force.x")
+    with pytest.raises(ValueError, match="block 'data' has no values"):
+        templates.command_template(0)
 
 
 @pytest.mark.parametrize("ns", STAMPS)
@@ -285,6 +287,18 @@ def test_a_bag_reads_the_same_at_the_offsets_as_deserialized(tmp_path, monkeypat
     monkeypatch.setattr(templates.MessageTemplate, "read_all", counted)
     fast = bag_analysis.read_run(tmp_path / "bag")
     assert fast_reads == [True] * 4  # each topic read at the offsets and deserialized
+    # a topic whose first message no template fits (no joints) is deserialized
+    with Writer(tmp_path / "empty", version=8, storage_plugin=StoragePlugin.MCAP) as writer:
+        topic = topics.COMMANDS
+        connection = writer.add_connection(topic.name, topic.type, typestore=store)
+        for k in range(3):
+            writer.write(connection, k, serialize_message(conv.command_message(np.zeros(0), k)))
+    empty = bag_analysis.read_run(tmp_path / "empty")
+    assert empty.data["command"].shape == (3, 0) and empty.time["command"].tolist() == [
+        0,
+        1e-9,
+        2e-9,
+    ]
     monkeypatch.setattr(bag_analysis, "_layout", lambda kind, first: None)
     slow = bag_analysis.read_run(tmp_path / "bag")
     assert fast.data.keys() == slow.data.keys() == set(topic_of)

@@ -147,6 +147,8 @@ class MessageTemplate:
         #: block -> (byte offset, number of doubles)
         self._blocks: dict[str, tuple[int, int]] = {}
         for block, values in sentinels.items():
+            if not values:
+                raise ValueError(f"{self.type_name}: block {block!r} has no values")
             offsets = [
                 self._find(struct.pack("<d", v), f"{block}[{i}]") for i, v in enumerate(values)
             ]

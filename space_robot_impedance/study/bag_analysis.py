@@ -13,7 +13,6 @@ import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
-from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -148,10 +147,17 @@ class RunData:
         return out
 
 
-def _layout(kind: str, first) -> tuple[Any, tuple[str, ...]] | None:
+def _layout(kind: str, first) -> tuple[templates.MessageTemplate, tuple[str, ...]] | None:
     """(the template of the layout the package's nodes publish ``kind`` in, given the topic's
-    first message; its blocks in row order), or None when there is none for this kind (its
-    messages are then deserialized one by one)."""
+    first message; its blocks in row order), or None when there is none for this kind or that
+    message (no joints, an empty command): its messages are then deserialized one by one."""
+    try:
+        return _template(kind, first)
+    except ValueError:
+        return None
+
+
+def _template(kind: str, first) -> tuple[templates.MessageTemplate, tuple[str, ...]] | None:
     if kind in ("joints", "true_joints"):
         return templates.joint_state_template(list(first.name)), ("position", "velocity", "effort")
     if kind in ("base", "target"):
