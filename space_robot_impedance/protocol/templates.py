@@ -32,6 +32,7 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_typestore
 
 from . import NS_PER_S, TAG_DIGITS, command_label, split_ns
@@ -57,15 +58,15 @@ def make_message(type_name: str, **fields: Any) -> Any:
     for name, kind in store.get_msgdef(type_name).fields:
         if name in fields:
             values[name] = fields[name]
-        elif kind[0] == 2:  # a nested message
+        elif kind[0] == Nodetype.NAME:  # a nested message
             values[name] = make_message(kind[1])
-        elif kind[0] == 1:  # a base type
+        elif kind[0] == Nodetype.BASE:
             values[name] = "" if kind[1][0] == "string" else 0.0 if "float" in kind[1][0] else 0
-        elif kind[0] == 3:  # a fixed-length array (of numbers, in these messages)
+        elif kind[0] == Nodetype.ARRAY:  # of numbers, in these messages
             values[name] = np.zeros(kind[1][1], dtype=kind[1][0][1][0])
         else:  # a sequence: numbers as numpy, strings and messages as lists
             element = kind[1][0]
-            numeric = element[0] == 1 and element[1][0] != "string"
+            numeric = element[0] == Nodetype.BASE and element[1][0] != "string"
             values[name] = np.zeros(0, dtype=element[1][0]) if numeric else []
     if type_name == "geometry_msgs/msg/Quaternion" and "w" not in fields:
         values["w"] = 1.0
