@@ -235,6 +235,15 @@ def test_warm_up_leaves_the_controller_as_it_was():
     )
     warm.controller.warm_up(moving, warm.plan.reference(1.0))
     assert pickle.dumps(warm.controller) == before
+    broken = RobotState(
+        state.base_position,
+        state.base_orientation,
+        state.base_twist,
+        state.joint_positions,
+        np.full(7, np.nan),
+    )
+    warm.controller.warm_up(broken, warm.plan.reference(1.0))  # refused: not raised
+    assert pickle.dumps(warm.controller) == before
     a, b = cold.run(0.3, record_every=1), warm.run(0.3, record_every=1)
     np.testing.assert_array_equal(a.tau, b.tau)
 

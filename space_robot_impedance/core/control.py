@@ -493,11 +493,15 @@ class ImpedanceController:
     def warm_up(self, state: RobotState, reference: TaskReference) -> None:
         """Two steps on a copy of this controller, which stays as it was: a process's first
         step loads the compiled kernels from disk (~0.2 s), which a node must not spend on
-        its first state."""
+        its first state. A step that refuses ``state`` has warmed what it ran: the real
+        states are judged by their own steps."""
         twin = copy.deepcopy(self)
         reading = np.zeros(6) if self.settings.force_feedback else None
         for _ in range(2):
-            twin.step(state, reference, reading, np.zeros(self.robot.n_joints))
+            try:
+                twin.step(state, reference, reading, np.zeros(self.robot.n_joints))
+            except ValueError:
+                return
 
     def law(self, state: RobotState, reference: TaskReference) -> ImpedanceLaw:
         s = self.settings
