@@ -118,9 +118,11 @@ def spin_until(node, predicate: Callable[[], bool], timeout: float) -> bool:
 
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
+        started = time.monotonic()
         rclpy.spin_once(node, timeout_sec=0.05)
-        for _ in range(50):  # drain what is ready before the (maybe costly) predicate
-            rclpy.spin_once(node, timeout_sec=0.0)
+        if time.monotonic() - started < 0.05:  # something was ready: drain the rest first
+            for _ in range(50):  # before the (maybe costly) predicate
+                rclpy.spin_once(node, timeout_sec=0.0)
         if predicate():
             return True
     return predicate()
