@@ -421,17 +421,26 @@ def test_free_running_at_1_khz_applies_the_real_controllers_commands(node, sync,
     layer = tmp_path / "free_running.yaml"
     layer.write_text(
         "free_floating_sim:\n  ros__parameters:\n    mode: free_running\n"
-        "    max_sim_time: 10.0\n"  # the controller starts a few seconds after it
+        "    max_sim_time: 120.0\n"  # this test ends the run once it has seen enough
         f"impedance_controller:\n  ros__parameters:\n    sync: {sync}\n"
         f"    use_sim_time: {'true' if sync == 'latest' else 'false'}\n"
     )
-    seen, status = _collect_joints(node), _status(node)
+    seen = _collect_joints(node)
+    commanded = [0]  # joint states carrying a (non-zero) command
+    node.create_subscription(
+        JointState,
+        "/joint_states",
+        lambda m: commanded.__setitem__(0, commanded[0] + any(m.effort)),
+        QOS,
+    )
     with _sim_and_controller(
         node, "--params-file", str(layer), controller_args=("--params-file", str(layer))
     ) as (sim, ctl):
-        assert spin_until(node, lambda: status.get("finished"), 240.0), sim.output() + ctl.output()
+        # however long the controller takes to start beside the running simulator: seconds
+        # of simulation on a loaded machine (8 s once in CI, with a 10 s run)
+        assert spin_until(node, lambda: commanded[0] >= 1500, 240.0), sim.output() + ctl.output()
         assert "free_running" in sim.output()
-        _drain(node, seen)
+    _drain(node, seen)
     efforts = np.array([seen[t][7:] for t in sorted(seen)])
     applied = np.any(efforts != 0.0, axis=1)
     first = int(np.argmax(applied))  # the controller's first command (it starts after the sim)
@@ -442,7 +451,7 @@ def test_free_running_at_1_khz_applies_the_real_controllers_commands(node, sync,
     # whose messages were overwritten). Measured: exact 0.89, latest 0.94-0.99 on a machine
     # that runs the loop at 1.8x real time; 0.14 on one 3x slower with another suite running.
     # What must hold anywhere: the controller's commands reach the plant and are applied
-    assert applied[first:].sum() >= 500, (fraction, status)
+    assert applied[first:].sum() >= 500, fraction
 
 
 def _wait_until_written(bag: Path, quiet: float = 2.0, timeout: float = 60.0) -> None:
