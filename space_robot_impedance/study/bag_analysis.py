@@ -205,10 +205,9 @@ def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
     run = RunData(path=str(path))
     raws: dict[str, list[bytes]] = {}
     with AnyReader([Path(path)]) as reader:
-        msgtypes = {}
         for connection in reader.connections:
             run.counts[connection.topic] = connection.msgcount
-            run.msgtypes[connection.topic] = msgtypes[connection.topic] = connection.msgtype
+            run.msgtypes[connection.topic] = connection.msgtype
         wanted = [
             c for c in reader.connections if c.topic in SERIES or c.topic == topics.SIM_STATUS.name
         ]
@@ -222,7 +221,9 @@ def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
             run.status = json.loads(reader.deserialize(*last_status).data)
         series = {
             SERIES[topic]: _series(
-                SERIES[topic], messages, lambda raw, t=msgtypes[topic]: reader.deserialize(raw, t)
+                SERIES[topic],
+                messages,
+                lambda raw, t=run.msgtypes[topic]: reader.deserialize(raw, t),
             )
             for topic, messages in raws.items()
         }
