@@ -41,40 +41,55 @@ def rkmk4_step(
             f"got nq = {model.nq}, nv = {model.nv}"
         )
 
-    def rates(theta: np.ndarray, v: np.ndarray, offset: float) -> tuple[np.ndarray, np.ndarray]:
-        q = pin.integrate(model, q0, theta)
-        theta_dot = _theta_rate(pin.Jexp6(theta[:6]), v)
-        if theta_dot is None:  # as numpy.linalg.solve: a singular dexp (|rotation| = 2 pi k)
+    sums = np.empty((2, model.nv))  # RK4's k1 + 2 k2 + 2 k3 + k4, for theta and v
+    theta, v = _first_stage(0.5 * h, v0, acceleration(q0, v0, 0.0), sums)
+    # (offset of the stage, its weight in the sums, the step to the next stage or the end)
+    for offset, weight, step, last in (
+        (0.5 * h, 2.0, 0.5 * h, False),
+        (0.5 * h, 2.0, h, False),
+        (h, 1.0, h, True),
+    ):
+        a = acceleration(pin.integrate(model, q0, theta), v, offset)
+        stage = _next_stage(weight, step, last, pin.Jexp6(theta[:6]), v, a, v0, sums)
+        if stage is None:  # as numpy.linalg.solve: a singular dexp (|rotation| = 2 pi k)
             raise np.linalg.LinAlgError(f"singular dexp at theta = {theta[:6].tolist()}")
-        return theta_dot, acceleration(q, v, offset)
-
-    k1 = (v0, acceleration(q0, v0, 0.0))
-    k2 = rates(*_stage(0.5 * h, k1, v0), 0.5 * h)
-    k3 = rates(*_stage(0.5 * h, k2, v0), 0.5 * h)
-    k4 = rates(*_stage(h, k3, v0), h)
-    theta, v = _combine(h, k1, k2, k3, k4, v0)
+        theta, v = stage
     return pin.integrate(model, q0, theta), v
 
 
 @kernel
-def _theta_rate(J_exp: np.ndarray, v: np.ndarray) -> np.ndarray | None:
-    """theta_dot = J^-1 v: the free-flyer's 6 rows through dexp, the joints' as they are;
-    None when the solve is not finite for a finite v."""
+def _first_stage(
+    step: float, v0: np.ndarray, a0: np.ndarray, sums: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Stage 2's (theta, v) from k1 = (v0, a0) (dexp is the identity at theta = 0), and the
+    sums started with k1."""
+    sums[0] = v0
+    sums[1] = a0
+    return step * v0, v0 + step * a0
+
+
+@kernel
+def _next_stage(
+    weight: float,
+    step: float,
+    last: bool,
+    J_exp: np.ndarray,
+    v: np.ndarray,
+    a: np.ndarray,
+    v0: np.ndarray,
+    sums: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray] | None:
+    """A stage's rates k = (theta_dot, a), theta_dot = J^-1 v (the free-flyer's 6 rows through
+    dexp, the joints' as they are), added to the sums with ``weight``; then the next stage's
+    (theta, v) = (step theta_dot, v0 + step a), or after the ``last`` stage the step's
+    (step / 6 sums[0], v0 + step / 6 sums[1]). None when the solve is not finite for a
+    finite v."""
     theta_dot = v.copy()
     theta_dot[:6] = solve_vector(J_exp, v[:6])
     if not all_finite(theta_dot[:6]) and all_finite(v[:6]):
         return None
-    return theta_dot
-
-
-@kernel
-def _stage(step: float, k: tuple, v0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """A stage's (theta, v) from the previous stage's rates."""
-    return step * k[0], v0 + step * k[1]
-
-
-@kernel
-def _combine(h: float, k1: tuple, k2: tuple, k3: tuple, k4: tuple, v0: np.ndarray) -> tuple:
-    """RK4's weighted sum of the stages: (theta, v) at the end of the step."""
-    theta = h / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
-    return theta, v0 + h / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+    sums[0] = sums[0] + weight * theta_dot
+    sums[1] = sums[1] + weight * a
+    if last:
+        return step / 6.0 * sums[0], v0 + step / 6.0 * sums[1]
+    return step * theta_dot, v0 + step * a

@@ -12,7 +12,6 @@ so the free-flyer stays on SE(3) and the method keeps its fourth order.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -20,6 +19,7 @@ import pinocchio as pin
 
 from .frames import root_acceleration_from_pinocchio
 from .integration import rkmk4_step
+from .kernels import all_finite, kernel
 from .model import Compound, FreeFloatingRobot, RobotState, TargetParams
 
 LIMIT_SUBSTEPS = 32
@@ -31,6 +31,24 @@ def _smooth_depth(depth: np.ndarray) -> np.ndarray:
     would cost RK4 its order at every touch."""
     x = np.maximum(depth, 0.0)
     return x * x / (x + STOP_ONSET)
+
+
+@kernel
+def _near_a_limit(
+    phi: np.ndarray,
+    rate: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    fast: np.ndarray,
+    reach_per_rate: float,
+) -> bool:
+    """Some joint is within the distance its rate covers in ``reach_per_rate`` seconds
+    (+1e-9) of a position limit, or faster than ``fast``."""
+    for i in range(len(phi)):
+        reach = abs(rate[i]) * reach_per_rate + 1e-9
+        if phi[i] > upper[i] - reach or phi[i] < lower[i] + reach or abs(rate[i]) > fast[i]:
+            return True
+    return False
 
 
 class PlantDiverged(ArithmeticError):
@@ -87,9 +105,9 @@ class FreeFloatingPlant:
         self.robot, self.target, self.dt = robot, target, float(dt)
         self.limits = JointLimits() if limits is None else limits
         self._zone_limits = (
-            robot.position_lower.tolist(),
-            robot.position_upper.tolist(),
-            (0.85 * robot.velocity_limit).tolist(),
+            robot.position_lower.copy(),
+            robot.position_upper.copy(),
+            0.85 * robot.velocity_limit,
         )
         self.stop_contacts = self.speed_limit_events = 0
         self.compound = Compound(robot, target)
@@ -200,7 +218,7 @@ class FreeFloatingPlant:
                 f"the integrator failed at t = {self.time:.6f} s under torque "
                 f"{tau.tolist()}: {type(error).__name__}: {error}"
             ) from error
-        if not math.isfinite(float(q.sum()) + float(v.sum())):  # a nan or inf anywhere
+        if not (all_finite(q) and all_finite(v)):
             raise PlantDiverged(
                 f"the state became non-finite at t = {self.time:.6f} s under torque {tau.tolist()}"
             )
@@ -237,15 +255,7 @@ class FreeFloatingPlant:
         only there do the limits' torques act (and need substeps)."""
         if not self.limits.enabled:
             return False
-        # on floats: ten numpy operations on 7-vectors cost five times this loop
-        reach_per_rate = 2.0 * self.dt
-        for phi, rate, lower, upper, fast in zip(
-            self.q[7:].tolist(), self.v[6:].tolist(), *self._zone_limits, strict=True
-        ):
-            reach = abs(rate) * reach_per_rate + 1e-9
-            if phi > upper - reach or phi < lower + reach or abs(rate) > fast:
-                return True
-        return False
+        return _near_a_limit(self.q[7:], self.v[6:], *self._zone_limits, 2.0 * self.dt)
 
     def _generalized_force(
         self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, in_zone: bool
