@@ -261,6 +261,9 @@ def test_the_sensor_model_error_terms():
         force_resolution=0.5, torque_resolution=0.25, force_range=6.0, torque_range=0.2
     )
     np.testing.assert_array_equal(coarse.wrench(true), [6.0, -5.0, 2.0, 0.2, -0.2, 0.0])
+    # halves of a step round to even (numpy's rule); a NaN stays NaN through the range
+    halves = coarse.wrench(np.array([0.25, 0.75, np.nan, 0.125, -0.375, -np.inf]))
+    np.testing.assert_array_equal(halves, [0.0, 1.0, np.nan, 0.0, -0.2, -0.2])
     drifting = SensorModel(force_drift_std=0.1, torque_drift_std=0.01, seed=4)
     walk = np.array([drifting.wrench(np.zeros(6), 1e-3) for _ in range(20000)])
     # a random walk: the spread grows like sqrt(t) (20 s: 0.1 * sqrt(20) = 0.45 N)

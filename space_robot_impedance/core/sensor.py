@@ -27,20 +27,45 @@ import numpy as np
 from .kernels import kernel
 
 
-class _Quantizer:
-    """Rounding to multiples of ``step`` (a number, or one per axis; 0 = as is), with what
-    depends on the step alone worked out once: it runs on every reading."""
+@kernel
+def _quantize(x: float, step: float) -> float:
+    """x rounded to a multiple of ``step`` (0 = as is)."""
+    return step * np.round(x / step) if step > 0 else x
 
-    def __init__(self, step) -> None:
-        self.step = np.asarray(step, dtype=float)
-        self.active = bool(self.step.any())
-        self._divisor = np.where(self.step > 0, self.step, 1.0)
-        self._kept = self.step > 0
 
-    def __call__(self, values: np.ndarray) -> np.ndarray:
-        if not self.active:
-            return values
-        return np.where(self._kept, self.step * np.round(values / self._divisor), values)
+@kernel
+def _encoder_reading(
+    values: np.ndarray, noise_std: float, normals: np.ndarray, resolution: float
+) -> np.ndarray:
+    """values + noise_std normals, quantized to ``resolution``."""
+    out = np.empty(len(values))
+    for i in range(len(values)):
+        out[i] = _quantize(values[i] + noise_std * normals[i], resolution)
+    return out
+
+
+@kernel
+def _wrench_reading(
+    filtered: np.ndarray,
+    bias: np.ndarray,
+    drift: np.ndarray,
+    noise_std: np.ndarray,
+    normals: np.ndarray,
+    resolution: np.ndarray,
+    limit: np.ndarray,
+) -> np.ndarray:
+    """Steps 2-4 of the module docstring per axis: filtered + bias + drift + noise_std
+    normals, quantized to ``resolution``, clipped at +-``limit`` (as numpy.clip: NaN stays)."""
+    out = np.empty(len(filtered))
+    for i in range(len(filtered)):
+        x = filtered[i] + bias[i] + drift[i] + noise_std[i] * normals[i]
+        x = _quantize(x, resolution[i])
+        if x < -limit[i]:
+            x = -limit[i]
+        elif x > limit[i]:
+            x = limit[i]
+        out[i] = x
+    return out
 
 
 @kernel
@@ -200,9 +225,13 @@ class SensorModel:
         self._range = np.where(self._axes["range"] > 0, self._axes["range"], np.inf)
         self._bias = np.asarray(self.wrench_bias, dtype=float)
         self._drifts = bool(self._axes["drift"].any())
-        self._wrench_quantizer = _Quantizer(self._axes["resolution"])
-        self._position_quantizer = _Quantizer(self.joint_position_resolution)
-        self._velocity_quantizer = _Quantizer(self.joint_velocity_resolution)
+        self._encoders = tuple(
+            (float(std), float(step))
+            for std, step in (
+                (self.joint_position_noise_std, self.joint_position_resolution),
+                (self.joint_velocity_noise_std, self.joint_velocity_resolution),
+            )
+        )
 
     def wrench(self, true_wrench: np.ndarray, period: float = 0.0) -> np.ndarray:
         """The reading for this control period of length ``period`` [s] from the true
@@ -214,9 +243,18 @@ class SensorModel:
                 self._rng.standard_normal(6)
             )
         # the noise is drawn even when it is zero, so the encoders' draws keep their place
-        noise = axes["noise"] * self._rng.standard_normal(6)
-        reading = self._wrench_quantizer(filtered + self._bias + self._drift + noise)
-        return self._line(np.clip(reading, -self._range, self._range))
+        normals = self._rng.standard_normal(6)
+        return self._line(
+            _wrench_reading(
+                filtered,
+                self._bias,
+                self._drift,
+                axes["noise"],
+                normals,
+                axes["resolution"],
+                self._range,
+            )
+        )
 
     @property
     def memory(self) -> np.ndarray:
@@ -231,12 +269,19 @@ class SensorModel:
     def joints(
         self, positions: np.ndarray, velocities: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
-        n = len(positions)
+        n, rng = len(positions), self._rng
+        (position_std, position_step), (velocity_std, velocity_step) = self._encoders
         return (
-            self._position_quantizer(
-                positions + self.joint_position_noise_std * self._rng.standard_normal(n)
+            _encoder_reading(
+                np.asarray(positions, dtype=float),
+                position_std,
+                rng.standard_normal(n),
+                position_step,
             ),
-            self._velocity_quantizer(
-                velocities + self.joint_velocity_noise_std * self._rng.standard_normal(n)
+            _encoder_reading(
+                np.asarray(velocities, dtype=float),
+                velocity_std,
+                rng.standard_normal(n),
+                velocity_step,
             ),
         )
