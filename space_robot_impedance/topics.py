@@ -16,9 +16,11 @@ CONTROLLER_NODE = "impedance_controller"
 RECORDER_NODE = "bag_recorder"
 RUNNER_NODE = "run_scenarios"
 
-#: Depth of the reliable queues of every package topic: a recorder that falls behind for a
-#: moment loses nothing.
-QUEUE_DEPTH = 1000
+#: Depth of the reliable queues of every package topic: 10 s of a 1 kHz topic, so that a
+#: recorder that stalls for seconds (a loaded machine, a disk that blocks its writes) loses
+#: nothing; 1000 lost 370 messages of a main job's bag. Memory is taken only by the messages
+#: a reader has not taken yet.
+QUEUE_DEPTH = 10000
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from contextlib import contextmanager
 from pathlib import Path
@@ -563,6 +564,82 @@ def test_two_runs_at_once_are_the_in_process_loop(tmp_path):
         scenario = Scenario.from_files(scenario_files(family, case, args.sensor))
         expected = scenario.run(duration + 1e-3, record_every=1)
         np.testing.assert_allclose(run.data["command"], expected.tau, rtol=0, atol=1e-10)
+
+
+def test_a_recorder_that_stalls_for_seconds_loses_nothing(node, tmp_path):
+    """The recorder stopped for 4 s (SIGSTOP: a loaded machine, a disk that blocks its writes)
+    in the middle of a lock-step run: the run goes on, the reliable queues (QUEUE_DEPTH deep)
+    hold what it missed, and its bag has every message of every step. With 1000-deep queues
+    a main job's bag lost 370 odometry messages, and this test about 2000 per topic."""
+    stalled: list[float] = []
+
+    def stall() -> None:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < deadline:
+            pids = {_cmdline(pid): pid for pid in _children_of(os.getpid())}
+            recorder = next((pid for cmd, pid in pids.items() if "bag_recorder" in cmd), None)
+            sim = next((pid for cmd, pid in pids.items() if "free_floating_sim" in cmd), None)
+            bags = list((tmp_path / "recommended_case1" / "bag").glob("*.mcap"))
+            if recorder and sim and bags and bags[0].stat().st_size > 500_000:  # recording
+                break
+            time.sleep(0.1)
+        else:
+            return
+        before = _cpu_seconds(sim)
+        os.kill(recorder, signal.SIGSTOP)
+        time.sleep(4.0)
+        stalled.append(_cpu_seconds(sim) - before)
+        os.kill(recorder, signal.SIGCONT)
+
+    staller = threading.Thread(target=stall, daemon=True)
+    staller.start()
+    result, run = run_one("recommended/case1", str(tmp_path), 10.0, None, True, node)
+    staller.join(timeout=10.0)
+    assert stalled and stalled[0] > 0.5, f"the simulator ran {stalled} s of CPU in the stall"
+    assert result["lost_messages"] == 0, result["messages"]
+    for topic in (
+        "/joint_states",
+        "/ft_sensor/wrench",
+        "/base/odom",
+        "/effort_controller/commands",
+    ):
+        assert run.counts[topic] == 10_201, (topic, run.counts)  # 0.2 s before contact, 10 s
+
+
+def _cpu_seconds(pid: int) -> float:
+    with open(f"/proc/{pid}/stat") as handle:
+        fields = handle.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+def test_a_run_is_judged_while_the_next_one_runs(tmp_path, monkeypatch):
+    """--jobs 1: the domain goes to the next run as soon as a run's nodes have stopped, so
+    its bag is read and judged (and its capture rendered) while the next one runs: the
+    first judging waits here until the second run's bag is closed, which with the domain
+    held until the judging ends would never come."""
+    from space_robot_impedance.tools import run_scenarios
+
+    args = build_parser().parse_args(
+        ["--out", str(tmp_path), "--duration", "0.3", "--jobs", "1", "--capture-frames", "0"]
+        + ["--scenarios", "paper/case1", "recommended/case1"]
+    )
+    second_bag = tmp_path / "recommended_case1" / "bag" / "metadata.yaml"
+    seen: list[bool] = []
+    judge = run_scenarios.judge_run
+
+    def judge_after_the_next_run(*args, **kwargs):
+        if not seen:
+            deadline = time.monotonic() + 120.0
+            while not second_bag.exists() and time.monotonic() < deadline:
+                time.sleep(0.1)
+            seen.append(second_bag.exists())
+        return judge(*args, **kwargs)
+
+    monkeypatch.setattr(run_scenarios, "judge_run", judge_after_the_next_run)
+    results, _ = run_all(args, None)
+    assert seen == [True]
+    assert [r["scenario"] for r in results] == args.scenarios
+    assert all(r["verdict"] is not None for r in results)
 
 
 TWO_RUNS = ("recommended/case1", "paper/case2")

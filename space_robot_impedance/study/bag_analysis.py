@@ -260,6 +260,17 @@ def momentum_series(run: RunData, robot, target: TargetParams, every: int = 100)
     )
 
 
+#: The simulator's topics published at every step (the others at their own periods).
+PER_STEP_TOPICS = (topics.JOINT_STATES, topics.WRIST_WRENCH, topics.BASE_ODOM)
+
+
+def lost_messages(run: RunData, steps: int) -> int:
+    """Messages of :data:`PER_STEP_TOPICS` missing from the bag of a run that took ``steps``
+    steps (each topic published steps + 1 times, the initial state included): a recorder
+    that fell more than ``topics.QUEUE_DEPTH`` messages behind lost the oldest."""
+    return sum(max(0, steps + 1 - run.counts.get(topic.name, 0)) for topic in PER_STEP_TOPICS)
+
+
 def summarize(
     run: RunData, robot=None, target: TargetParams | None = None, task_frame: str = "base"
 ) -> dict:

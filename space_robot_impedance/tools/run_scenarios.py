@@ -34,6 +34,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from concurrent.futures import FIRST_EXCEPTION, Future, ThreadPoolExecutor, wait
 
 import rclpy
@@ -47,7 +48,14 @@ from .. import topics
 from ..params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, parse_scenario
 from ..params.schema import load_parameter_files
 from ..study.animation import render_capture
-from ..study.bag_analysis import RunData, judge_run, read_description, read_run, summarize
+from ..study.bag_analysis import (
+    RunData,
+    judge_run,
+    lost_messages,
+    read_description,
+    read_run,
+    summarize,
+)
 from ..study.closed_loop import configs_from_files
 from ..study.progress import Progress
 from ..study.scenario_launch import FORCE_FEEDBACK_CHOICES, scenario_launch
@@ -63,7 +71,7 @@ EXECUTABLES = {
 }
 # a faithful lock-step run has none of these (late answers were waited for: the bag is the
 # same whatever the load, so they are listed in the table but do not fail the job)
-UNCLEAN = ("timeouts", "rejected_commands")
+UNCLEAN = ("timeouts", "rejected_commands", "lost_messages")
 ALL_SCENARIOS = [f"{family}/{case}" for family in FAMILIES for case in CASES]
 #: a lock-step run keeps about one core and a quarter busy (it waits on its two hops):
 #: two at once on two cores finish in less time than one after the other
@@ -145,12 +153,14 @@ def run_one(
     stop: threading.Event | None = None,
     progress_position: int = 0,
     capture_frames: int = 0,
+    nodes_stopped: Callable[[], None] | None = None,
 ) -> tuple[dict, RunData | None]:
     """One scenario: its three nodes started in ``status_node``'s ROS domain (the children
     inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped, judged, and its
     capture rendered (``capture_frames`` frames, 0 = none) while the other runs go on.
     ``stop``, when set, ends the run as an interrupt does (another run of the same job
-    failed)."""
+    failed). ``nodes_stopped`` is called once the nodes are gone and ``status_node`` is no
+    longer used (the judging and the capture need neither): another run may take the domain."""
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
@@ -246,6 +256,8 @@ def run_one(
             child.stop()
         status_node.destroy_subscription(subscription)
         executor.shutdown()
+        if nodes_stopped is not None:
+            nodes_stopped()
     result = {
         "scenario": scenario,
         "sensor": sensor,
@@ -265,6 +277,7 @@ def run_one(
             raise KeyboardInterrupt
         run = read_run(bag, contact_time)
         result.update(summarize(run, sim.robot, sim.target, controller_values["task_frame"]))
+        result["lost_messages"] = lost_messages(run, status.get("step", 0))
         verdict = judge_run(
             run,
             sim.robot,
@@ -395,16 +408,32 @@ class Domain:
 
 def run_all(args, feedback: bool | None) -> tuple[list[dict], dict]:
     """Every scenario of ``args``, ``args.jobs`` at a time; the results in the order asked.
-    A failure or an interrupt stops the runs still going (their bags closed) and is raised."""
+    A failure or an interrupt stops the runs still going (their bags closed) and is raised.
+    A run's domain goes to the next run as soon as its nodes have stopped: its bag is read,
+    judged and its capture rendered while the next one runs."""
     jobs = min(args.jobs, len(args.scenarios))
     first = int(os.environ.get("ROS_DOMAIN_ID", "0"))
     domains = [Domain(first + k) for k in range(jobs)]
     free = list(range(jobs))
-    lock, stop = threading.Lock(), threading.Event()
+    slot_freed, stop = threading.Condition(), threading.Event()
 
     def one(name: str) -> tuple[dict, RunData | None]:
-        with lock:
+        with slot_freed:
+            while not free:  # short waits: an interrupt ends the job between them
+                if stop.is_set():
+                    raise KeyboardInterrupt
+                slot_freed.wait(0.5)
             slot = free.pop(0)
+        released = False
+
+        def release() -> None:
+            nonlocal released
+            with slot_freed:
+                if not released:
+                    released = True
+                    free.append(slot)
+                    slot_freed.notify()
+
         try:
             return run_one(
                 name,
@@ -417,12 +446,13 @@ def run_all(args, feedback: bool | None) -> tuple[list[dict], dict]:
                 stop=stop,
                 progress_position=slot,
                 capture_frames=args.capture_frames,
+                nodes_stopped=release,
             )
         finally:
-            with lock:
-                free.append(slot)
+            release()
 
-    pool = ThreadPoolExecutor(jobs)
+    # a thread per run: those past their nodes judge while the next ones run
+    pool = ThreadPoolExecutor(len(args.scenarios))
     futures: list[Future] = [pool.submit(one, name) for name in args.scenarios]
     try:
         while True:  # short waits: SIGINT and SIGTERM reach this thread between them
@@ -504,7 +534,7 @@ def main(argv: list[str] | None = None) -> int:
     unclean = [r["scenario"] for r in results if any(r.get(name, 0) for name in UNCLEAN)]
     if unclean:
         print(
-            f"run_scenarios: not clean (zero-torque or rejected steps): {unclean}",
+            f"run_scenarios: not clean (zero-torque or rejected steps, lost messages): {unclean}",
             file=sys.stderr,
         )
         return 3
