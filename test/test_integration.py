@@ -612,36 +612,6 @@ def _cpu_seconds(pid: int) -> float:
     return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
-def test_a_run_is_judged_while_the_next_one_runs(tmp_path, monkeypatch):
-    """--jobs 1: the domain goes to the next run as soon as a run's nodes have stopped, so
-    its bag is read and judged (and its capture rendered) while the next one runs: the
-    first judging waits here until the second run's bag is closed, which with the domain
-    held until the judging ends would never come."""
-    from space_robot_impedance.tools import run_scenarios
-
-    args = build_parser().parse_args(
-        ["--out", str(tmp_path), "--duration", "0.3", "--jobs", "1", "--capture-frames", "0"]
-        + ["--scenarios", "paper/case1", "recommended/case1"]
-    )
-    second_bag = tmp_path / "recommended_case1" / "bag" / "metadata.yaml"
-    seen: list[bool] = []
-    judge = run_scenarios.judge_run
-
-    def judge_after_the_next_run(*args, **kwargs):
-        if not seen:
-            deadline = time.monotonic() + 120.0
-            while not second_bag.exists() and time.monotonic() < deadline:
-                time.sleep(0.1)
-            seen.append(second_bag.exists())
-        return judge(*args, **kwargs)
-
-    monkeypatch.setattr(run_scenarios, "judge_run", judge_after_the_next_run)
-    results, _ = run_all(args, None)
-    assert seen == [True]
-    assert [r["scenario"] for r in results] == args.scenarios
-    assert all(r["verdict"] is not None for r in results)
-
-
 TWO_RUNS = ("recommended/case1", "paper/case2")
 
 

@@ -34,7 +34,6 @@ import subprocess
 import sys
 import threading
 import time
-from collections.abc import Callable
 from concurrent.futures import FIRST_EXCEPTION, Future, ThreadPoolExecutor, wait
 
 import rclpy
@@ -153,14 +152,12 @@ def run_one(
     stop: threading.Event | None = None,
     progress_position: int = 0,
     capture_frames: int = 0,
-    nodes_stopped: Callable[[], None] | None = None,
 ) -> tuple[dict, RunData | None]:
     """One scenario: its three nodes started in ``status_node``'s ROS domain (the children
     inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped, judged, and its
     capture rendered (``capture_frames`` frames, 0 = none) while the other runs go on.
     ``stop``, when set, ends the run as an interrupt does (another run of the same job
-    failed). ``nodes_stopped`` is called once the nodes are gone and ``status_node`` is no
-    longer used (the judging and the capture need neither): another run may take the domain."""
+    failed)."""
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
@@ -256,8 +253,6 @@ def run_one(
             child.stop()
         status_node.destroy_subscription(subscription)
         executor.shutdown()
-        if nodes_stopped is not None:
-            nodes_stopped()
     result = {
         "scenario": scenario,
         "sensor": sensor,
@@ -408,32 +403,16 @@ class Domain:
 
 def run_all(args, feedback: bool | None) -> tuple[list[dict], dict]:
     """Every scenario of ``args``, ``args.jobs`` at a time; the results in the order asked.
-    A failure or an interrupt stops the runs still going (their bags closed) and is raised.
-    A run's domain goes to the next run as soon as its nodes have stopped: its bag is read,
-    judged and its capture rendered while the next one runs."""
+    A failure or an interrupt stops the runs still going (their bags closed) and is raised."""
     jobs = min(args.jobs, len(args.scenarios))
     first = int(os.environ.get("ROS_DOMAIN_ID", "0"))
     domains = [Domain(first + k) for k in range(jobs)]
     free = list(range(jobs))
-    slot_freed, stop = threading.Condition(), threading.Event()
+    lock, stop = threading.Lock(), threading.Event()
 
     def one(name: str) -> tuple[dict, RunData | None]:
-        with slot_freed:
-            while not free:  # short waits: an interrupt ends the job between them
-                if stop.is_set():
-                    raise KeyboardInterrupt
-                slot_freed.wait(0.5)
+        with lock:
             slot = free.pop(0)
-        released = False
-
-        def release() -> None:
-            nonlocal released
-            with slot_freed:
-                if not released:
-                    released = True
-                    free.append(slot)
-                    slot_freed.notify()
-
         try:
             return run_one(
                 name,
@@ -446,13 +425,12 @@ def run_all(args, feedback: bool | None) -> tuple[list[dict], dict]:
                 stop=stop,
                 progress_position=slot,
                 capture_frames=args.capture_frames,
-                nodes_stopped=release,
             )
         finally:
-            release()
+            with lock:
+                free.append(slot)
 
-    # a thread per run: those past their nodes judge while the next ones run
-    pool = ThreadPoolExecutor(len(args.scenarios))
+    pool = ThreadPoolExecutor(jobs)
     futures: list[Future] = [pool.submit(one, name) for name in args.scenarios]
     try:
         while True:  # short waits: SIGINT and SIGTERM reach this thread between them
