@@ -66,16 +66,30 @@ def root_velocity_from_pinocchio(
     return rotate6(R_world_root, v[:6]), np.array(v[6:])
 
 
+@kernel
 def root_acceleration_from_pinocchio(
     R_world_root: np.ndarray, v: np.ndarray, a: np.ndarray
 ) -> np.ndarray:
     """World-frame time derivative of the root twist from Pinocchio's (v, a).
 
     Pinocchio's free-flyer acceleration is the derivative of the *local* velocity; the
-    origin's classical acceleration adds ``omega x v`` in the local frame.
+    origin's classical acceleration adds ``omega x v`` in the local frame. (Compiled:
+    numpy's ``cross`` costs ~20 µs on 3-vectors.)
     """
-    local = np.concatenate([a[:3] + np.cross(v[3:6], v[:3]), a[3:6]])
+    local = np.empty(6)
+    local[:3] = a[:3] + np.cross(v[3:6], v[:3])
+    local[3:] = a[3:6]
     return rotate6(R_world_root, local)
+
+
+@kernel
+def momentum_about_origin(com: np.ndarray, linear: np.ndarray, angular: np.ndarray) -> np.ndarray:
+    """(linear momentum, angular momentum about the origin) from the angular momentum
+    about the centre of mass ``com``: L_O = L_c + c x P."""
+    out = np.empty(6)
+    out[:3] = linear
+    out[3:] = angular + np.cross(com, linear)
+    return out
 
 
 @kernel

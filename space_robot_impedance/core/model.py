@@ -23,6 +23,7 @@ import numpy as np
 import pinocchio as pin
 
 from .frames import (
+    momentum_about_origin,
     root_velocity_from_pinocchio,
     root_velocity_to_pinocchio,
     rotate6,
@@ -515,8 +516,7 @@ class Compound:
     def momentum(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Total (linear momentum, angular momentum about the ``world`` origin) in ``world``."""
         h_com = pin.computeCentroidalMomentum(self.model, self.data, q, v)
-        com = self.data.com[0]
-        return np.concatenate([h_com.linear, h_com.angular + np.cross(com, h_com.linear)])
+        return momentum_about_origin(self.data.com[0], h_com.linear, h_com.angular)
 
     def target_pose_twist(self, q: np.ndarray, v: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
         """Pose of the target's principal frame in ``world`` and its twist (centre-of-mass
