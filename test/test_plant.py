@@ -302,3 +302,24 @@ def test_the_in_process_runner_reads_the_sensor_model():
         runs[sensor] = scenario.run(0.05).tau
     assert not np.array_equal(runs["ideal"], runs["realistic"])
     np.testing.assert_array_equal(runs["realistic"], runs["realistic again"])
+
+
+def test_the_momentum_is_the_sum_of_the_bodies_about_the_world_origin(plant):
+    """plant.momentum() (the centroidal momentum moved to the origin, L_O = L_c + c x P) is the
+    sum over the bodies of Y_i v_i, each moved to world axes about the origin by Pinocchio's
+    spatial algebra, at a state whose centre of mass moves and lies off the origin (where a
+    wrong c x P shows: conservation alone cannot, as c x P is conserved too)."""
+    rng = np.random.default_rng(7)
+    plant.q[:3] += [1.5, -0.7, 2.0]
+    plant.v = rng.normal(0.0, 0.3, plant.model.nv)
+    model, data = plant.model, plant.data
+    pin.forwardKinematics(model, data, plant.q, plant.v)
+    total = pin.Force.Zero()
+    for joint in range(1, model.njoints):
+        total += data.oMi[joint].act(model.inertias[joint] * data.v[joint])
+    h = plant.momentum()
+    assert (
+        np.linalg.norm(h[:3]) > 1.0
+        and np.linalg.norm(pin.centerOfMass(model, data, plant.q)) > 1.0
+    )
+    assert_rel_close(h, total.vector, 1e-12, "momentum about the world origin")
