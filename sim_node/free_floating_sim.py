@@ -363,7 +363,7 @@ class FreeFloatingSimNode(Node):
             else np.zeros(6)
         )
         wrench = self.sensor.wrench(true_wrench, self.control_period_ns * 1e-9)
-        base = pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation])
+        base = pin.XYZQUATToSE3(np.concatenate([state.base_position, state.base_orientation]))
         base_pose, base_twist = conv.odometry_fields(base, state.base_twist)
         t = self._templates
         return (
