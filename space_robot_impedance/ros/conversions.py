@@ -10,6 +10,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 from builtin_interfaces.msg import Time
@@ -247,7 +249,7 @@ def robot_state(
 ) -> RobotState:
     """The state from the joints and the base odometry's fields (twist in the base frame,
     REP 105); MessageError if the orientation is not a unit quaternion (to 1e-3)."""
-    norm = np.linalg.norm(base_orientation)
+    norm = math.sqrt(float(base_orientation @ base_orientation))  # np.linalg.norm's value
     if not abs(norm - 1.0) <= 1e-3:
         raise MessageError(
             f"Odometry.pose.pose.orientation {base_orientation.tolist()} is not a unit "
