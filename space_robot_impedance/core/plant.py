@@ -26,11 +26,62 @@ LIMIT_SUBSTEPS = 32
 STOP_ONSET = 1e-3  # rad: the end stop's stiffness builds up over this depth
 
 
-def _smooth_depth(depth: np.ndarray) -> np.ndarray:
+@kernel
+def _maximum(a: float, b: float) -> float:
+    """numpy.maximum of two numbers: a NaN propagates, and maximum(-0.0, 0.0) is -0.0."""
+    return a if (a >= b or a != a) else b
+
+
+@kernel
+def _sign(x: float) -> float:
+    """numpy.sign of a number (0 for 0, NaN for NaN)."""
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else x)
+
+
+@kernel
+def _smooth_depth(depth: float) -> float:
     """max(depth, 0) with a continuous slope at contact, x^2 / (x + STOP_ONSET): a kink
     would cost RK4 its order at every touch."""
-    x = np.maximum(depth, 0.0)
+    x = _maximum(depth, 0.0)
     return x * x / (x + STOP_ONSET)
+
+
+@kernel
+def _limited_torque(
+    phi: np.ndarray,
+    rate: np.ndarray,
+    tau: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    limit: np.ndarray,
+    drive_damping: float,
+    stop_stiffness: float,
+    stop_damping: float,
+) -> np.ndarray:
+    """Pinocchio's generalized force of :meth:`FreeFloatingPlant.joint_torque` with the limits
+    on (see :class:`JointLimits`), joint by joint with numpy's operations: zero on the base;
+    the command through the drive's torque-speed curve (it falls to zero over the last 10 %
+    below the speed limit for a command that pushes the joint further; beyond the limit a
+    viscous brake) plus the Hunt-Crossley end stops (they push out, never pull, continuous
+    at the contact)."""
+    n = len(phi)
+    out = np.zeros(6 + n)
+    for i in range(n):
+        speed = abs(rate[i])
+        available = (limit[i] - speed) / (0.1 * limit[i])
+        if available < 0.0:  # numpy.clip to [0, 1]: a NaN stays
+            available = 0.0
+        elif available > 1.0:
+            available = 1.0
+        brake = drive_damping * _maximum(speed - limit[i], 0.0) * _sign(rate[i])
+        pushing = _sign(tau[i]) == _sign(rate[i])
+        drive = (tau[i] * available if pushing else tau[i]) - brake
+        into_lower = _smooth_depth(lower[i] - phi[i])
+        into_upper = _smooth_depth(phi[i] - upper[i])
+        stop = _maximum(stop_stiffness * into_lower - stop_damping * into_lower * rate[i], 0.0)
+        stop -= _maximum(stop_stiffness * into_upper + stop_damping * into_upper * rate[i], 0.0)
+        out[6 + i] = drive + stop
+    return out
 
 
 @kernel
@@ -228,27 +279,21 @@ class FreeFloatingPlant:
     def joint_torque(self, q: np.ndarray, v: np.ndarray, tau: np.ndarray) -> np.ndarray:
         """Pinocchio's generalized force: zero on the base, on the joints the commanded torque
         through the drive's speed limit plus the end-stop torques (:class:`JointLimits`)."""
-        out = np.zeros(self.model.nv)
+        tau = np.asarray(tau, dtype=float)
         if not self.limits.enabled:
-            out[6:] = tau
-            return out
+            return np.concatenate([np.zeros(6), tau])
         robot, limits = self.robot, self.limits
-        phi, rate = q[7:], v[6:]
-        # the drive's torque-speed curve: the command that pushes a joint further falls
-        # to zero over the last 10 % below the speed limit; beyond it a viscous brake
-        speed, limit = np.abs(rate), robot.velocity_limit
-        pushing = np.sign(tau) == np.sign(rate)
-        available = np.clip((limit - speed) / (0.1 * limit), 0.0, 1.0)
-        brake = limits.drive_damping * np.maximum(speed - limit, 0.0) * np.sign(rate)
-        drive = np.where(pushing, tau * available, tau) - brake
-        # Hunt-Crossley end stop: pushes out, never pulls, continuous at the contact
-        into_lower = _smooth_depth(robot.position_lower - phi)
-        into_upper = _smooth_depth(phi - robot.position_upper)
-        k, c = limits.stop_stiffness, limits.stop_damping
-        stop = np.maximum(k * into_lower - c * into_lower * rate, 0.0)
-        stop -= np.maximum(k * into_upper + c * into_upper * rate, 0.0)
-        out[6:] = drive + stop
-        return out
+        return _limited_torque(
+            q[7:],
+            v[6:],
+            tau,
+            robot.position_lower,
+            robot.position_upper,
+            robot.velocity_limit,
+            limits.drive_damping,
+            limits.stop_stiffness,
+            limits.stop_damping,
+        )
 
     def _in_limit_zone(self) -> bool:
         """A joint is on or within two steps of an end stop, or above 85 % of its speed limit:
