@@ -486,6 +486,43 @@ def test_a_recorder_interrupted_while_subscribing_closes_its_bag(ros, tmp_path, 
         assert reader.message_count == 0
 
 
+def test_a_recorder_stopped_while_behind_takes_what_is_queued_for_it(node, tmp_path):
+    """SIGINT reaches a recorder that is behind (frozen with SIGSTOP while 300 joint states
+    were published, 0.3 s at 1 kHz): it takes everything still coming to it, then closes the
+    bag with all of them; the recorder without its drain kept only the first (checked)."""
+    from space_robot_impedance.ros.qos import STATE_QOS
+
+    bag = tmp_path / "bag"
+    states = node.create_publisher(JointState, "/joint_states", STATE_QOS)
+
+    def state(k: int) -> JointState:
+        msg = JointState(name=["j"], position=[float(k)])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 10**9)
+        return msg
+
+    with node_process(
+        "space_robot_impedance.ros.bag_recorder", "-p", f"output:={bag}", "-p", "flush_period:=0.1"
+    ) as rec:
+        assert spin_until(node, lambda: "recording" in rec.output(), 30.0), rec.output()
+        assert spin_until(node, lambda: states.get_subscription_count() >= 1, 30.0)
+        # matched both ways: a first state has reached the bag's file
+        size = sum(p.stat().st_size for p in bag.glob("*.mcap"))
+        states.publish(state(0))
+        grown = lambda: sum(p.stat().st_size for p in bag.glob("*.mcap")) > size  # noqa: E731
+        assert spin_until(node, grown, 30.0)
+        os.kill(rec.process.pid, signal.SIGSTOP)
+        for k in range(1, 301):
+            states.publish(state(k))
+            time.sleep(0.001)
+        os.kill(rec.process.pid, signal.SIGINT)  # pending until it runs again
+        os.kill(rec.process.pid, signal.SIGCONT)
+        assert rec.process.wait(30.0) == 0, rec.output()
+    with AnyReader([bag]) as reader:
+        connections = [c for c in reader.connections if c.topic == "/joint_states"]
+        stamps = [t for _, t, _ in reader.messages(connections=connections)]
+    assert stamps == [k * 1_000_000 for k in range(301)], len(stamps)
+
+
 def test_a_recorder_killed_with_sigkill_loses_at_most_one_chunk(node, tmp_path):
     from mcap.reader import make_reader
 

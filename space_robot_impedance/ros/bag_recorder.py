@@ -11,9 +11,12 @@ durability. Queues are deep, and the QoS is stored in the bag's metadata.
 Log times are the header stamp of each stamped message (simulation time from the
 simulator), and the newest header stamp seen for unstamped ones (commands, ``/clock``,
 status), so a foreign ``/clock`` publisher cannot re-time the bag. SIGINT/SIGTERM close the
-bag with its metadata. Crash safety: a chunk is written to disk every ``chunk_messages``
-messages and every ``flush_period`` seconds, so a SIGKILL loses at most that much;
-``bag_reindex`` makes such a bag readable again.
+bag with its metadata once the recorder has taken what is still coming to it: it records on
+for 3.5 s (beyond the 3 s after which Fast DDS's reliable writers resend what a reader lost in
+transport) and until nothing has come for 0.5 s, 8 s at most; a second signal closes it at
+once. A recorder that is behind when it is stopped loses nothing. Crash safety: a chunk is
+written to disk every ``chunk_messages`` messages and every ``flush_period`` seconds, so a
+SIGKILL loses at most that much; ``bag_reindex`` makes such a bag readable again.
 """
 
 from __future__ import annotations
@@ -210,7 +213,8 @@ class BagRecorderNode(Node):
 
 
 def main(args: list[str] | None = None) -> None:
-    sys.exit(run_node(BagRecorderNode, args))
+    # on SIGINT/SIGTERM it takes what its publishers still hold for it before closing the bag
+    sys.exit(run_node(BagRecorderNode, args, received=lambda node: sum(node.counts.values())))
 
 
 if __name__ == "__main__":

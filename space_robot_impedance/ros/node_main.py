@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import signal
 import sys
 import time
 from collections.abc import Callable
@@ -11,6 +12,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
 
 from ..params.schema import ParameterError, check_parameter_files, parameter_files_in
 
@@ -54,7 +56,11 @@ def usage(node_class) -> str:
 SPIN_TIMEOUT = 0.1
 
 
-def spin(node: Node, stop: Callable[[], bool] = lambda: False) -> None:
+def _never() -> bool:
+    return False
+
+
+def spin(node: Node, stop: Callable[[], bool] = _never) -> None:
     """Run the node's callbacks until the context shuts down (SIGINT, SIGTERM) or ``stop()``.
 
     rclpy's C++ ``EventsExecutor`` dispatches a message for about a sixth of what the
@@ -74,7 +80,44 @@ def spin(node: Node, stop: Callable[[], bool] = lambda: False) -> None:
         executor.shutdown()
 
 
-def run_node(node_class, args: list[str] | None = None) -> int:
+#: A draining node's stop: it goes on taking messages for at least DRAIN_MIN seconds after
+#: the stop request — longer than the 3 s heartbeat period of Fast DDS's reliable writers,
+#: after which a writer resends what a reader lost in transport (a full socket buffer on a
+#: loaded machine) — and then until nothing has come for DRAIN_QUIET seconds (it is not
+#: catching up), DRAIN_LIMIT seconds at the most.
+DRAIN_MIN, DRAIN_QUIET, DRAIN_LIMIT = 3.5, 0.5, 8.0
+
+
+def _drained_stop(received: Callable[[], int]) -> Callable[[], bool]:
+    """Python's handlers for SIGINT and SIGTERM instead of rclpy's (which shut the context
+    down at once): the first asks the node to stop once it has taken what is still coming
+    to it (``received()`` counts what it took; see DRAIN_MIN); a second stops it at once.
+    Returns the ``stop`` of :func:`spin`."""
+    requests: list[float] = []
+    last = {"count": -1, "since": 0.0}
+
+    def request(signum, frame) -> None:
+        requests.append(time.monotonic())
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, request)
+
+    def stop() -> bool:
+        if not requests:
+            return False
+        now, count = time.monotonic(), received()
+        if count != last["count"]:
+            last["count"], last["since"] = count, now
+        waited = now - requests[0]
+        quiet = now - last["since"] >= DRAIN_QUIET
+        return len(requests) > 1 or (waited >= DRAIN_MIN and quiet) or waited >= DRAIN_LIMIT
+
+    return stop
+
+
+def run_node(
+    node_class, args: list[str] | None = None, received: Callable[[Node], int] | None = None
+) -> int:
     """Init, spin, clean shutdown on SIGINT/SIGTERM (no traceback).
 
     ``node_class`` names its node (``NODE_NAME``) and parameter table (``PARAMETERS``).
@@ -82,6 +125,11 @@ def run_node(node_class, args: list[str] | None = None) -> int:
     checked on its own first (exists, YAML, types). A configuration error (a bad
     parameter, an unloadable URDF) is printed with the node, the parameter and the value it
     concerns, and the process exits with status 2.
+
+    ``received(node)``, a count of the messages the node has taken, makes it *drain* on
+    SIGINT/SIGTERM: it goes on taking what its publishers still hold for it until that count
+    stands still (:func:`_drained_stop`) — a recorder behind its publishers closes its bag
+    with everything they sent, not with what it had reached.
     """
     argv = list(sys.argv[1:] if args is None else args)
     own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
@@ -95,11 +143,16 @@ def run_node(node_class, args: list[str] | None = None) -> int:
     except ParameterError as error:
         print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
         return 2
-    rclpy.init(args=[sys.argv[0], *argv])
     node = None
+    if received is None:
+        rclpy.init(args=[sys.argv[0], *argv])  # rclpy's handlers shut the context down
+        stop = _never
+    else:  # installed before the node is made: a stop request during start-up is kept
+        rclpy.init(args=[sys.argv[0], *argv], signal_handler_options=SignalHandlerOptions.NO)
+        stop = _drained_stop(lambda: received(node))
     try:
         node = node_class()
-        spin(node)
+        spin(node, stop)
     except ParameterError as error:
         print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
         return 2
