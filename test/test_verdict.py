@@ -101,3 +101,25 @@ def test_divergence_covers_physical_validity(change, why):
     result = _result(steps, **change) if steps != 2000 else _result(**change)
     verdict = judge(result, LIMIT, 2.0, VerdictBands(window=1.0))
     assert verdict.diverged and why in verdict.why_diverged and not verdict.converged
+
+
+def test_lost_messages_counts_the_holes_of_a_bag():
+    """A complete lock-step bag has steps + 1 messages on each per-step topic and one per
+    telemetry instant from the contact on; every missing one is counted, surplus ones are
+    not (a re-offered state is recorded twice)."""
+    from space_robot_impedance import topics
+    from space_robot_impedance.study.bag_analysis import RunData, lost_messages, telemetry_count
+
+    # 1 ms steps, contact at 0.2 s, telemetry every 10 ms: 0.2, 0.21, ..., 1.0 s
+    telemetry = telemetry_count(1000, 1_000_000, 200_000_000, 10_000_000)
+    assert telemetry == 81
+    assert telemetry_count(1000, 1_000_000, 200_000_000, 0) == 801  # every state in contact
+    assert telemetry_count(1000, 1_000_000, 205_000_000, 10_000_000) == 80  # first at 0.21 s
+    counts = {topic.name: 1001 for topic in (topics.JOINT_STATES, topics.WRIST_WRENCH)}
+    counts[topics.BASE_ODOM.name] = 1002
+    counts |= {topic.name: telemetry for topic in topics.TELEMETRY_TOPICS}
+    assert lost_messages(RunData("bag", counts=counts), 1000, telemetry) == 0
+    counts[topics.WRIST_WRENCH.name] = 990
+    counts[topics.TWIST.name] = telemetry - 3
+    assert lost_messages(RunData("bag", counts=counts), 1000) == 11  # telemetry not asked
+    assert lost_messages(RunData("bag", counts=counts), 1000, telemetry) == 14

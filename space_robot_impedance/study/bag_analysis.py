@@ -264,11 +264,25 @@ def momentum_series(run: RunData, robot, target: TargetParams, every: int = 100)
 PER_STEP_TOPICS = (topics.JOINT_STATES, topics.WRIST_WRENCH, topics.BASE_ODOM)
 
 
-def lost_messages(run: RunData, steps: int) -> int:
-    """Messages of :data:`PER_STEP_TOPICS` missing from the bag of a run that took ``steps``
-    steps (each topic published steps + 1 times, the initial state included): a recorder
-    that fell more than ``topics.QUEUE_DEPTH`` messages behind lost the oldest."""
-    return sum(max(0, steps + 1 - run.counts.get(topic.name, 0)) for topic in PER_STEP_TOPICS)
+def telemetry_count(steps: int, step_ns: int, contact_ns: int, telemetry_ns: int) -> int:
+    """How many times a lock-step controller publishes its telemetry in a run of ``steps``
+    steps of ``step_ns``: at the states from the contact on whose stamp is a multiple of
+    ``telemetry_ns`` (every one for 0)."""
+    stamps = np.arange(steps + 1, dtype=np.int64) * step_ns
+    due = stamps[stamps >= contact_ns]
+    return len(due) if telemetry_ns == 0 else int(np.count_nonzero(due % telemetry_ns == 0))
+
+
+def lost_messages(run: RunData, steps: int, telemetry: int | None = None) -> int:
+    """Messages missing from the bag of a run that took ``steps`` steps: of
+    :data:`PER_STEP_TOPICS` (each published steps + 1 times, the initial state included),
+    and of the controller's telemetry topics when ``telemetry`` (:func:`telemetry_count`)
+    says how many each should hold. A recorder that fell more than ``topics.QUEUE_DEPTH``
+    messages behind lost the oldest; one stopped before its publishers' resends, the newest."""
+    expected = [(topic, steps + 1) for topic in PER_STEP_TOPICS]
+    if telemetry is not None:
+        expected += [(topic, telemetry) for topic in topics.TELEMETRY_TOPICS]
+    return sum(max(0, count - run.counts.get(topic.name, 0)) for topic, count in expected)
 
 
 def summarize(

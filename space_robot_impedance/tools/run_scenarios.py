@@ -54,6 +54,7 @@ from ..study.bag_analysis import (
     read_description,
     read_run,
     summarize,
+    telemetry_count,
 )
 from ..study.closed_loop import configs_from_files
 from ..study.progress import Progress
@@ -246,10 +247,11 @@ def run_one(
                     f"{scenario}: not finished after {deadline - start:.0f} s of wall time"
                 )
         wall = time.monotonic() - (first_step or start)
-        time.sleep(1.0)  # the last messages reach the recorder
     finally:
         progress.close()
-        for child in children:  # recorder first: it closes the bag with everything in it
+        # recorder first: it takes what is still coming to it (bag_recorder's docstring) and
+        # closes the bag with everything in it
+        for child in children:
             child.stop()
         status_node.destroy_subscription(subscription)
         executor.shutdown()
@@ -272,7 +274,14 @@ def run_one(
             raise KeyboardInterrupt
         run = read_run(bag, contact_time)
         result.update(summarize(run, sim.robot, sim.target, controller_values["task_frame"]))
-        result["lost_messages"] = lost_messages(run, status.get("step", 0))
+        steps = status.get("step", 0)
+        telemetry = telemetry_count(
+            steps,
+            round(sim.values["control_period"] * 1e9),
+            round(contact_time * 1e9),
+            round(controller_values["telemetry_period"] * 1e9),
+        )
+        result["lost_messages"] = lost_messages(run, steps, telemetry)
         verdict = judge_run(
             run,
             sim.robot,
