@@ -102,6 +102,11 @@ def _near_a_limit(
     return False
 
 
+def _commanded_force(tau: np.ndarray) -> np.ndarray:
+    """Pinocchio's generalized force of the commanded joint torques alone (zero on the base)."""
+    return np.concatenate([np.zeros(6), tau])
+
+
 class PlantDiverged(ArithmeticError):
     """The state became non-finite, or the integrator failed; the plant keeps the last
     finite state (``time`` included), so it can be inspected or reset."""
@@ -192,7 +197,9 @@ class FreeFloatingPlant:
             self.data,
             self.q,
             self.v,
-            self._generalized_force(self.q, self.v, tau, self._in_limit_zone()),
+            self.joint_torque(self.q, self.v, tau)
+            if self._in_limit_zone()
+            else _commanded_force(tau),
         )
 
     def accelerations(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -256,7 +263,7 @@ class FreeFloatingPlant:
                 return pin.aba(model, data, q, v, self.joint_torque(q, v, tau))
 
         else:
-            force = np.concatenate([np.zeros(6), tau])  # the limits' torques are zero here
+            force = _commanded_force(tau)  # the limits' torques are zero here
 
             def acceleration(q: np.ndarray, v: np.ndarray, _: float) -> np.ndarray:
                 return pin.aba(model, data, q, v, force)
@@ -281,7 +288,7 @@ class FreeFloatingPlant:
         through the drive's speed limit plus the end-stop torques (:class:`JointLimits`)."""
         tau = np.asarray(tau, dtype=float)
         if not self.limits.enabled:
-            return np.concatenate([np.zeros(6), tau])
+            return _commanded_force(tau)
         robot, limits = self.robot, self.limits
         return _limited_torque(
             q[7:],
@@ -301,13 +308,6 @@ class FreeFloatingPlant:
         if not self.limits.enabled:
             return False
         return _near_a_limit(self.q[7:], self.v[6:], *self._zone_limits, 2.0 * self.dt)
-
-    def _generalized_force(
-        self, q: np.ndarray, v: np.ndarray, tau: np.ndarray, in_zone: bool
-    ) -> np.ndarray:
-        if in_zone:
-            return self.joint_torque(q, v, tau)
-        return np.concatenate([np.zeros(6), tau])
 
     def _count_limit_events(self) -> None:
         """Called only in the limit zone, which every event lies in."""

@@ -94,7 +94,7 @@ def _drained_stop(received: Callable[[], int]) -> Callable[[], bool]:
     to it (``received()`` counts what it took; see DRAIN_MIN); a second stops it at once.
     Returns the ``stop`` of :func:`spin`."""
     requests: list[float] = []
-    last = {"count": -1, "since": 0.0}
+    count, since = -1, 0.0  # what received() said last, and since when
 
     def request(signum, frame) -> None:
         requests.append(time.monotonic())
@@ -103,13 +103,14 @@ def _drained_stop(received: Callable[[], int]) -> Callable[[], bool]:
         signal.signal(signum, request)
 
     def stop() -> bool:
+        nonlocal count, since
         if not requests:
             return False
-        now, count = time.monotonic(), received()
-        if count != last["count"]:
-            last["count"], last["since"] = count, now
+        now, taken = time.monotonic(), received()
+        if taken != count:
+            count, since = taken, now
         waited = now - requests[0]
-        quiet = now - last["since"] >= DRAIN_QUIET
+        quiet = now - since >= DRAIN_QUIET
         return len(requests) > 1 or (waited >= DRAIN_MIN and quiet) or waited >= DRAIN_LIMIT
 
     return stop
