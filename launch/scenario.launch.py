@@ -19,6 +19,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
+from space_robot_impedance.params.resources import PROFILES_VARIABLE, dds_environment
 from space_robot_impedance.params.schema import load_parameter_files, validate
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.study.scenario_launch import LAUNCH_ARGUMENTS, scenario_launch
@@ -50,9 +51,23 @@ def _processes(context):
     sim = SimConfig.from_params(
         validate(SIM_PARAMETERS, load_parameter_files(files, SIM_NODE), SIM_NODE)
     )
+    # the package's Fast DDS profile (config/fastdds.xml) unless the user names one
+    dds = {PROFILES_VARIABLE: dds_environment(os.environ)[0][PROFILES_VARIABLE]}
     actions = [
-        Node(package=PACKAGE, executable=SIM_NODE, parameters=files, output="screen"),
-        Node(package=PACKAGE, executable=CONTROLLER_NODE, parameters=files, output="screen"),
+        Node(
+            package=PACKAGE,
+            executable=SIM_NODE,
+            parameters=files,
+            additional_env=dds,
+            output="screen",
+        ),
+        Node(
+            package=PACKAGE,
+            executable=CONTROLLER_NODE,
+            parameters=files,
+            additional_env=dds,
+            output="screen",
+        ),
         # the arm's transforms from /joint_states; the simulator publishes /robot_description
         Node(
             package="robot_state_publisher",

@@ -2,7 +2,8 @@
 
 Every test session gets a ROS_DOMAIN_ID no other session on the host holds (a lock
 file) and localhost-only discovery, set before rclpy is initialized, so nothing else on
-the machine interferes; the nodes' logs go to a folder removed when the session ends.
+the machine interferes; every process (this one too) has the package's Fast DDS profile, as
+the runner's nodes have it; the nodes' logs go to a folder removed when the session ends.
 Processes started here are stopped (SIGINT, then SIGKILL) even when the test fails.
 """
 
@@ -19,6 +20,8 @@ import tempfile
 import time
 from collections.abc import Callable
 from contextlib import contextmanager
+
+from space_robot_impedance.params.resources import FASTDDS_PROFILE, PROFILES_VARIABLE, config_path
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 LOCK_DIR = os.path.join(tempfile.gettempdir(), "space_robot_impedance-test-domains")
@@ -50,6 +53,7 @@ ROS_ENV = {
     "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
     "RCUTILS_LOGGING_BUFFERED_STREAM": "0",
     "PYTHONUNBUFFERED": "1",
+    PROFILES_VARIABLE: config_path(FASTDDS_PROFILE),
 }
 os.environ.update(ROS_ENV)
 # the nodes' logs of this session, removed when it ends

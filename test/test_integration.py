@@ -28,7 +28,13 @@ from std_srvs.srv import Trigger
 
 from space_robot_impedance.core.grasp import pre_contact_steps
 from space_robot_impedance.core.model import RobotState
-from space_robot_impedance.params.resources import config_path
+from space_robot_impedance.params.resources import (
+    FASTDDS_PROFILE,
+    PROFILE_DRAIN_TIME,
+    PROFILES_VARIABLE,
+    config_path,
+    dds_environment,
+)
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import load_parameter_files
 from space_robot_impedance.ros import conversions as conv
@@ -315,7 +321,8 @@ def test_controller_killed_and_restarted_mid_run(node, tmp_path):
 def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
     bag = tmp_path / "bag"
     with node_process(
-        "space_robot_impedance.ros.bag_recorder", "-p", f"output:={bag}"
+        "space_robot_impedance.ros.bag_recorder",
+        *("-p", f"output:={bag}", "-p", f"drain_time:={PROFILE_DRAIN_TIME}"),
     ) as recorder:
         with node_process(
             "sim_node.free_floating_sim", "-p", "mode:=free_running", "-p", "control_period:=0.01"
@@ -486,10 +493,31 @@ def test_a_recorder_interrupted_while_subscribing_closes_its_bag(ros, tmp_path, 
         assert reader.message_count == 0
 
 
+def test_the_nodes_a_tool_starts_have_the_package_dds_profile_unless_one_is_named():
+    """run_scenarios' children get config/fastdds.xml and their recorder the short drain the
+    profile's heartbeat allows; a profile of the user's own is kept, with the default drain."""
+    import xml.etree.ElementTree as ElementTree
+
+    env, drain_time = dds_environment({"ROS_DOMAIN_ID": "7"})
+    assert env == {"ROS_DOMAIN_ID": "7", PROFILES_VARIABLE: config_path(FASTDDS_PROFILE)}
+    assert drain_time == PROFILE_DRAIN_TIME
+    own = {PROFILES_VARIABLE: "/etc/dds/profiles.xml"}
+    assert dds_environment(own) == (own, None)
+    # the default writer profile's heartbeat, which the drain relies on: five in a drain
+    (period,) = ElementTree.parse(config_path(FASTDDS_PROFILE)).iter(
+        "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}heartbeatPeriod"
+    )
+    seconds = sum(float(e.text) * scale for e, scale in zip(period, (1.0, 1e-9), strict=True))
+    assert seconds == pytest.approx(0.1) and PROFILE_DRAIN_TIME >= 5 * seconds
+
+
 def test_a_recorder_stopped_while_behind_takes_what_is_queued_for_it(node, tmp_path):
-    """SIGINT reaches a recorder that is behind (frozen with SIGSTOP while 300 joint states
-    were published, 0.3 s at 1 kHz): it takes everything still coming to it, then closes the
-    bag with all of them; the recorder without its drain kept only the first (checked)."""
+    """SIGINT reaches a recorder that is behind (frozen with SIGSTOP while 3000 joint states
+    were published, 3 s at 1 kHz: more than its transport's queue holds, so most are lost in
+    transport and must be sent again): it takes everything its publisher still holds for it
+    within the ``drain_time`` the runner gives it, then closes the bag with all of them.
+    Checked: with Fast DDS's default 3 s heartbeat instead of the package's profile, the bag
+    had 2 of the 3001; the recorder without a drain kept only the first."""
     from space_robot_impedance.ros.qos import STATE_QOS
 
     bag = tmp_path / "bag"
@@ -501,7 +529,9 @@ def test_a_recorder_stopped_while_behind_takes_what_is_queued_for_it(node, tmp_p
         return msg
 
     with node_process(
-        "space_robot_impedance.ros.bag_recorder", "-p", f"output:={bag}", "-p", "flush_period:=0.1"
+        "space_robot_impedance.ros.bag_recorder",
+        *("-p", f"output:={bag}", "-p", "flush_period:=0.1"),
+        *("-p", f"drain_time:={PROFILE_DRAIN_TIME}"),
     ) as rec:
         assert spin_until(node, lambda: "recording" in rec.output(), 30.0), rec.output()
         assert spin_until(node, lambda: states.get_subscription_count() >= 1, 30.0)
@@ -511,7 +541,7 @@ def test_a_recorder_stopped_while_behind_takes_what_is_queued_for_it(node, tmp_p
         grown = lambda: sum(p.stat().st_size for p in bag.glob("*.mcap")) > size  # noqa: E731
         assert spin_until(node, grown, 30.0)
         os.kill(rec.process.pid, signal.SIGSTOP)
-        for k in range(1, 301):
+        for k in range(1, 3001):
             states.publish(state(k))
             time.sleep(0.001)
         os.kill(rec.process.pid, signal.SIGINT)  # pending until it runs again
@@ -520,7 +550,7 @@ def test_a_recorder_stopped_while_behind_takes_what_is_queued_for_it(node, tmp_p
     with AnyReader([bag]) as reader:
         connections = [c for c in reader.connections if c.topic == "/joint_states"]
         stamps = [t for _, t, _ in reader.messages(connections=connections)]
-    assert stamps == [k * 1_000_000 for k in range(301)], len(stamps)
+    assert stamps == [k * 1_000_000 for k in range(3001)], len(stamps)
 
 
 def test_a_recorder_killed_with_sigkill_loses_at_most_one_chunk(node, tmp_path):
@@ -568,7 +598,10 @@ def test_a_foreign_clock_does_not_retime_the_bag(node, tmp_path):
 
     bag = tmp_path / "bag"
     foreign = node.create_publisher(Clock, "/clock", QOS)
-    with node_process("space_robot_impedance.ros.bag_recorder", "-p", f"output:={bag}") as rec:
+    with node_process(
+        "space_robot_impedance.ros.bag_recorder",
+        *("-p", f"output:={bag}", "-p", f"drain_time:={PROFILE_DRAIN_TIME}"),
+    ) as rec:
         assert spin_until(node, lambda: "recording" in rec.output(), 30.0), rec.output()
         status = _status(node)
         with _sim_and_controller(node, "-p", "max_sim_time:=0.5") as (sim, ctl):

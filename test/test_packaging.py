@@ -63,6 +63,7 @@ def test_colcon_build_layout(tmp_path):
         "package.xml",
         "config/chaser.urdf",
         "config/common.yaml",
+        "config/fastdds.xml",
         "config/recommended.yaml",
         "config/case1.yaml",
         "config/impact.yaml",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 
 PACKAGE = "space_robot_impedance"
 _SOURCE_ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -33,3 +34,21 @@ def config_path(name: str) -> str:
 
 def default_urdf() -> str:
     return config_path("chaser.urdf")
+
+
+#: Fast DDS (Jazzy's default RMW) takes its default QoS profiles from this file: ROS sets the
+#: QoS it knows, the file the rest.
+PROFILES_VARIABLE = "FASTRTPS_DEFAULT_PROFILES_FILE"
+#: The package's profile: reliable writers announce what they sent every 0.1 s, not 3 s.
+FASTDDS_PROFILE = "fastdds.xml"
+#: bag_recorder's drain_time when every writer has that profile: five announcements.
+PROFILE_DRAIN_TIME = 0.5
+
+
+def dds_environment(env: Mapping[str, str]) -> tuple[dict[str, str], float | None]:
+    """``env`` for the nodes a tool starts, with the package's Fast DDS profile unless ``env``
+    names a profiles file of its own; and the recorder's ``drain_time`` that goes with the
+    profile in effect (None: not the package's, whose heartbeat is not known here)."""
+    ours = config_path(FASTDDS_PROFILE)
+    env = {PROFILES_VARIABLE: ours, **env}
+    return env, PROFILE_DRAIN_TIME if env[PROFILES_VARIABLE] == ours else None

@@ -12,11 +12,13 @@ Log times are the header stamp of each stamped message (simulation time from the
 simulator), and the newest header stamp seen for unstamped ones (commands, ``/clock``,
 status), so a foreign ``/clock`` publisher cannot re-time the bag. SIGINT/SIGTERM close the
 bag with its metadata once the recorder has taken what is still coming to it: it records on
-for 3.5 s (beyond the 3 s after which Fast DDS's reliable writers resend what a reader lost in
-transport) and until nothing has come for 0.5 s, 8 s at most; a second signal closes it at
-once. A recorder that is behind when it is stopped loses nothing. Crash safety: a chunk is
-written to disk every ``chunk_messages`` messages and every ``flush_period`` seconds, so a
-SIGKILL loses at most that much; ``bag_reindex`` makes such a bag readable again.
+for ``drain_time`` (beyond the heartbeat period after which its publishers' reliable writers
+resend what it lost in transport: 3 s by Fast DDS's default, 0.1 s with the package's
+``config/fastdds.xml``) and until nothing has come for 0.5 s, 4.5 s more at most; a second
+signal closes it at once. A recorder that is behind when it is stopped loses nothing.
+Crash safety: a chunk is written to disk every ``chunk_messages`` messages and every
+``flush_period`` seconds, so a SIGKILL loses at most that much; ``bag_reindex`` makes such a
+bag readable again.
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 from rosbags.typesys import Stores, get_typestore
 
 from .. import topics
-from ..params.schema import ParameterError, ParamSpec, finite, positive
+from ..params.schema import ParameterError, ParamSpec, finite, non_negative, positive
 from ..study.bag_analysis import mark_jazzy
 from ..topics import QUEUE_DEPTH
 from .node_main import run_node
@@ -69,6 +71,14 @@ PARAMETERS = (
         1.0,
         "and at least this often, wall clock [s]",
         (finite, positive),
+    ),
+    ParamSpec(
+        "drain_time",
+        3.5,
+        "on SIGINT/SIGTERM, record on at least this long, then until 0.5 s without a message "
+        "[s]: longer than the publishers' heartbeat period (Fast DDS: 3 s, config/fastdds.xml: "
+        "0.1 s)",
+        (finite, non_negative),
     ),
 )
 
@@ -122,6 +132,7 @@ class BagRecorderNode(Node):
         self.counts: dict[str, int] = {}
         self.newest_stamp_ns = 0
         self.chunk_messages, self.unflushed = values["chunk_messages"], 0
+        self.drain_time = values["drain_time"]
         try:
             for topic in self.topics:  # the package's own at once: none missed in discovery
                 if (type_name := topics.topic_type(topic)) is not None:
@@ -187,6 +198,9 @@ class BagRecorderNode(Node):
         if self.unflushed >= self.chunk_messages:
             self._flush()
 
+    def received(self) -> int:
+        return sum(self.counts.values())
+
     def _flush(self) -> None:
         """Close the pending chunk and push it to the file (rosbags' MCAP writer keeps a chunk
         in memory up to 1 MiB otherwise)."""
@@ -205,7 +219,7 @@ class BagRecorderNode(Node):
         mark_jazzy(Path(self.output))
         # after SIGINT the context is gone, and with it /rosout: plain stderr
         print(
-            f"[bag_recorder] bag closed: {sum(self.counts.values())} messages on "
+            f"[bag_recorder] bag closed: {self.received()} messages on "
             f"{len(self.counts)} "
             f"topics in {self.output}",
             file=sys.stderr,
@@ -214,7 +228,7 @@ class BagRecorderNode(Node):
 
 def main(args: list[str] | None = None) -> None:
     # on SIGINT/SIGTERM it takes what its publishers still hold for it before closing the bag
-    sys.exit(run_node(BagRecorderNode, args, received=lambda node: sum(node.counts.values())))
+    sys.exit(run_node(BagRecorderNode, args, drains=True))
 
 
 if __name__ == "__main__":

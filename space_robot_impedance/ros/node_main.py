@@ -7,6 +7,7 @@ import signal
 import sys
 import time
 from collections.abc import Callable
+from typing import Protocol
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -80,19 +81,28 @@ def spin(node: Node, stop: Callable[[], bool] = _never) -> None:
         executor.shutdown()
 
 
-#: A draining node's stop: it goes on taking messages for at least DRAIN_MIN seconds after
-#: the stop request — longer than the 3 s heartbeat period of Fast DDS's reliable writers,
+#: A draining node's stop: after the stop request it goes on taking messages for at least its
+#: ``drain_time`` — longer than the heartbeat period of its publishers' reliable writers,
 #: after which a writer resends what a reader lost in transport (a full socket buffer on a
 #: loaded machine) — and then until nothing has come for DRAIN_QUIET seconds (it is not
-#: catching up), DRAIN_LIMIT seconds at the most.
-DRAIN_MIN, DRAIN_QUIET, DRAIN_LIMIT = 3.5, 0.5, 8.0
+#: catching up), DRAIN_EXTRA seconds more at the most.
+DRAIN_QUIET, DRAIN_EXTRA = 0.5, 4.5
 
 
-def _drained_stop(received: Callable[[], int]) -> Callable[[], bool]:
+class Draining(Protocol):
+    """A node that drains on SIGINT/SIGTERM (:func:`run_node`)."""
+
+    drain_time: float
+
+    def received(self) -> int:
+        """How many messages the node has taken so far."""
+
+
+def _drained_stop(draining: Callable[[], Draining]) -> Callable[[], bool]:
     """Python's handlers for SIGINT and SIGTERM instead of rclpy's (which shut the context
-    down at once): the first asks the node to stop once it has taken what is still coming
-    to it (``received()`` counts what it took; see DRAIN_MIN); a second stops it at once.
-    Returns the ``stop`` of :func:`spin`."""
+    down at once): the first asks the node ``draining()`` to stop once it has taken what is
+    still coming to it (see DRAIN_QUIET); a second stops it at once. Returns the ``stop``
+    of :func:`spin`."""
     requests: list[float] = []
     count, since = -1, 0.0  # what received() said last, and since when
 
@@ -106,19 +116,22 @@ def _drained_stop(received: Callable[[], int]) -> Callable[[], bool]:
         nonlocal count, since
         if not requests:
             return False
-        now, taken = time.monotonic(), received()
+        node = draining()
+        now, taken = time.monotonic(), node.received()
         if taken != count:
             count, since = taken, now
         waited = now - requests[0]
         quiet = now - since >= DRAIN_QUIET
-        return len(requests) > 1 or (waited >= DRAIN_MIN and quiet) or waited >= DRAIN_LIMIT
+        return (
+            len(requests) > 1
+            or (waited >= node.drain_time and quiet)
+            or waited >= node.drain_time + DRAIN_EXTRA
+        )
 
     return stop
 
 
-def run_node(
-    node_class, args: list[str] | None = None, received: Callable[[Node], int] | None = None
-) -> int:
+def run_node(node_class, args: list[str] | None = None, drains: bool = False) -> int:
     """Init, spin, clean shutdown on SIGINT/SIGTERM (no traceback).
 
     ``node_class`` names its node (``NODE_NAME``) and parameter table (``PARAMETERS``).
@@ -127,10 +140,10 @@ def run_node(
     parameter, an unloadable URDF) is printed with the node, the parameter and the value it
     concerns, and the process exits with status 2.
 
-    ``received(node)``, a count of the messages the node has taken, makes it *drain* on
-    SIGINT/SIGTERM: it goes on taking what its publishers still hold for it until that count
-    stands still (:func:`_drained_stop`) — a recorder behind its publishers closes its bag
-    with everything they sent, not with what it had reached.
+    ``drains``: the node is :class:`Draining`; on SIGINT/SIGTERM it goes on taking what its
+    publishers still hold for it until its count of messages stands still
+    (:func:`_drained_stop`) — a recorder behind its publishers closes its bag with
+    everything they sent, not with what it had reached.
     """
     argv = list(sys.argv[1:] if args is None else args)
     own = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
@@ -145,12 +158,12 @@ def run_node(
         print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
         return 2
     node = None
-    if received is None:
+    if not drains:
         rclpy.init(args=[sys.argv[0], *argv])  # rclpy's handlers shut the context down
         stop = _never
     else:  # installed before the node is made: a stop request during start-up is kept
         rclpy.init(args=[sys.argv[0], *argv], signal_handler_options=SignalHandlerOptions.NO)
-        stop = _drained_stop(lambda: received(node))
+        stop = _drained_stop(lambda: node)
     try:
         node = node_class()
         spin(node, stop)

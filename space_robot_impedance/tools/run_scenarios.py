@@ -44,6 +44,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from .. import topics
+from ..params.resources import dds_environment
 from ..params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, parse_scenario
 from ..params.schema import load_parameter_files
 from ..study.animation import render_capture
@@ -179,7 +180,9 @@ def run_one(
     bag = os.path.join(folder, "bag")
     if os.path.exists(bag):
         shutil.rmtree(bag)
-    env = {**os.environ, "ROS_DOMAIN_ID": str(status_node.context.get_domain_id())}
+    env, drain_time = dds_environment(
+        {**os.environ, "ROS_DOMAIN_ID": str(status_node.context.get_domain_id())}
+    )
     executor = SingleThreadedExecutor(context=status_node.context)
     status: dict = {}
     subscription = status_node.create_subscription(
@@ -208,7 +211,8 @@ def run_one(
             children.append(
                 Child(
                     topics.RECORDER_NODE,
-                    ["-p", f"output:={bag}"],
+                    ["-p", f"output:={bag}"]
+                    + ([] if drain_time is None else ["-p", f"drain_time:={drain_time}"]),
                     os.path.join(folder, "recorder.log"),
                     env,
                 )
