@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import faulthandler
 import json
 import math
 import os
@@ -78,6 +79,12 @@ ALL_SCENARIOS = [f"{family}/{case}" for family in FAMILIES for case in CASES]
 #: two at once on two cores finish in less time than one after the other
 DEFAULT_JOBS = 2
 MAX_JOBS = 8
+#: The runner's own Pinocchio and matplotlib work — a run's configurations; reading, judging
+#: and drawing its bag — one run's thread at a time. Pinocchio releases the GIL in some calls
+#: (URDF parsing), and a main job crashed once (SIGSEGV in Pinocchio, in a run's thread, as it
+#: built its configuration while the other run of the round drew its capture); matplotlib is
+#: not thread-safe. The children run meanwhile, and most of this work holds the GIL anyway.
+IN_PROCESS_WORK = threading.Lock()
 MAX_DOMAIN_ID = 232  # the highest domain id that DDS maps to ports on every vendor
 
 
@@ -172,7 +179,8 @@ def run_one(
     with open(overrides, "w") as handle:
         handle.write("# written by run_scenarios, layered last\n")
         yaml.safe_dump(plan.overrides, handle, sort_keys=False)
-    sim, config = configs_from_files([*files, overrides])
+    with IN_PROCESS_WORK:
+        sim, config = configs_from_files([*files, overrides])
     controller_values = config.values
     for path in files:
         shutil.copy(path, folder)
@@ -276,36 +284,38 @@ def run_one(
     if record:
         if stop is not None and stop.is_set():  # the job ends: no judging, no capture
             raise KeyboardInterrupt
-        run = read_run(bag, contact_time)
-        result.update(summarize(run, sim.robot, sim.target, controller_values["task_frame"]))
-        steps = status.get("step", 0)
-        telemetry = telemetry_count(
-            steps,
-            round(sim.values["control_period"] * 1e9),
-            round(contact_time * 1e9),
-            round(controller_values["telemetry_period"] * 1e9),
-        )
-        result["lost_messages"] = lost_messages(run, steps, telemetry)
-        verdict = judge_run(
-            run,
-            sim.robot,
-            sim.target,
-            status,
-            duration,
-            controller_values["singularity_threshold"],
-            task_frame=controller_values["task_frame"],
-        )
-        result["verdict"] = verdict.as_dict()
-        result["failed"] = verdict.failed + ([verdict.why_diverged] if verdict.diverged else [])
-        result["bag"] = bag
-        if capture_frames:
-            result["capture"] = render_capture(
-                run,
-                read_description(bag),
-                os.path.join(folder, "capture.gif"),
-                frames=capture_frames,
-                title=f"{scenario}, {sensor} sensor",
+        with IN_PROCESS_WORK:  # the bag read, judged and drawn
+            run = read_run(bag, contact_time)
+            result.update(summarize(run, sim.robot, sim.target, controller_values["task_frame"]))
+            steps = status.get("step", 0)
+            telemetry = telemetry_count(
+                steps,
+                round(sim.values["control_period"] * 1e9),
+                round(contact_time * 1e9),
+                round(controller_values["telemetry_period"] * 1e9),
             )
+            result["lost_messages"] = lost_messages(run, steps, telemetry)
+            verdict = judge_run(
+                run,
+                sim.robot,
+                sim.target,
+                status,
+                duration,
+                controller_values["singularity_threshold"],
+                task_frame=controller_values["task_frame"],
+            )
+            result["verdict"] = verdict.as_dict()
+            diverged = [verdict.why_diverged] if verdict.diverged else []
+            result["failed"] = verdict.failed + diverged
+            result["bag"] = bag
+            if capture_frames:
+                result["capture"] = render_capture(
+                    run,
+                    read_description(bag),
+                    os.path.join(folder, "capture.gif"),
+                    frames=capture_frames,
+                    title=f"{scenario}, {sensor} sensor",
+                )
         return result, run
     return result, None
 
@@ -466,6 +476,7 @@ def run_all(args, feedback: bool | None) -> tuple[list[dict], dict]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    faulthandler.enable()  # a crash in an extension prints every thread's Python stack
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
