@@ -8,8 +8,8 @@
   Fast DDS's default 3 s, and a reader that lost samples in transport (a full queue on a
   loaded machine) asks for them again at the next announcement. A recorder stopped at the
   end of a run then has everything within a few tenths of a second (bag_recorder's
-  drain_time), and a lock-step state lost on its way to the controller comes again 0.1 s
-  later instead of 3 s.
+  drain_time), and any reader of the package's topics that lost a sample (the controller,
+  ros2 bag record) is sent it again within 0.1 s instead of up to 3 s.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <data_writer profile_name="space_robot_impedance_writer" is_default_profile="true">
