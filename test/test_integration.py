@@ -38,9 +38,11 @@ from space_robot_impedance.params.resources import (
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import load_parameter_files
 from space_robot_impedance.ros import conversions as conv
+from space_robot_impedance.ros.qos import message_class
 from space_robot_impedance.study.bag_analysis import SERIES, read_run, task_errors
 from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.tools.run_scenarios import UNCLEAN, build_parser, run_all, run_one
+from space_robot_impedance.topics import TELEMETRY_TOPICS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -285,8 +287,16 @@ def test_controller_killed_and_restarted_mid_run(node, tmp_path):
             _drain(node, seen["joints"])  # the sim stalls: it waits for an answer
             killed_at = max(seen["joints"])
         assert sim.alive()
+        # the restarted controller answers only once this test's readers of its telemetry are
+        # matched (wait_for_subscribers), so that this test sees its answers from the first:
+        # without, a loaded machine ran 0.3 s to all of the remaining 1 s before it saw one
+        for topic in TELEMETRY_TOPICS:
+            node.create_subscription(message_class(topic.type), topic.name, lambda m: None, QOS)
         with node_process(
-            "space_robot_impedance.ros.impedance_controller", *files, name="controller2"
+            "space_robot_impedance.ros.impedance_controller",
+            *files,
+            *("-p", "wait_for_subscribers:=1"),
+            name="controller2",
         ) as second:
             assert spin_until(node, lambda: "reached max_sim_time" in sim.output(), 90.0), (
                 sim.output() + second.output()
@@ -305,16 +315,10 @@ def test_controller_killed_and_restarted_mid_run(node, tmp_path):
         elif not np.array_equal(effort, np.zeros(7)):  # zero: DDS saw the controller gone
             unseen.append(current)
     # answers this test never saw can only be the killed writer's last samples (a SIGKILLed
-    # DDS writer's queue is lost to some readers) and the second controller's first ones,
-    # sent before this test's reader had matched it (the sim matched it first: on a loaded
-    # machine 0.3-0.9 s of sim time of them); from the first answer the test saw after the
-    # restart on, every step is seen and paired
-    first_seen_after = min(tag for tag in seen["commands"] if tag >= killed_at)
-    assert all(stamp <= first_seen_after for stamp in unseen), (
-        unseen,
-        killed_at,
-        first_seen_after,
-    )
+    # DDS writer's queue is lost to some readers); the second controller's are all seen, from
+    # its answer to the state the simulator stalled at on
+    assert killed_at in seen["commands"], (killed_at, sorted(seen["commands"])[-3:])
+    assert all(stamp <= killed_at for stamp in unseen), (unseen, killed_at)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
