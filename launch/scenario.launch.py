@@ -19,7 +19,7 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
-from space_robot_impedance.params.resources import PROFILES_VARIABLE, dds_environment
+from space_robot_impedance.params.resources import PROFILES_VARIABLE, profiles_file
 from space_robot_impedance.params.schema import load_parameter_files, validate
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.study.scenario_launch import LAUNCH_ARGUMENTS, scenario_launch
@@ -52,7 +52,7 @@ def _processes(context):
         validate(SIM_PARAMETERS, load_parameter_files(files, SIM_NODE), SIM_NODE)
     )
     # the package's Fast DDS profile (config/fastdds.xml) unless the user names one
-    dds = {PROFILES_VARIABLE: dds_environment(os.environ)[0][PROFILES_VARIABLE]}
+    dds = {PROFILES_VARIABLE: profiles_file(os.environ)}
     actions = [
         Node(
             package=PACKAGE,

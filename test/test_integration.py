@@ -38,7 +38,7 @@ from space_robot_impedance.params.resources import (
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import load_parameter_files
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.ros.qos import message_class
+from space_robot_impedance.ros.qos import subscription
 from space_robot_impedance.study.bag_analysis import SERIES, read_run, task_errors
 from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.tools.run_scenarios import UNCLEAN, build_parser, run_all, run_one
@@ -291,7 +291,7 @@ def test_controller_killed_and_restarted_mid_run(node, tmp_path):
         # matched (wait_for_subscribers), so that this test sees its answers from the first:
         # without, a loaded machine ran 0.3 s to all of the remaining 1 s before it saw one
         for topic in TELEMETRY_TOPICS:
-            node.create_subscription(message_class(topic.type), topic.name, lambda m: None, QOS)
+            subscription(node, topic, lambda m: None, QOS)
         with node_process(
             "space_robot_impedance.ros.impedance_controller",
             *files,

@@ -45,10 +45,16 @@ FASTDDS_PROFILE = "fastdds.xml"
 PROFILE_DRAIN_TIME = 0.5
 
 
+def profiles_file(env: Mapping[str, str]) -> str:
+    """The Fast DDS profiles file of the nodes a tool starts: the one ``env`` names, else the
+    package's."""
+    return env.get(PROFILES_VARIABLE, config_path(FASTDDS_PROFILE))
+
+
 def dds_environment(env: Mapping[str, str]) -> tuple[dict[str, str], float | None]:
-    """``env`` for the nodes a tool starts, with the package's Fast DDS profile unless ``env``
-    names a profiles file of its own; and the recorder's ``drain_time`` that goes with the
-    profile in effect (None: not the package's, whose heartbeat is not known here)."""
-    ours = config_path(FASTDDS_PROFILE)
-    env = {PROFILES_VARIABLE: ours, **env}
-    return env, PROFILE_DRAIN_TIME if env[PROFILES_VARIABLE] == ours else None
+    """``env`` for the nodes a tool starts, with :func:`profiles_file`; and the recorder's
+    ``drain_time`` that goes with the profile in effect (None: not the package's, whose
+    heartbeat is not known here)."""
+    env = {**env, PROFILES_VARIABLE: profiles_file(env)}
+    ours = env[PROFILES_VARIABLE] == config_path(FASTDDS_PROFILE)
+    return env, PROFILE_DRAIN_TIME if ours else None
