@@ -32,7 +32,13 @@ from .core.model import (
     SerialChain,
     TargetParams,
 )
-from .core.planner import NominalPrediction, StabilizationPlan, plan_stabilization, predict_nominal
+from .core.planner import (
+    NominalPrediction,
+    NominalPredictor,
+    StabilizationPlan,
+    plan_stabilization,
+    predict_nominal,
+)
 from .core.plant import FreeFloatingPlant, JointLimits, PlantDiverged
 from .core.sensor import SensorModel
 from .params.scenarios import scenario_files
@@ -56,6 +62,7 @@ __all__ = [
     "InvertedChain",
     "JointLimits",
     "NominalPrediction",
+    "NominalPredictor",
     "ParameterError",
     "PlantDiverged",
     "RelativeKinematics",

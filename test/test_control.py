@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 
 import numpy as np
@@ -17,7 +18,12 @@ from space_robot_impedance.core.control import (
 )
 from space_robot_impedance.core.estimation import GraspedInertiaEstimator
 from space_robot_impedance.core.model import RobotState
-from space_robot_impedance.core.planner import StabilizationPlan, predict_nominal
+from space_robot_impedance.core.planner import (
+    NominalPrediction,
+    NominalPredictor,
+    StabilizationPlan,
+    predict_nominal,
+)
 from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import ParameterError, validate
@@ -296,3 +302,38 @@ def test_nominal_prediction_conserves_momentum_and_follows_the_plan(case1):
     # zero chaser momentum + target spin: the base moves, the wrench is finite and not zero
     assert np.linalg.norm(nominal.base_position[-1] - nominal.base_position[0]) > 1e-3
     assert np.all(np.isfinite(nominal.wrench)) and np.max(np.abs(nominal.wrench)) > 1e-4
+
+
+def test_the_nominal_prediction_grows_as_asked_and_is_the_whole_one_to_the_bit(case1):
+    config = case1.controller_config
+    args = (config.robot, config.estimated_target, config.grasp, case1.plan, 3.0, 0.02, 1.0)
+    whole = predict_nominal(*args)
+    predictor = NominalPredictor(*args)
+    first = predictor.until(1.0)
+    # the samples up to the first at or after 1 s, none beyond: the rest costs nothing yet
+    assert predictor.filled == len(first.time) == 51 and first.time[-1] == pytest.approx(1.0)
+    for t in (1.01, 1.37, 2.99, 3.0, 7.0):
+        grown = predictor.until(t)
+        assert grown.time[-1] >= min(t, 3.0) - 1e-12
+    for field in dataclasses.fields(NominalPrediction):
+        np.testing.assert_array_equal(getattr(grown, field.name), getattr(whole, field.name))
+
+
+def test_a_nominal_prediction_that_meets_a_singularity_ends_at_the_sample_before():
+    """The 0.1 rad/s tumble's 20 s plan (README, envelope): the arm's dynamics are singular
+    after about 6.7 s; the prediction says so once and then ends there."""
+    scenario = Scenario.from_files(
+        scenario_files("recommended", "case1"),
+        {"grasp.tumble_rate": 0.1, "planner.on_infeasible": "warn"},
+        {"grasp.tumble_rate": 0.1},
+    )
+    config = scenario.controller_config
+    predictor = NominalPredictor(
+        config.robot, config.estimated_target, config.grasp, scenario.plan, 20.0, 0.02, 1.0
+    )
+    with pytest.raises(ValueError, match="singular after t = 6.7"):
+        predictor.until(20.0)
+    ended = predictor.until(20.0)
+    assert predictor.failure.startswith("the arm's dynamics are singular after t = 6.7")
+    assert ended.time[-1] == pytest.approx(6.72) and len(ended.wrench) == len(ended.time)
+    assert np.all(np.isfinite(ended.joint_positions))

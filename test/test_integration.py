@@ -28,6 +28,7 @@ from std_srvs.srv import Trigger
 
 from space_robot_impedance.core.grasp import pre_contact_steps
 from space_robot_impedance.core.model import RobotState
+from space_robot_impedance.core.planner import predict_nominal
 from space_robot_impedance.params.resources import (
     FASTDDS_PROFILE,
     PROFILE_DRAIN_TIME,
@@ -38,6 +39,7 @@ from space_robot_impedance.params.resources import (
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import load_parameter_files
 from space_robot_impedance.ros import conversions as conv
+from space_robot_impedance.ros.impedance_controller import NOMINAL_DT
 from space_robot_impedance.ros.qos import subscription
 from space_robot_impedance.study.bag_analysis import SERIES, read_run, task_errors
 from space_robot_impedance.study.closed_loop import Scenario
@@ -226,6 +228,27 @@ def test_dds_run_equals_the_in_process_closed_loop(node, tmp_path_factory):
         joints[:, 2 * n :], np.vstack([np.zeros(n), result.tau[:-1]]), rtol=0, atol=1e-10
     )
     np.testing.assert_allclose(run.data["base"][:, :3], result.base_position, rtol=0, atol=1e-12)
+    # the nominal telemetry (extended as the run reaches it) is the planner's whole prediction
+    config = scenario.controller_config
+    nominal = predict_nominal(
+        config.robot, config.estimated_target, config.grasp, scenario.plan, 60.0, NOMINAL_DT
+    )
+    t = run.time["nominal_wrench"]
+    assert len(t) == int(DURATION / 0.01) + 1 and np.array_equal(t, run.time["base_nominal"])
+    expected = np.array([nominal.wrench_at(s) for s in t])
+    np.testing.assert_allclose(run.data["nominal_wrench"], expected, rtol=0, atol=1e-12)
+    # the base pose of the sample nearest to t: at the half-way times, either neighbour
+    base = run.data["base_nominal"]
+
+    def distance(k: np.ndarray) -> np.ndarray:
+        k = k.astype(int)
+        alignment = np.abs(np.sum(base[:, 3:] * nominal.base_orientation[k], axis=1))
+        return np.linalg.norm(base[:, :3] - nominal.base_position[k], axis=1) + 1.0 - alignment
+
+    nearest = np.minimum(
+        distance(np.floor(t / NOMINAL_DT + 1e-9)), distance(np.ceil(t / NOMINAL_DT - 1e-9))
+    )
+    assert nearest.max() < 1e-12, nearest.max()
 
 
 def _decoded(bag: str, topics: tuple[str, ...]) -> list[tuple]:

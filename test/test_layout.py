@@ -31,6 +31,7 @@ PUBLIC_API = [
     "InvertedChain",
     "JointLimits",
     "NominalPrediction",
+    "NominalPredictor",
     "ParameterError",
     "PlantDiverged",
     "RelativeKinematics",

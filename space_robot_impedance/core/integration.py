@@ -13,7 +13,12 @@ Acceleration = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 
 
 def rkmk4_step(
-    model: pin.Model, q0: np.ndarray, v0: np.ndarray, acceleration: Acceleration, h: float
+    model: pin.Model,
+    q0: np.ndarray,
+    v0: np.ndarray,
+    acceleration: Acceleration,
+    h: float,
+    a0: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One classical RK4 step on the Lie group (Runge–Kutta–Munthe-Kaas).
 
@@ -31,6 +36,7 @@ def rkmk4_step(
         acceleration: ``a(q, v, offset)`` with ``offset`` the stage's time since the step's
             start (0, h/2, h/2, h), e.g. ABA under constant torques (offset unused).
         h: step [s]; negative steps integrate backwards.
+        a0: ``acceleration(q0, v0, 0.0)`` when the caller has it already.
 
     Raises numpy.linalg.LinAlgError when a stage's dexp is singular.
     """
@@ -42,7 +48,9 @@ def rkmk4_step(
         )
 
     sums = np.empty((2, model.nv))  # RK4's k1 + 2 k2 + 2 k3 + k4, for theta and v
-    theta, v = _first_stage(0.5 * h, v0, acceleration(q0, v0, 0.0), sums)
+    if a0 is None:
+        a0 = acceleration(q0, v0, 0.0)
+    theta, v = _first_stage(0.5 * h, v0, a0, sums)
     # (offset of the stage, its weight in the sums, the step to the next stage or the end)
     for offset, weight, step, last in (
         (0.5 * h, 2.0, 0.5 * h, False),

@@ -129,6 +129,127 @@ class NominalPrediction:
         return np.array([np.interp(t, self.time, column) for column in self.wrench.T])
 
 
+class NominalPredictor:
+    """Integrate the compound with the estimated target while the arm follows the plan, as
+    far as it is asked for: :meth:`until` extends the prediction to a later time, so a node
+    that publishes it pays each step when the run reaches it instead of the whole horizon at
+    start-up.
+
+    The joints are prescribed, ``phi_ddot = J^+ (a_d - J_dot phi_dot)`` on the base-frame
+    plan (with a stiff correction that keeps round-off from accumulating), and the base
+    follows from the compound's momentum equations (Pinocchio's RNEA and CRBA): the
+    unactuated base rows ``H_b a_b + (H_bm phi_ddot + c_b) = 0``; the self-motion is damped
+    by ``nullspace_damping`` as the controller damps it. Only the base task frame
+    can be followed this way for long; for the inertial frame the same prescription is
+    applied to the relative motion the inertial plan implies at t = 0.
+
+    :meth:`until` raises ValueError when the arm's dynamics are singular on the way; the
+    prediction then ends at the last sample before (``failure`` says why).
+    """
+
+    def __init__(
+        self,
+        robot: FreeFloatingRobot,
+        estimated_target: TargetParams,
+        grasp: GraspConditions,
+        plan: StabilizationPlan,
+        horizon: float,
+        dt: float = 1e-2,
+        nullspace_damping: float = 0.0,
+    ) -> None:
+        if not (np.isfinite(horizon) and horizon > 0 and np.isfinite(dt) and dt > 0):
+            raise ValueError(f"horizon = {horizon!r}, dt = {dt!r}: must be finite and > 0")
+        self.robot, self.dt, self.nullspace_damping = robot, dt, nullspace_damping
+        self.compound = Compound(robot, estimated_target)
+        state = expected_contact_state(robot, estimated_target, grasp)
+        self.relative_plan = (
+            plan
+            if plan.task_frame == "base"
+            else plan_stabilization(robot, estimated_target, grasp, plan.duration, "base")
+        )
+        self.q, self.v = robot.q_forward(state), robot.v_forward(state)
+        steps = int(np.ceil(horizon / dt - 1e-9)) + 1
+        self.time = dt * np.arange(steps)
+        n = robot.n_joints
+        shapes = {
+            "base_position": (3,),
+            "base_orientation": (4,),
+            "base_twist": (6,),
+            "wrench": (6,),
+            "joint_positions": (n,),
+            "joint_velocities": (n,),
+            "joint_torques": (n,),
+            "sigma_ratio": (),
+        }
+        self.rows = {name: np.empty((steps, *shape)) for name, shape in shapes.items()}
+        self.filled = 0  # samples computed so far
+        self.failure: str | None = None
+        self._ratio = 0.0
+
+    def _accelerations(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+        robot, model, data = self.robot, self.compound.model, self.compound.data
+        kin = relative_kinematics(robot, q[7:], v[6:])
+        ref = self.relative_plan.reference(t)
+        correction = -400.0 * pose_error(kin.pose, ref.pose) - 40.0 * (kin.twist - ref.twist)
+        J_pinv, _, self._ratio = damped_pinv(kin.J, 1e-3)
+        phi_ddot = J_pinv @ (ref.acceleration + correction - kin.drift)
+        if self.nullspace_damping:
+            phi_ddot -= self.nullspace_damping * (np.eye(len(phi_ddot)) - J_pinv @ kin.J) @ v[6:]
+        a = np.concatenate([np.zeros(6), phi_ddot])
+        bias = pin.rnea(model, data, q, v, a)[:6]
+        H_b = pin.crba(model, data, q)[:6, :6]  # the full symmetric matrix (Pinocchio >= 3)
+        a[:6] = -solve_vector(H_b, bias)
+        if not all_finite(a[:6]) and all_finite(bias):  # as numpy.linalg.solve: singular H_b
+            raise np.linalg.LinAlgError(f"singular base inertia at t = {t:.2f} s")
+        return a
+
+    def _next_sample(self) -> None:
+        k, t, q, v = self.filled, float(self.time[self.filled]), self.q, self.v
+        try:
+            a = self._accelerations(q, v, t)
+        except np.linalg.LinAlgError as error:
+            self._fail(f"the arm's dynamics are singular at t = {t:.2f} s ({error})")
+        now, rows, n = self.robot.state_from_forward(q, v), self.rows, self.robot.n_joints
+        rows["base_position"][k] = now.base_position
+        rows["base_orientation"][k] = now.base_orientation
+        rows["base_twist"][k] = now.base_twist
+        rows["wrench"][k] = self.compound.target_wrench_on_ee(q, v, a, frame="ee")
+        rows["joint_positions"][k] = now.joint_positions
+        rows["joint_velocities"][k] = now.joint_velocities
+        model, data = self.compound.model, self.compound.data
+        rows["joint_torques"][k] = pin.rnea(model, data, q, v, a)[6 : 6 + n]
+        rows["sigma_ratio"][k] = self._ratio
+        self.filled += 1
+        if self.filled < len(self.time):
+            try:
+                self.q, self.v = rkmk4_step(
+                    model,
+                    q,
+                    v,
+                    lambda qq, vv, offset: self._accelerations(qq, vv, t + offset),
+                    self.dt,
+                    a0=a,
+                )
+            except np.linalg.LinAlgError as error:
+                self._fail(f"the arm's dynamics are singular after t = {t:.2f} s ({error})")
+
+    def _fail(self, failure: str) -> None:
+        self.failure, self.time = failure, self.time[: self.filled]
+        raise ValueError(failure)
+
+    def until(self, t: float) -> NominalPrediction:
+        """The prediction from 0 to the first sample at or after ``t`` (all of it beyond);
+        views of this predictor's arrays, valid until it is extended again."""
+        while self.filled < len(self.time) and (
+            self.filled == 0 or self.time[self.filled - 1] < t
+        ):
+            self._next_sample()
+        k = self.filled
+        return NominalPrediction(
+            time=self.time[:k], **{name: row[:k] for name, row in self.rows.items()}
+        )
+
+
 def predict_nominal(
     robot: FreeFloatingRobot,
     estimated_target: TargetParams,
@@ -138,87 +259,10 @@ def predict_nominal(
     dt: float = 1e-2,
     nullspace_damping: float = 0.0,
 ) -> NominalPrediction:
-    """Integrate the compound with the estimated target while the arm follows the plan.
-
-    The joints are prescribed, ``phi_ddot = J^+ (a_d - J_dot phi_dot)`` on the base-frame
-    plan (with a stiff correction that keeps round-off from accumulating), and the base
-    follows from the compound's momentum equations (Pinocchio's RNEA and CRBA): the
-    unactuated base rows ``H_b a_b + (H_bm phi_ddot + c_b) = 0``; the self-motion is damped
-    by ``nullspace_damping`` as the controller damps it. Only the base task frame
-    can be followed this way for long; for the inertial frame the same prescription is
-    applied to the relative motion the inertial plan implies at t = 0.
-    """
-    if not (np.isfinite(horizon) and horizon > 0 and np.isfinite(dt) and dt > 0):
-        raise ValueError(f"horizon = {horizon!r}, dt = {dt!r}: must be finite and > 0")
-    compound = Compound(robot, estimated_target)
-    model, data = compound.model, compound.data
-    state = expected_contact_state(robot, estimated_target, grasp)
-    relative_plan = (
-        plan
-        if plan.task_frame == "base"
-        else plan_stabilization(robot, estimated_target, grasp, plan.duration, "base")
-    )
-    q, v = robot.q_forward(state), robot.v_forward(state)
-
-    ratio = [0.0]
-
-    def accelerations(q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
-        kin = relative_kinematics(robot, q[7:], v[6:])
-        ref = relative_plan.reference(t)
-        correction = -400.0 * pose_error(kin.pose, ref.pose) - 40.0 * (kin.twist - ref.twist)
-        J_pinv, _, ratio[0] = damped_pinv(kin.J, 1e-3)
-        phi_ddot = J_pinv @ (ref.acceleration + correction - kin.drift)
-        if nullspace_damping:
-            phi_ddot -= nullspace_damping * (np.eye(len(phi_ddot)) - J_pinv @ kin.J) @ v[6:]
-        a = np.concatenate([np.zeros(6), phi_ddot])
-        bias = pin.rnea(model, data, q, v, a)[:6]
-        H_b = pin.crba(model, data, q)[:6, :6]  # the full symmetric matrix (Pinocchio >= 3)
-        a[:6] = -solve_vector(H_b, bias)
-        if not all_finite(a[:6]) and all_finite(bias):  # as numpy.linalg.solve: singular H_b
-            raise np.linalg.LinAlgError(f"singular base inertia at t = {t:.2f} s")
-        return a
-
-    steps = int(np.ceil(horizon / dt - 1e-9)) + 1
-    time = dt * np.arange(steps)
-    rows = {
-        name: [] for name in ("p", "quat", "twist", "wrench", "phi", "phi_dot", "tau", "ratio")
-    }
-    for k, t in enumerate(time):
-        try:
-            a = accelerations(q, v, t)
-        except np.linalg.LinAlgError as error:
-            raise ValueError(
-                f"the arm's dynamics are singular at t = {t:.2f} s ({error})"
-            ) from None
-        now = robot.state_from_forward(q, v)
-        rows["p"].append(now.base_position)
-        rows["quat"].append(now.base_orientation)
-        rows["twist"].append(now.base_twist)
-        rows["wrench"].append(compound.target_wrench_on_ee(q, v, a, frame="ee"))
-        rows["phi"].append(now.joint_positions)
-        rows["phi_dot"].append(now.joint_velocities)
-        rows["tau"].append(pin.rnea(model, data, q, v, a)[6 : 6 + robot.n_joints])
-        rows["ratio"].append(ratio[0])
-        if k + 1 < steps:
-            try:
-                q, v = rkmk4_step(
-                    model, q, v, lambda qq, vv, offset, t=t: accelerations(qq, vv, t + offset), dt
-                )
-            except np.linalg.LinAlgError as error:
-                raise ValueError(
-                    f"the arm's dynamics are singular after t = {t:.2f} s ({error})"
-                ) from None
-    return NominalPrediction(
-        time=time,
-        base_position=np.array(rows["p"]),
-        base_orientation=np.array(rows["quat"]),
-        base_twist=np.array(rows["twist"]),
-        wrench=np.array(rows["wrench"]),
-        joint_positions=np.array(rows["phi"]),
-        joint_velocities=np.array(rows["phi_dot"]),
-        joint_torques=np.array(rows["tau"]),
-        sigma_ratio=np.array(rows["ratio"]),
-    )
+    """The :class:`NominalPredictor`'s prediction over the whole ``horizon``, every ``dt``."""
+    return NominalPredictor(
+        robot, estimated_target, grasp, plan, horizon, dt, nullspace_damping
+    ).until(horizon)
 
 
 def plan_violations(

@@ -42,7 +42,7 @@ from .. import topics
 from ..core.control import ControlStep, TaskReference
 from ..core.grasp import pre_contact_steps
 from ..core.model import RobotState
-from ..core.planner import expected_contact_state, predict_nominal
+from ..core.planner import NominalPredictor, expected_contact_state
 from ..core.wrist import WristTare
 from ..params.common import urdf_file
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
@@ -87,7 +87,9 @@ class ImpedanceControllerNode(Node):
             self.get_logger().warning(
                 f"infeasible plan (planner.on_infeasible: warn): {violation}"
             )
-        self.nominal = predict_nominal(
+        # extended as the run reaches it: a step of 20 ms every 20 ms of the run (~0.3 ms),
+        # not 60 s of them before the first answer
+        self.nominal_predictor = NominalPredictor(
             self.robot,
             self.config.estimated_target,
             self.config.grasp,
@@ -444,13 +446,20 @@ class ImpedanceControllerNode(Node):
         pubs[topics.WRENCH_USED.name].publish(
             conv.wrench_stamped_message(t_ns, self.world_frame, out.F_used)
         )
-        t = min(t, self.nominal.time[-1])
+        try:
+            nominal = self.nominal_predictor.until(t + NOMINAL_DT)  # the samples either side of t
+        except ValueError as error:
+            self.get_logger().warning(f"the nominal prediction stops: {error}")
+            nominal = self.nominal_predictor.until(t + NOMINAL_DT)
+        if len(nominal.time) == 0:
+            return
+        t = min(t, nominal.time[-1])
         pubs[topics.NOMINAL_WRENCH.name].publish(
-            conv.wrench_stamped_message(t_ns, self.ee_frame, self.nominal.wrench_at(t))
+            conv.wrench_stamped_message(t_ns, self.ee_frame, nominal.wrench_at(t))
         )
         k = int(round(t / NOMINAL_DT))
         base = pin.XYZQUATToSE3(
-            np.concatenate([self.nominal.base_position[k], self.nominal.base_orientation[k]])
+            np.concatenate([nominal.base_position[k], nominal.base_orientation[k]])
         )
         pubs[topics.BASE_POSE_NOMINAL.name].publish(
             conv.pose_stamped_message(t_ns, self.world_frame, base)
