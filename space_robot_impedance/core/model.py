@@ -125,6 +125,14 @@ class SerialChain:
         return model
 
 
+def _unit_quaternion(quaternion: np.ndarray) -> np.ndarray:
+    """A new array: ``quaternion`` over its norm; ValueError when that is not a rotation."""
+    norm = math.sqrt(float(quaternion @ quaternion))
+    if not (math.isfinite(norm) and norm >= 1e-9):
+        raise ValueError(f"RobotState.base_orientation is not a rotation: {quaternion}")
+    return quaternion / norm
+
+
 _STATE_FIELDS = (
     "base_position",
     "base_orientation",
@@ -171,12 +179,25 @@ class RobotState:
                 f"length, got {self.joint_positions.shape} and "
                 f"{self.joint_velocities.shape}"
             )
-        norm = math.sqrt(float(self.base_orientation @ self.base_orientation))
-        if not (math.isfinite(norm) and norm >= 1e-9):
-            raise ValueError(
-                f"RobotState.base_orientation is not a rotation: {self.base_orientation}"
-            )
-        self.base_orientation /= norm
+        self.base_orientation = _unit_quaternion(self.base_orientation)
+
+    @classmethod
+    def of_fresh_arrays(
+        cls,
+        base_position: np.ndarray,
+        base_orientation: np.ndarray,
+        base_twist: np.ndarray,
+        joint_positions: np.ndarray,
+        joint_velocities: np.ndarray,
+    ) -> RobotState:
+        """The same state as the constructor's from float arrays of the right shapes that
+        no one else writes to (the hot loops' own): their checks and copies skipped, the
+        quaternion normalized as there."""
+        state = cls.__new__(cls)
+        state.base_position, state.base_twist = base_position, base_twist
+        state.joint_positions, state.joint_velocities = joint_positions, joint_velocities
+        state.base_orientation = _unit_quaternion(base_orientation)
+        return state
 
     def is_finite(self) -> bool:
         return all(
@@ -419,9 +440,10 @@ class FreeFloatingRobot:
         )
 
     def state_from_forward(self, q: np.ndarray, v: np.ndarray) -> RobotState:
+        q = np.array(q, dtype=float)  # the state's own: its fields are views of it
         R = pin.Quaternion(q[3:7]).normalized().toRotationMatrix()
         twist, rates = root_velocity_from_pinocchio(R, v)
-        return RobotState(q[:3], q[3:7], twist, q[7:], rates)
+        return RobotState.of_fresh_arrays(q[:3], q[3:7], twist, q[7:], rates)
 
     def ee_placement(self, state: RobotState) -> pin.SE3:
         """Pose of the end-effector frame in ``world``."""

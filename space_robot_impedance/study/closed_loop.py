@@ -194,9 +194,11 @@ def run_closed_loop(
         state = plant.state()
         reference: TaskReference = plan.reference(t)
         measured = state
-        wrench_ee = plant.internal_wrench(tau_prev, frame="ee")
+        wrench_ee = None  # the ideal sensor's controller takes the wrench model instead
+        if sensor != "ideal":
+            wrench_ee = plant.internal_wrench(tau_prev, frame="ee")
         if causal_model is not None:
-            measured = RobotState(
+            measured = RobotState.of_fresh_arrays(
                 state.base_position,
                 state.base_orientation,
                 state.base_twist,
@@ -215,6 +217,8 @@ def run_closed_loop(
         damped, saturated = damped or law.damped, saturated or out.saturated
         sigma_ratio = min(sigma_ratio, law.sigma_ratio)
         if k % record_every == 0:
+            if wrench_ee is None:  # the row's reading: the true wrench (still at tau_prev)
+                wrench_ee = plant.internal_wrench(tau_prev, frame="ee")
             _record(rows, plant, controller, state, measured, reference, out, wrench_ee, t)
             rows["damped"].append(damped)
             rows["saturated"].append(saturated)
