@@ -122,6 +122,32 @@ def test_state_rejects_wrong_shapes(field, value):
         RobotState(**fields)
 
 
+def test_a_state_of_fresh_arrays_is_the_constructors_to_the_bit(robot):
+    """The hot loops' shortcut (no checks, no copies) gives the constructor's state: the
+    quaternion normalized the same way, into an array of its own; a zero one refused."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        fields = dict(
+            base_position=rng.normal(size=3),
+            base_orientation=rng.normal(size=4) * rng.uniform(0.1, 10.0),
+            base_twist=rng.normal(size=6),
+            joint_positions=rng.normal(size=7),
+            joint_velocities=rng.normal(size=7),
+        )
+        given = fields["base_orientation"].copy()
+        fresh, made = RobotState.of_fresh_arrays(**fields), RobotState(**fields)
+        for name, value in vars(made).items():
+            assert np.array_equal(getattr(fresh, name), value), name
+        assert np.array_equal(fields["base_orientation"], given)  # not normalized in place
+    with pytest.raises(ValueError, match="base_orientation"):
+        RobotState.of_fresh_arrays(**{**fields, "base_orientation": np.zeros(4)})
+    # the plant's state is its own: writing to the plant's arrays does not change it
+    q, v = robot.q_forward(made), robot.v_forward(made)
+    state = robot.state_from_forward(q, v)
+    q[:] = 0.0
+    assert np.array_equal(state.joint_positions, made.joint_positions)
+
+
 @pytest.mark.parametrize(
     "field, value",
     [
