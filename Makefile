@@ -33,6 +33,7 @@ bench: setup
 	$(PY) bench/bench_messages.py
 	$(PY) bench/bench_pieces.py
 	$(PY) bench/bench_sweep.py
+	$(PY) bench/bench_startup.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info
