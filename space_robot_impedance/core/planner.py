@@ -20,6 +20,7 @@ expects (the "desired" lines of Figs. 5 and 6).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NoReturn
 
 import numpy as np
 import pinocchio as pin
@@ -233,13 +234,13 @@ class NominalPredictor:
             except np.linalg.LinAlgError as error:
                 self._fail(f"the arm's dynamics are singular after t = {t:.2f} s ({error})")
 
-    def _fail(self, failure: str) -> None:
+    def _fail(self, failure: str) -> NoReturn:
         self.failure, self.time = failure, self.time[: self.filled]
-        raise ValueError(failure)
+        raise ValueError(failure) from None
 
     def until(self, t: float) -> NominalPrediction:
-        """The prediction from 0 to the first sample at or after ``t`` (all of it beyond);
-        views of this predictor's arrays, valid until it is extended again."""
+        """The prediction from 0 to the first sample at or after ``t`` (all of it beyond):
+        views of this predictor's arrays, which later samples extend past their end."""
         while self.filled < len(self.time) and (
             self.filled == 0 or self.time[self.filled - 1] < t
         ):
