@@ -230,8 +230,13 @@ def test_dds_run_equals_the_in_process_closed_loop(node, tmp_path_factory):
     np.testing.assert_allclose(run.data["base"][:, :3], result.base_position, rtol=0, atol=1e-12)
     # the nominal telemetry (extended as the run reaches it) is the planner's whole prediction
     config = scenario.controller_config
-    nominal = predict_nominal(
-        config.robot, config.estimated_target, config.grasp, scenario.plan, 60.0, NOMINAL_DT
+    nominal = predict_nominal(  # its first 2 s: samples do not depend on the horizon
+        config.robot,
+        config.estimated_target,
+        config.grasp,
+        scenario.plan,
+        DURATION + NOMINAL_DT,
+        NOMINAL_DT,
     )
     t = run.time["nominal_wrench"]
     assert len(t) == int(DURATION / 0.01) + 1 and np.array_equal(t, run.time["base_nominal"])
