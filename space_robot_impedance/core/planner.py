@@ -132,9 +132,8 @@ class NominalPrediction:
 
 class NominalPredictor:
     """Integrate the compound with the estimated target while the arm follows the plan, as
-    far as it is asked for: :meth:`until` extends the prediction to a later time, so a node
-    that publishes it pays each step when the run reaches it instead of the whole horizon at
-    start-up.
+    far as it is asked for: :meth:`until` extends the prediction to a later time, sample for
+    sample the prediction of the whole horizon.
 
     The joints are prescribed, ``phi_ddot = J^+ (a_d - J_dot phi_dot)`` on the base-frame
     plan (with a stiff correction that keeps round-off from accumulating), and the base

@@ -87,9 +87,9 @@ class ImpedanceControllerNode(Node):
             self.get_logger().warning(
                 f"infeasible plan (planner.on_infeasible: warn): {violation}"
             )
-        # extended as the run reaches it: a step of 20 ms every 20 ms of the run (~0.3 ms),
-        # not 60 s of them before the first answer
-        self.nominal_predictor = NominalPredictor(
+        # all of it before the first answer: extended in the run instead (one step every 20
+        # ms), it cost lock-step ~12 % of its real-time factor (bench_dds, side by side)
+        predictor = NominalPredictor(
             self.robot,
             self.config.estimated_target,
             self.config.grasp,
@@ -97,6 +97,11 @@ class ImpedanceControllerNode(Node):
             NOMINAL_HORIZON,
             NOMINAL_DT,
         )
+        try:
+            self.nominal = predictor.until(NOMINAL_HORIZON)
+        except ValueError as error:  # an infeasible plan run anyway: the nominal ends there
+            self.get_logger().warning(f"the nominal prediction stops: {error}")
+            self.nominal = predictor.until(NOMINAL_HORIZON)
         self.controller.warm_up(
             expected_contact_state(self.robot, self.config.estimated_target, self.config.grasp),
             self.plan.reference(0.0),
@@ -446,11 +451,7 @@ class ImpedanceControllerNode(Node):
         pubs[topics.WRENCH_USED.name].publish(
             conv.wrench_stamped_message(t_ns, self.world_frame, out.F_used)
         )
-        try:
-            nominal = self.nominal_predictor.until(t + NOMINAL_DT)  # the samples either side of t
-        except ValueError as error:
-            self.get_logger().warning(f"the nominal prediction stops: {error}")
-            nominal = self.nominal_predictor.until(t + NOMINAL_DT)
+        nominal = self.nominal
         if len(nominal.time) == 0:
             return
         t = min(t, nominal.time[-1])
