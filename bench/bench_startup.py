@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 from side_by_side import BASELINE, REPO, baseline_tree
+from soak import process_sample
 
 NODES = {
     "simulator": "sim_node.free_floating_sim",
@@ -32,12 +33,6 @@ NODES = {
 # started: less than IDLE_CPU seconds of CPU in the last IDLE_WINDOW seconds (an idle node
 # still polls: ~0.04 s of CPU a second here)
 IDLE_WINDOW, IDLE_CPU = 0.5, 0.05
-
-
-def _cpu_seconds(pid: int) -> float:
-    with open(f"/proc/{pid}/stat") as handle:
-        fields = handle.read().rsplit(")", 1)[1].split()
-    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def _files(tree: Path) -> list[str]:
@@ -92,7 +87,7 @@ def start_up(tree: Path, module: str, args: list[str], domain: int) -> tuple[flo
             if process.poll() is not None:
                 raise RuntimeError(f"{module} from {tree} exited with {process.returncode}")
             now = time.monotonic()
-            history.append((now, _cpu_seconds(process.pid)))
+            history.append((now, process_sample(process.pid)[1]))
             window = [cpu for t, cpu in history if t >= now - IDLE_WINDOW]
             if now - started > IDLE_WINDOW and window[-1] - window[0] < IDLE_CPU:
                 return window[0], now - IDLE_WINDOW - started

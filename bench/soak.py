@@ -47,7 +47,7 @@ def _children(pid: int) -> dict[int, str]:
     return found
 
 
-def _sample(pid: int) -> tuple[float, float] | None:
+def process_sample(pid: int) -> tuple[float, float] | None:
     """(RSS in MiB, CPU seconds) of a process."""
     try:
         with open(f"/proc/{pid}/stat") as handle:
@@ -75,7 +75,7 @@ def main() -> int:
     def watch() -> None:
         while not done.wait(SAMPLE_PERIOD):
             for pid, name in _children(os.getpid()).items():
-                sample = _sample(pid)
+                sample = process_sample(pid)
                 if sample:
                     samples.setdefault(name, []).append((time.monotonic() - start, *sample))
 

@@ -184,14 +184,14 @@ class NominalPredictor:
         self.rows = {name: np.empty((steps, *shape)) for name, shape in shapes.items()}
         self.filled = 0  # samples computed so far
         self.failure: str | None = None
-        self._ratio = 0.0
 
-    def _accelerations(self, q: np.ndarray, v: np.ndarray, t: float) -> np.ndarray:
+    def _accelerations(self, q: np.ndarray, v: np.ndarray, t: float) -> tuple[np.ndarray, float]:
+        """(a, sigma_min / sigma_max of J) at (q, v) and plan time t."""
         robot, model, data = self.robot, self.compound.model, self.compound.data
         kin = relative_kinematics(robot, q[7:], v[6:])
         ref = self.relative_plan.reference(t)
         correction = -400.0 * pose_error(kin.pose, ref.pose) - 40.0 * (kin.twist - ref.twist)
-        J_pinv, _, self._ratio = damped_pinv(kin.J, 1e-3)
+        J_pinv, _, ratio = damped_pinv(kin.J, 1e-3)
         phi_ddot = J_pinv @ (ref.acceleration + correction - kin.drift)
         if self.nullspace_damping:
             phi_ddot -= self.nullspace_damping * (np.eye(len(phi_ddot)) - J_pinv @ kin.J) @ v[6:]
@@ -201,12 +201,12 @@ class NominalPredictor:
         a[:6] = -solve_vector(H_b, bias)
         if not all_finite(a[:6]) and all_finite(bias):  # as numpy.linalg.solve: singular H_b
             raise np.linalg.LinAlgError(f"singular base inertia at t = {t:.2f} s")
-        return a
+        return a, ratio
 
     def _next_sample(self) -> None:
         k, t, q, v = self.filled, float(self.time[self.filled]), self.q, self.v
         try:
-            a = self._accelerations(q, v, t)
+            a, ratio = self._accelerations(q, v, t)
         except np.linalg.LinAlgError as error:
             self._fail(f"the arm's dynamics are singular at t = {t:.2f} s ({error})")
         now, rows, n = self.robot.state_from_forward(q, v), self.rows, self.robot.n_joints
@@ -218,7 +218,7 @@ class NominalPredictor:
         rows["joint_velocities"][k] = now.joint_velocities
         model, data = self.compound.model, self.compound.data
         rows["joint_torques"][k] = pin.rnea(model, data, q, v, a)[6 : 6 + n]
-        rows["sigma_ratio"][k] = self._ratio
+        rows["sigma_ratio"][k] = ratio
         self.filled += 1
         if self.filled < len(self.time):
             try:
@@ -226,7 +226,7 @@ class NominalPredictor:
                     model,
                     q,
                     v,
-                    lambda qq, vv, offset: self._accelerations(qq, vv, t + offset),
+                    lambda qq, vv, offset: self._accelerations(qq, vv, t + offset)[0],
                     self.dt,
                     a0=a,
                 )

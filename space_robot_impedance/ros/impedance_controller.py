@@ -451,16 +451,15 @@ class ImpedanceControllerNode(Node):
         pubs[topics.WRENCH_USED.name].publish(
             conv.wrench_stamped_message(t_ns, self.world_frame, out.F_used)
         )
-        nominal = self.nominal
-        if len(nominal.time) == 0:
+        if len(self.nominal.time) == 0:  # it failed at its first sample
             return
-        t = min(t, nominal.time[-1])
+        t = min(t, self.nominal.time[-1])
         pubs[topics.NOMINAL_WRENCH.name].publish(
-            conv.wrench_stamped_message(t_ns, self.ee_frame, nominal.wrench_at(t))
+            conv.wrench_stamped_message(t_ns, self.ee_frame, self.nominal.wrench_at(t))
         )
         k = int(round(t / NOMINAL_DT))
         base = pin.XYZQUATToSE3(
-            np.concatenate([nominal.base_position[k], nominal.base_orientation[k]])
+            np.concatenate([self.nominal.base_position[k], self.nominal.base_orientation[k]])
         )
         pubs[topics.BASE_POSE_NOMINAL.name].publish(
             conv.pose_stamped_message(t_ns, self.world_frame, base)
