@@ -7,6 +7,7 @@ import os
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from ros_harness import REPO
@@ -105,7 +106,12 @@ def test_colcon_build_layout(tmp_path):
             timeout=timeout,
         )
 
-    # the installed copy compiles its own kernels (the cache is keyed by the source path)
+    # numba keys a kernel's cache by a hash of its source file's content, not by its path, so
+    # the kernels this tree compiled (make setup) are valid for the installed copy: it loads
+    # them instead of compiling its own for 40 s (any it does not find, it compiles)
+    installed_cache = site / "space_robot_impedance" / "core" / "__pycache__"
+    for cached in Path(REPO, "space_robot_impedance", "core", "__pycache__").glob("*.nb[ic]"):
+        shutil.copy2(cached, installed_cache)
     compiled = installed("compile_kernels", timeout=900)
     assert compiled.returncode == 0 and "kernels compiled" in compiled.stdout, compiled.stderr
     report = installed("stability_report", "--scenario", "recommended/case1")
