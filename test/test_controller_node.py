@@ -364,7 +364,10 @@ def test_sync_latest_commands_at_its_rate_from_inputs_at_their_own(peer, referen
         assert len(peer.commands) - count <= 2, "commanded on stale inputs"
         assert "Traceback" not in ctl.output()
     tags = np.array([conv.parse_command(c)[1] for c in peer.commands])
-    assert 0.6 * WINDOW / 0.005 <= len(tags) <= 1.2 * WINDOW / 0.005 + 5, len(tags)
+    # a period can be answered only if the peer sent a state in it: on a loaded machine this
+    # Python peer misses some (the median interval below is the rate itself)
+    answerable = len(np.unique(np.array(published) // 5_000_000))
+    assert 0.6 * answerable <= len(tags) <= 1.2 * WINDOW / 0.005 + 5, (len(tags), answerable)
     assert set(tags) <= set(published) and np.all(np.diff(tags) >= 0)
     assert 0.004 <= np.median(np.diff(tags)) * 1e-9 <= 0.006
     scenario = Scenario.from_files(FILES)
