@@ -5,8 +5,9 @@ PYTHON ?= python3
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
-# pytest-xdist workers of `make test` (1: serial); each worker claims its own ROS domain
-TEST_WORKERS ?= 2
+# pytest-xdist workers of `make test` (1: serial); each worker claims its own ROS domain.
+# Three on two cores: the node tests wait on DDS latency, and a third worker fills the waits.
+TEST_WORKERS ?= 3
 
 .PHONY: setup run test bench clean
 

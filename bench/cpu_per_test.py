@@ -1,6 +1,6 @@
 """Where the test suite's time goes: CPU seconds per test and per module.
 
-    PYTHONPATH=bench python -m pytest -q test -n 2 --dist worksteal -p cpu_per_test
+    PYTHONPATH=bench python -m pytest -q test -n 3 --dist worksteal -p cpu_per_test
     python bench/cpu_per_test.py            (the table of the last run)
 
 As a pytest plugin (``-p cpu_per_test``, every xdist worker loads it) it records, around each
