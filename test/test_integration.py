@@ -19,7 +19,6 @@ import pinocchio as pin
 import pytest
 import rclpy
 import yaml
-from rclpy.qos import QoSProfile, ReliabilityPolicy
 from ros_harness import node_process, spin_until
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
@@ -40,7 +39,7 @@ from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import load_parameter_files
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.impedance_controller import NOMINAL_DT
-from space_robot_impedance.ros.qos import subscription
+from space_robot_impedance.ros.qos import STATE_QOS, subscription
 from space_robot_impedance.study.bag_analysis import SERIES, read_run, task_errors
 from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.tools.run_scenarios import UNCLEAN, build_parser, run_all, run_one
@@ -54,7 +53,9 @@ CONTACT_STEPS = pre_contact_steps(
     load_parameter_files([config_path("common.yaml")], "free_floating_sim")["grasp.contact_time"],
     1e-3,
 )
-QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+# the test's readers as deep as the recorder's: a test process that the other workers starve
+# for a moment must not lose a sample of the stream it checks
+QOS = STATE_QOS
 
 
 @pytest.fixture(scope="module")
