@@ -17,6 +17,11 @@ compiles the other tree's kernels there): each run's real-time factor and the th
 processes' CPU per simulated step (start-up included), medians and their ratio. This
 machine's real-time factor moves by ±25 % between runs; alternating is what makes the
 comparison.
+
+``--floor``: the simulator against ``bench/floor_responder.py`` in the controller's place (it
+answers each complete state with zero torque at once) and against the real controller, with
+and without the recorder, alternated ``--rounds`` times: what lock-step costs without the
+controller's work, and what that work adds.
 """
 
 from __future__ import annotations
@@ -40,7 +45,13 @@ def main() -> None:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--against", help="a commit whose nodes to run beside this tree's")
     parser.add_argument("--rounds", type=int, default=3)
+    parser.add_argument(
+        "--floor", action="store_true", help="only the floor: a zero-torque responder's place"
+    )
     args = parser.parse_args()
+    if args.floor:
+        floor(args)
+        return
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
@@ -120,6 +131,67 @@ def main() -> None:
     print(f"\nratio without / with recorder: {rows[0][1] / rows[1][1]:.2f}")
     if args.against:
         against(args)
+
+
+def floor(args) -> None:
+    """The simulator against the zero-torque responder and against the controller, with and
+    without the recorder, alternated."""
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    import rclpy
+
+    from space_robot_impedance import topics
+    from space_robot_impedance.tools import run_scenarios
+
+    responder = [sys.executable, str(Path(__file__).with_name("floor_responder.py"))]
+    node_executable = run_scenarios.executable
+    rclpy.init()
+    status_node = rclpy.create_node("bench_floor")
+    variants = [
+        (name, record)
+        for record in (False, True)
+        for name in ("zero-torque responder", "controller")
+    ]
+    rows: dict[tuple[str, bool], list[float]] = {variant: [] for variant in variants}
+    try:
+        with tempfile.TemporaryDirectory() as out:
+            for _ in range(args.rounds):
+                for name, record in variants:
+                    run_scenarios.executable = lambda node, name=name: (
+                        responder
+                        if node == topics.CONTROLLER_NODE and name != "controller"
+                        else node_executable(node)
+                    )
+                    result, _ = run_scenarios.run_one(
+                        "recommended/case1",
+                        out,
+                        args.seconds,
+                        True,
+                        record,
+                        status_node,
+                        judge=False,  # the responder publishes no telemetry to judge
+                    )
+                    rows[(name, record)].append(result["real_time_factor"])
+    finally:
+        run_scenarios.executable = node_executable
+        status_node.destroy_node()
+        rclpy.try_shutdown()
+    print(
+        f"lock-step floor, recommended/case1, {args.seconds:g} s, the simulator against a "
+        f"zero-torque responder and against the controller, alternated {args.rounds} times"
+    )
+    print(
+        "| in the controller's place | recorder | real-time factor per run | median | "
+        "µs per step |"
+    )
+    print("|---|---|---|---:|---:|")
+    for (name, record), runs in rows.items():
+        listed = " / ".join(f"{rtf:.2f}" for rtf in runs)
+        median = np.median(runs)
+        print(
+            f"| {name} | {'on' if record else 'off'} | {listed} | {median:.2f} | "
+            f"{1e3 / median:.0f} |"
+        )
 
 
 def against(args) -> None:

@@ -161,12 +161,13 @@ def run_one(
     stop: threading.Event | None = None,
     progress_position: int = 0,
     capture_frames: int = 0,
+    judge: bool = True,
 ) -> tuple[dict, RunData | None]:
     """One scenario: its three nodes started in ``status_node``'s ROS domain (the children
     inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped, judged, and its
     capture rendered (``capture_frames`` frames, 0 = none) while the other runs go on.
     ``stop``, when set, ends the run as an interrupt does (another run of the same job
-    failed)."""
+    failed). ``judge=False``: the bag is recorded but not read (a benchmark of the run)."""
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
@@ -281,7 +282,7 @@ def run_one(
         "parameter_files": [os.path.join(folder, os.path.basename(p)) for p in files]
         + [overrides],
     }
-    if record:
+    if record and judge:
         if stop is not None and stop.is_set():  # the job ends: no judging, no capture
             raise KeyboardInterrupt
         with IN_PROCESS_WORK:  # the bag read, judged and drawn
