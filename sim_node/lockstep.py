@@ -80,7 +80,7 @@ class CommandPairing:
                 f"command rejected ({problem}; {count} so far): holding the last valid torque"
             )
         warning = None
-        if np.any(np.abs(tau) > self.effort_limit):
+        if (np.abs(tau) > self.effort_limit).any():
             count = self._count("saturated_commands")
             warning = f"command beyond the URDF effort limits saturated ({count} so far)"
             tau = np.clip(tau, -self.effort_limit, self.effort_limit)
@@ -91,7 +91,7 @@ class CommandPairing:
         n = self.n_joints
         if tau.shape != (n,):
             return f"{tau.size} values for {n} joints"
-        return None if np.all(np.isfinite(tau)) else "NaN or inf"
+        return None if np.isfinite(tau).all() else "NaN or inf"
 
     # --- lock-step ----------------------------------------------------------------
 

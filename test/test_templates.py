@@ -33,6 +33,8 @@ def test_each_template_serializes_the_message_conversions_builds(ns):
     joints = templates.joint_state_template(NAMES)
     wrench = templates.wrench_template("ee")
     clock = templates.clock_template()
+    pose_stamped = templates.pose_stamped_template("base_link")
+    twist_stamped = templates.twist_stamped_template("base_link")
     for _ in range(20):  # the buffer is reused: nothing of the last step may remain
         placement, twist = pin.SE3.Random(), RNG.normal(size=6)
         pose, child_twist = conv.odometry_fields(placement, twist)
@@ -48,6 +50,14 @@ def test_each_template_serializes_the_message_conversions_builds(ns):
         w = RNG.normal(size=6) * 100
         assert _same(wrench.serialize(ns, wrench=w), conv.wrench_stamped_message(ns, "ee", w))
         assert _same(clock.serialize(ns), Clock(clock=conv.stamp(ns)))
+        assert _same(  # the controller's telemetry
+            pose_stamped.serialize(ns, pose=pin.SE3ToXYZQUAT(placement)),
+            conv.pose_stamped_message(ns, "base_link", placement),
+        )
+        assert _same(
+            twist_stamped.serialize(ns, twist=twist),
+            conv.twist_stamped_message(ns, "base_link", twist),
+        )
     back = deserialize_message(odometry.serialize(ns, pose=pose, twist=child_twist), Odometry)
     assert conv.nanoseconds(back.header.stamp) == ns and back.child_frame_id == "base_link"
     np.testing.assert_array_equal(conv.twist_from_message(back.twist.twist), child_twist)

@@ -29,6 +29,7 @@ from .frames import (
     rotate6,
     rotation_matrix,
 )
+from .kernels import all_finite
 
 
 class RobotModelError(ValueError):
@@ -201,7 +202,7 @@ class RobotState:
 
     def is_finite(self) -> bool:
         return all(
-            np.all(np.isfinite(a))
+            all_finite(a)
             for a in (
                 self.base_position,
                 self.base_orientation,

@@ -314,5 +314,5 @@ class FreeFloatingPlant:
         phi, rate, robot = self.q[7:], self.v[6:], self.robot
         if np.any((phi < robot.position_lower) | (phi > robot.position_upper)):
             self.stop_contacts += 1
-        if np.any(np.abs(rate) > robot.velocity_limit * (1 + 1e-9)):
+        if (np.abs(rate) > robot.velocity_limit * (1 + 1e-9)).any():
             self.speed_limit_events += 1

@@ -141,6 +141,12 @@ class ImpedanceControllerNode(Node):
         subscription(self, topics.BASE_ODOM, self._on_base, INPUT_QOS, raw=True)
         subscription(self, topics.WRIST_WRENCH, self._on_wrench, INPUT_QOS, raw=True)
         self._telemetry = {topic.name: publisher(self, topic) for topic in topics.TELEMETRY_TOPICS}
+        # serialized once per frame, written at their offsets (as the simulator's messages)
+        self._task_pose = templates.pose_stamped_template(self.task_frame_id)
+        self._task_twist = templates.twist_stamped_template(self.task_frame_id)
+        self._world_pose = templates.pose_stamped_template(self.world_frame)
+        self._world_wrench = templates.wrench_template(self.world_frame)
+        self._ee_wrench = templates.wrench_template(self.ee_frame)
         # the command publisher last: the simulator offers its first state once it sees it
         self._command_pub = publisher(self, topics.COMMANDS)
         self._command_template = templates.command_template(self.robot.n_joints)
@@ -225,11 +231,11 @@ class ImpedanceControllerNode(Node):
                 f"wrench in frame '{frame}' rejected: the sensor frame is '{self.ee_frame}'"
             )
             return
-        if not np.all(np.isfinite(wrench)):
+        if not np.isfinite(wrench).all():
             self._count("dropped_inputs")
             self._warn("non-finite wrench dropped")
             return
-        if np.any(np.abs(wrench) > self.values["wrench_limit"]):
+        if (np.abs(wrench) > self.values["wrench_limit"]).any():
             self._count("dropped_inputs")
             self._warn(
                 f"wrench {wrench.tolist()} beyond wrench_limit = {self.values['wrench_limit']:g} "
@@ -346,7 +352,7 @@ class ImpedanceControllerNode(Node):
         command."""
         if efforts is None:
             return self._tau_prev
-        if np.all(np.isfinite(efforts)) and np.all(np.abs(efforts) <= 2 * self.robot.effort_limit):
+        if np.isfinite(efforts).all() and (np.abs(efforts) <= 2 * self.robot.effort_limit).all():
             return efforts
         self._warn(
             f"JointState.effort {efforts.tolist()} at t = {t_ns * 1e-9:.3f} s is not a plausible "
@@ -439,30 +445,28 @@ class ImpedanceControllerNode(Node):
     def _publish_telemetry(
         self, t_ns: int, t: float, out: ControlStep, reference: TaskReference
     ) -> None:
-        pubs, frame = self._telemetry, self.task_frame_id
-        pubs[topics.POSE.name].publish(conv.pose_stamped_message(t_ns, frame, out.law.pose))
+        pubs, pose, twist = self._telemetry, self._task_pose, self._task_twist
+        pubs[topics.POSE.name].publish(pose.serialize(t_ns, pose=pin.SE3ToXYZQUAT(out.law.pose)))
         pubs[topics.POSE_DESIRED.name].publish(
-            conv.pose_stamped_message(t_ns, frame, reference.pose)
+            pose.serialize(t_ns, pose=pin.SE3ToXYZQUAT(reference.pose))
         )
-        pubs[topics.TWIST.name].publish(conv.twist_stamped_message(t_ns, frame, out.law.twist))
-        pubs[topics.TWIST_DESIRED.name].publish(
-            conv.twist_stamped_message(t_ns, frame, reference.twist)
-        )
+        pubs[topics.TWIST.name].publish(twist.serialize(t_ns, twist=out.law.twist))
+        pubs[topics.TWIST_DESIRED.name].publish(twist.serialize(t_ns, twist=reference.twist))
         pubs[topics.WRENCH_USED.name].publish(
-            conv.wrench_stamped_message(t_ns, self.world_frame, out.F_used)
+            self._world_wrench.serialize(t_ns, wrench=out.F_used)
         )
         if len(self.nominal.time) == 0:  # it failed at its first sample
             return
         t = min(t, self.nominal.time[-1])
         pubs[topics.NOMINAL_WRENCH.name].publish(
-            conv.wrench_stamped_message(t_ns, self.ee_frame, self.nominal.wrench_at(t))
+            self._ee_wrench.serialize(t_ns, wrench=self.nominal.wrench_at(t))
         )
         k = int(round(t / NOMINAL_DT))
-        base = pin.XYZQUATToSE3(
+        base = pin.XYZQUATToSE3(  # through SE3 as before: the same quaternion to the bit
             np.concatenate([self.nominal.base_position[k], self.nominal.base_orientation[k]])
         )
         pubs[topics.BASE_POSE_NOMINAL.name].publish(
-            conv.pose_stamped_message(t_ns, self.world_frame, base)
+            self._world_pose.serialize(t_ns, pose=pin.SE3ToXYZQUAT(base))
         )
 
 
