@@ -312,7 +312,7 @@ class FreeFloatingPlant:
     def _count_limit_events(self) -> None:
         """Called only in the limit zone, which every event lies in."""
         phi, rate, robot = self.q[7:], self.v[6:], self.robot
-        if np.any((phi < robot.position_lower) | (phi > robot.position_upper)):
+        if ((phi < robot.position_lower) | (phi > robot.position_upper)).any():
             self.stop_contacts += 1
         if (np.abs(rate) > robot.velocity_limit * (1 + 1e-9)).any():
             self.speed_limit_events += 1
