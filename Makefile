@@ -31,6 +31,8 @@ bench: setup
 	$(PY) bench/bench_plant.py
 	$(PY) bench/bench_controller.py
 	$(PY) bench/bench_dds.py
+	$(PY) bench/bench_dds.py --floor
+	$(PY) bench/bench_node_answer.py
 	$(PY) bench/bench_messages.py
 	$(PY) bench/bench_pieces.py
 	$(PY) bench/bench_sweep.py
