@@ -49,11 +49,11 @@ def main() -> None:
         "--floor", action="store_true", help="only the floor: a zero-torque responder's place"
     )
     args = parser.parse_args()
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if args.floor:
         floor(args)
         return
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
@@ -136,8 +136,6 @@ def main() -> None:
 def floor(args) -> None:
     """The simulator against the zero-torque responder and against the controller, with and
     without the recorder, alternated."""
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
 
     from space_robot_impedance import topics

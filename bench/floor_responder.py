@@ -16,25 +16,26 @@ import rclpy
 from rclpy.node import Node
 
 from space_robot_impedance import topics
-from space_robot_impedance.protocol import templates
+from space_robot_impedance.protocol import NS_PER_S, templates
 from space_robot_impedance.ros.node_main import spin
 from space_robot_impedance.ros.qos import publisher, subscription
 
 HEADER_STAMP = struct.Struct("<iI")  # after the 4-byte CDR encapsulation header
 INPUTS = (topics.JOINT_STATES, topics.BASE_ODOM, topics.WRIST_WRENCH)
+N_JOINTS = 7  # the chaser's arm: bench_dds runs recommended/case1
 
 
 def main() -> None:
     rclpy.init(args=sys.argv)
     node = Node(topics.CONTROLLER_NODE)
-    command = templates.command_template(7)
-    zeros = np.zeros(7)
+    command = templates.command_template(N_JOINTS)
+    zeros = np.zeros(N_JOINTS)
     commands = publisher(node, topics.COMMANDS)
     seen: collections.Counter[int] = collections.Counter()
 
     def on_input(raw: bytes) -> None:
         sec, nanosec = HEADER_STAMP.unpack_from(raw, 4)
-        ns = sec * 1_000_000_000 + nanosec
+        ns = sec * NS_PER_S + nanosec
         seen[ns] += 1
         if seen[ns] == len(INPUTS):
             del seen[ns]

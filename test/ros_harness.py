@@ -22,8 +22,12 @@ from collections.abc import Callable
 from contextlib import contextmanager
 
 from space_robot_impedance.params.resources import FASTDDS_PROFILE, PROFILES_VARIABLE, config_path
+from space_robot_impedance.ros.qos import STATE_QOS
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+#: the QoS of the tests' readers: as deep as the recorder's, so that a test process the other
+#: workers starve for a moment does not lose a sample of the stream it checks
+READER_QOS = STATE_QOS
 LOCK_DIR = os.path.join(tempfile.gettempdir(), "space_robot_impedance-test-domains")
 
 

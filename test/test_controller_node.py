@@ -15,20 +15,17 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
+from ros_harness import READER_QOS as QOS
 from ros_harness import node_process, spin_until
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.ros.qos import STATE_QOS
 from space_robot_impedance.study.closed_loop import Scenario
 
 pytestmark = pytest.mark.ros
 
-# the test's readers as deep as the recorder's: a test process that the other workers starve
-# for a moment must not lose a sample of the stream it checks
-QOS = STATE_QOS
 CONTROLLER = "space_robot_impedance.ros.impedance_controller"
 CONTROLLER_NAME = "impedance_controller"
 FILES = scenario_files("recommended", "case1")

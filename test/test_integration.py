@@ -19,6 +19,7 @@ import pinocchio as pin
 import pytest
 import rclpy
 import yaml
+from ros_harness import READER_QOS as QOS
 from ros_harness import node_process, spin_until
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
@@ -39,7 +40,7 @@ from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import load_parameter_files
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.impedance_controller import NOMINAL_DT
-from space_robot_impedance.ros.qos import STATE_QOS, subscription
+from space_robot_impedance.ros.qos import subscription
 from space_robot_impedance.study.bag_analysis import SERIES, read_run, task_errors
 from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.tools.run_scenarios import UNCLEAN, build_parser, run_all, run_one
@@ -53,9 +54,6 @@ CONTACT_STEPS = pre_contact_steps(
     load_parameter_files([config_path("common.yaml")], "free_floating_sim")["grasp.contact_time"],
     1e-3,
 )
-# the test's readers as deep as the recorder's: a test process that the other workers starve
-# for a moment must not lose a sample of the stream it checks
-QOS = STATE_QOS
 
 
 @pytest.fixture(scope="module")
@@ -229,7 +227,7 @@ def test_dds_run_equals_the_in_process_closed_loop(node, tmp_path_factory):
         joints[:, 2 * n :], np.vstack([np.zeros(n), result.tau[:-1]]), rtol=0, atol=1e-10
     )
     np.testing.assert_allclose(run.data["base"][:, :3], result.base_position, rtol=0, atol=1e-12)
-    # the nominal telemetry (extended as the run reaches it) is the planner's whole prediction
+    # the nominal telemetry (predicted at the controller's start-up) is the planner's prediction
     config = scenario.controller_config
     nominal = predict_nominal(  # its first 2 s: samples do not depend on the horizon
         config.robot,

@@ -18,6 +18,7 @@ import rclpy.executors
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
+from ros_harness import READER_QOS as QOS
 from ros_harness import REPO, node_process, params, spin_until
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -27,13 +28,9 @@ from std_srvs.srv import Trigger
 from sim_node import FreeFloatingPlant
 from space_robot_impedance.core.model import TargetParams
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.ros.qos import STATE_QOS
 
 pytestmark = pytest.mark.ros
 
-# the test's readers as deep as the recorder's: a test process that the other workers starve
-# for a moment must not lose a sample of the stream it checks
-QOS = STATE_QOS
 SIM = "sim_node.free_floating_sim"
 
 
