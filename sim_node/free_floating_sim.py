@@ -70,18 +70,18 @@ from space_robot_impedance.ros.node_main import ThrottledWarnings, run_node
 from space_robot_impedance.ros.params import declare_and_read
 from space_robot_impedance.ros.qos import LATCHED_QOS, publisher, subscription
 
-from .lockstep import CommandPairing, Overdue
+from .lockstep import REOFFER_TIMEOUTS, CommandPairing, Overdue
 
 try:
     from tf2_msgs.msg import TFMessage
 except ImportError:  # no tf2_msgs wheel on PyPI: the markers show the capture instead
     TFMessage = None
 
-#: the counters whose growth is a WARN on /diagnostics (late answers are waited for: normal
-#: on a loaded machine, and logged)
-DIAGNOSTIC_WARNINGS = tuple(c for c in topics.SIM_COUNTERS if c != "late_answers") + (
-    topics.PLANT_COUNTERS
-)
+#: the counters whose growth is a WARN on /diagnostics (late answers are waited for and
+#: repeated states are offered again: normal on a loaded machine, and logged)
+DIAGNOSTIC_WARNINGS = tuple(
+    c for c in topics.SIM_COUNTERS if c not in ("late_answers", "repeated_states")
+) + topics.PLANT_COUNTERS
 
 
 def _on_grid(ns: int, period_ns: int) -> bool:
@@ -257,9 +257,15 @@ class FreeFloatingSimNode(Node):
     def _watchdog(self) -> None:
         if not self._can_step():
             return
+        offered_before = self.pairing.offered
         if self.pairing.should_offer_first_state(
             self._state_pub.get_subscription_count(), self._subscribers_ready()
         ):
+            if offered_before:
+                self.get_logger().info(
+                    f"no answer to t = 0 within {REOFFER_TIMEOUTS * self.command_timeout:g} s: "
+                    "state 0 offered again (a reader that saw it records it twice)"
+                )
             self._publish_state()
             return
         if self.pairing.first_command_seen and self.pairing.should_publish_again(
@@ -317,6 +323,8 @@ class FreeFloatingSimNode(Node):
             self.pairing.state_published(self._state_pub.get_subscription_count())
         if self._measured is None or self._measured[0] != self.step_index:
             self._measured = (self.step_index, *self._measure(ns))
+        else:  # the same stamp twice: a bag's reader tells repeats from losses by it
+            self.counters["repeated_states"] += 1
         _, joints, wrench, base, state, base_pose = self._measured
         self._state_pub.publish(joints)
         self._wrench_pub.publish(wrench)

@@ -75,6 +75,7 @@ SIM_COUNTERS = (
     "stale_commands",  # tagged with another state's stamp (lock-step) or too old (free-running)
     "duplicate_answers",  # a second answer to a state already answered: two controllers?
     "unanswered_steps",  # free-running steps with no command fresh enough: zero torque
+    "repeated_states",  # a state published again (state 0 unanswered, a late reader, a resume)
 )
 
 #: The controller's counters on /diagnostics, what each one counts.

@@ -124,6 +124,7 @@ def test_an_unclean_run_is_named_under_its_figure_with_its_counts():
 
 def test_run_events_names_every_counter_that_is_not_zero():
     assert run_events({"timeouts": 0, "late_answers": 0}) == []
+    assert run_events({"repeated_states": 1}) == []  # state 0 offered again: the same run
     assert run_events(
         {"timeouts": 2, "speed_limit_events": 1, "diverged": True},
         {"damped_steps": 0, "diverged": True, "why_diverged": "momentum drift 0.5"},

@@ -116,17 +116,25 @@ def test_recorded_bag_has_every_message_in_sim_time(
         assert run.msgtypes[topic] == msgtype
     # the ideal sensor: the encoders are the ground truth, which is not sent twice
     assert not run.counts.get("/free_floating_sim/ground_truth/joint_states")
+    # on a loaded machine state 0 may be offered again (no answer within 10 x command_timeout,
+    # a reader that missed it): the recorder then has it twice, counted by the simulator
+    repeated = result["repeated_states"]
     for topic in ("/joint_states", "/ft_sensor/wrench", "/base/odom"):
+        assert run.repeats[topic] <= repeated, (topic, run.repeats[topic], repeated)
         # the pre-contact states, then states 0..N from the contact
-        assert run.counts[topic] == CONTACT_STEPS + steps + 1, (topic, run.counts[topic])
+        new = run.counts[topic] - run.repeats[topic]
+        assert new == CONTACT_STEPS + steps + 1, (topic, run.counts[topic], repeated)
         if topic in SERIES:  # the analysis keeps the states from the contact on
             assert len(run.time[SERIES[topic]]) == steps + 1
-    # ground truth and /clock every 10 ms (target_odom_period; the runner's clock_period)
-    for topic in ("/target/odom", "/clock"):
-        assert run.counts[topic] == (CONTACT_STEPS + steps) // 10 + 1, (topic, run.counts[topic])
+    # ground truth and /clock every 10 ms (target_odom_period; the runner's clock_period);
+    # /clock is no series, so its repeats are not told apart
+    on_grid = (CONTACT_STEPS + steps) // 10 + 1
+    assert run.counts["/target/odom"] - run.repeats["/target/odom"] == on_grid
+    assert on_grid <= run.counts["/clock"] <= on_grid + repeated
     np.testing.assert_allclose(np.diff(run.time["target"]), 0.01, atol=1e-12)
-    # the last state is answered too
-    assert run.counts["/effort_controller/commands"] == CONTACT_STEPS + steps + 1
+    # the last state is answered too (a state offered again, once more)
+    commands = "/effort_controller/commands"
+    assert run.counts[commands] - run.repeats[commands] == CONTACT_STEPS + steps + 1
     assert run.counts["/impedance/twist"] == int(DURATION / 0.01) + 1
     np.testing.assert_allclose(np.diff(run.time["joints"]), 1e-3, atol=1e-12)
     np.testing.assert_allclose(

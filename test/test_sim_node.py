@@ -291,7 +291,11 @@ def test_waits_for_a_late_controller_then_pairs_every_step(controller):
         ctl.policy = lambda k, m: np.full(7, 0.1)
         ctl.send(np.full(7, 0.1), 0)
         assert ctl.spin_until(lambda: ctl.status.get("finished"), 20.0), sim.output()
+        output = sim.output()
     assert ctl.status["timeouts"] == 0
+    # every offer after the first is counted and said: a bag's reader tells it from a loss
+    assert ctl.status["repeated_states"] >= 1 and "state 0 offered again" in output
+    assert np.count_nonzero(ctl.stamps() == 0) == 1 + ctl.status["repeated_states"]
 
 
 def test_a_late_answer_is_waited_for_and_stale_ones_never_shift_the_pairing(controller):

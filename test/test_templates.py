@@ -301,17 +301,17 @@ def test_a_bag_reads_the_same_at_the_offsets_as_deserialized(tmp_path, monkeypat
     with Writer(tmp_path / "empty", version=8, storage_plugin=StoragePlugin.MCAP) as writer:
         topic = topics.COMMANDS
         connection = writer.add_connection(topic.name, topic.type, typestore=store)
-        for k in range(3):
-            writer.write(connection, k, serialize_message(conv.command_message(np.zeros(0), k)))
+        for k, stamp in enumerate((0, 1, 2, 2)):  # the last a stamp twice (a re-offer's answer)
+            message = conv.command_message(np.zeros(0), stamp)
+            writer.write(connection, k, serialize_message(message))
     empty = bag_analysis.read_run(tmp_path / "empty")
-    assert empty.data["command"].shape == (3, 0) and empty.time["command"].tolist() == [
-        0,
-        1e-9,
-        2e-9,
-    ]
+    assert empty.data["command"].shape == (4, 0)
+    assert empty.time["command"].tolist() == [0, 1e-9, 2e-9, 2e-9]
+    assert empty.repeats == {topic.name: 1} and empty.counts == {topic.name: 4}
     monkeypatch.setattr(bag_analysis, "_layout", lambda kind, first: None)
     slow = bag_analysis.read_run(tmp_path / "bag")
     assert fast.data.keys() == slow.data.keys() == set(topic_of)
+    assert fast.repeats == slow.repeats
     for kind in topic_of:
         np.testing.assert_array_equal(fast.time[kind], slow.time[kind])
         np.testing.assert_array_equal(fast.data[kind], slow.data[kind])

@@ -106,7 +106,7 @@ def test_divergence_covers_physical_validity(change, why):
 def test_lost_messages_counts_the_holes_of_a_bag():
     """A complete lock-step bag has steps + 1 messages on each per-step topic and one per
     telemetry instant from the contact on; every missing one is counted, surplus ones are
-    not (a re-offered state is recorded twice)."""
+    not (a re-offered state is recorded twice), and a repeated stamp stands in for none."""
     from space_robot_impedance import topics
     from space_robot_impedance.study.bag_analysis import RunData, lost_messages, telemetry_count
 
@@ -123,3 +123,6 @@ def test_lost_messages_counts_the_holes_of_a_bag():
     counts[topics.TWIST.name] = telemetry - 3
     assert lost_messages(RunData("bag", counts=counts), 1000) == 11  # telemetry not asked
     assert lost_messages(RunData("bag", counts=counts), 1000, telemetry) == 14
+    # a repeat does not hide a loss: 1001 joint states, one a stamp seen before
+    repeats = {topics.JOINT_STATES.name: 1, topics.BASE_ODOM.name: 1}
+    assert lost_messages(RunData("bag", counts=counts, repeats=repeats), 1000, telemetry) == 15

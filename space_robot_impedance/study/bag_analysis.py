@@ -102,6 +102,9 @@ class RunData:
     time: dict[str, np.ndarray] = field(default_factory=dict)
     data: dict[str, np.ndarray] = field(default_factory=dict)
     counts: dict[str, int] = field(default_factory=dict)
+    #: per series topic, the messages whose stamp an earlier one had (a state published
+    #: again, the simulator's ``repeated_states``, and its answer): not new samples
+    repeats: dict[str, int] = field(default_factory=dict)
     msgtypes: dict[str, str] = field(default_factory=dict)
     status: dict = field(default_factory=dict)
     #: task_errors' results as (robot, task frame, result): the table, the verdict and the
@@ -227,6 +230,10 @@ def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
             )
             for topic, messages in raws.items()
         }
+    for topic in raws:
+        stamped = series[SERIES[topic]][0]
+        stamped = stamped[~np.isnan(stamped)]
+        run.repeats[topic] = len(stamped) - len(np.unique(stamped))
     for kind, (stamps, rows) in series.items():
         # by stamp: the bag's log times order messages by arrival, and a command is logged
         # at the newest state stamp the recorder had seen, which may be the next one
@@ -278,11 +285,15 @@ def lost_messages(run: RunData, steps: int, telemetry: int | None = None) -> int
     :data:`PER_STEP_TOPICS` (each published steps + 1 times, the initial state included),
     and of the controller's telemetry topics when ``telemetry`` (:func:`telemetry_count`)
     says how many each should hold. A recorder that fell more than ``topics.QUEUE_DEPTH``
-    messages behind lost the oldest; one stopped before its publishers' resends, the newest."""
+    messages behind lost the oldest; one stopped before its publishers' resends, the newest.
+    A state published again (``run.repeats``) does not stand in for a lost one."""
     expected = [(topic, steps + 1) for topic in PER_STEP_TOPICS]
     if telemetry is not None:
         expected += [(topic, telemetry) for topic in topics.TELEMETRY_TOPICS]
-    return sum(max(0, count - run.counts.get(topic.name, 0)) for topic, count in expected)
+    return sum(
+        max(0, count - run.counts.get(topic.name, 0) + run.repeats.get(topic.name, 0))
+        for topic, count in expected
+    )
 
 
 def summarize(

@@ -174,13 +174,14 @@ def judge(
 
 def run_events(counters: Mapping, verdict: Mapping | None = None) -> list[str]:
     """What made a run unclean, each with its count (``"12 stop contacts"``): the
-    simulator's protocol and limit counters (its status), the messages its bag lost
+    simulator's protocol and limit counters (its status; a state published again leaves the
+    run as it was), the messages its bag lost
     (``lost_messages``), and, from a verdict (``Verdict.as_dict()``), its damped steps and a
     divergence. Empty for a clean run."""
     events = [
         f"{counters[name]:g} {name.replace('_', ' ')}"
         for name in (*SIM_COUNTERS, *PLANT_COUNTERS, "lost_messages")
-        if counters.get(name, 0)
+        if counters.get(name, 0) and name != "repeated_states"  # the same run, a stamp twice
     ]
     verdict = verdict or {}
     if verdict.get("damped_steps", 0):
