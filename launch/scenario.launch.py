@@ -19,7 +19,11 @@ from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
 from launch import LaunchDescription
-from space_robot_impedance.params.resources import PROFILES_VARIABLE, profiles_file
+from space_robot_impedance.params.resources import (
+    PROFILES_VARIABLE,
+    profiles_file,
+    recorder_environment,
+)
 from space_robot_impedance.params.schema import load_parameter_files, validate
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.study.scenario_launch import LAUNCH_ARGUMENTS, scenario_launch
@@ -91,6 +95,7 @@ def _processes(context):
                     bag,
                     *plan.topics,
                 ],
+                additional_env=recorder_environment(os.environ),
                 output="screen",
             )
         )

@@ -35,6 +35,7 @@ from space_robot_impedance.params.resources import (
     PROFILES_VARIABLE,
     config_path,
     dds_environment,
+    recorder_environment,
 )
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import load_parameter_files
@@ -534,7 +535,8 @@ def test_a_recorder_interrupted_while_subscribing_closes_its_bag(ros, tmp_path, 
 
 def test_the_nodes_a_tool_starts_have_the_package_dds_profile_unless_one_is_named():
     """run_scenarios' children get config/fastdds.xml and their recorder the short drain the
-    profile's heartbeat allows; a profile of the user's own is kept, with the default drain."""
+    profile's heartbeat allows; a profile of the user's own is kept, with the default drain.
+    The recorder talks UDP."""
     import xml.etree.ElementTree as ElementTree
 
     env, drain_time = dds_environment({"ROS_DOMAIN_ID": "7"})
@@ -542,6 +544,12 @@ def test_the_nodes_a_tool_starts_have_the_package_dds_profile_unless_one_is_name
     assert drain_time == PROFILE_DRAIN_TIME
     own = {PROFILES_VARIABLE: "/etc/dds/profiles.xml"}
     assert dds_environment(own) == (own, None)
+    # the recorder on UDP (a stopped one is not given up on), unless a transport is named
+    assert recorder_environment(env) == {**env, "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+    assert (
+        recorder_environment({"FASTDDS_BUILTIN_TRANSPORTS": "SHM"})["FASTDDS_BUILTIN_TRANSPORTS"]
+        == "SHM"
+    )
     # the default writer profile's heartbeat, which the drain relies on: five in a drain
     (period,) = ElementTree.parse(config_path(FASTDDS_PROFILE)).iter(
         "{http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles}heartbeatPeriod"
@@ -679,7 +687,8 @@ def test_a_recorder_that_stalls_for_seconds_loses_nothing(node, tmp_path):
     """The recorder stopped for 4 s (SIGSTOP: a loaded machine, a disk that blocks its writes)
     in the middle of a lock-step run: the run goes on, the reliable queues (QUEUE_DEPTH deep)
     hold what it missed, and its bag has every message of every step. With 1000-deep queues
-    a main job's bag lost 370 odometry messages, and this test about 2000 per topic."""
+    a main job's bag lost 370 odometry messages, and this test about 2000 per topic; with the
+    recorder on shared memory (not UDP) it lost all after the stall in 2 runs of 5 under load."""
     stalled: list[float] = []
 
     def stall() -> None:

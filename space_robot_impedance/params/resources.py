@@ -45,6 +45,20 @@ FASTDDS_PROFILE = "fastdds.xml"
 PROFILE_DRAIN_TIME = 0.5
 
 
+#: The recorder's transport, UDP: over shared memory Fast DDS (2.14) takes a reader whose
+#: process stops for more than a second (its SHM ``healthy_check_timeout_ms``) for a dead one,
+#: removes its port and never sends to it again, so a recorder stopped for 4 s lost the rest of
+#: its run; over UDP what it missed is resent (reliable) once it runs again. A longer health
+#: timeout instead broke a restarted recorder (its successor got nothing). Measured cost: lock-
+#: step with the recorder ~10 % slower (README, "Speed").
+RECORDER_TRANSPORT = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
+
+
+def recorder_environment(env: Mapping[str, str]) -> dict[str, str]:
+    """``env`` for a recorder: :data:`RECORDER_TRANSPORT` unless ``env`` names a transport."""
+    return {**RECORDER_TRANSPORT, **env}
+
+
 def profiles_file(env: Mapping[str, str]) -> str:
     """The Fast DDS profiles file of the nodes a tool starts: the one ``env`` names, else the
     package's."""

@@ -45,7 +45,7 @@ from rclpy.signals import SignalHandlerOptions
 from std_msgs.msg import String
 
 from .. import topics
-from ..params.resources import dds_environment
+from ..params.resources import dds_environment, recorder_environment
 from ..params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, parse_scenario
 from ..params.schema import load_parameter_files
 from ..study.animation import render_capture
@@ -223,7 +223,7 @@ def run_one(
                     ["-p", f"output:={bag}"]
                     + ([] if drain_time is None else ["-p", f"drain_time:={drain_time}"]),
                     os.path.join(folder, "recorder.log"),
-                    env,
+                    recorder_environment(env),
                 )
             )
             # its bag open and its subscriptions made before anything is published (a
