@@ -195,10 +195,14 @@ def test_the_readme_parameter_tables_are_the_nodes_tables():
 
 def test_the_readme_records_every_topic_the_runner_records():
     """The full-install ``ros2 bag record`` command lists what the package's recorder and the
-    launch file record: a bag from it makes the same figures and verdicts."""
+    launch file record, over the recorder's transport: a bag from it makes the same figures
+    and verdicts."""
+    from space_robot_impedance.params.resources import RECORDER_TRANSPORT
     from space_robot_impedance.topics import RECORDED_TOPICS
 
     readme = (Path(REPO) / "README.md").read_text().replace("\\\n", " ")
-    (command,) = [line for line in readme.splitlines() if line.startswith("ros2 bag record")]
+    ((variable, value),) = RECORDER_TRANSPORT.items()
+    start = f"{variable}={value} ros2 bag record"
+    (command,) = [line for line in readme.splitlines() if line.startswith(start)]
     listed = [word for word in command.split() if word.startswith("/")]
     assert sorted(listed) == sorted(topic.name for topic in RECORDED_TOPICS)
