@@ -22,6 +22,10 @@ comparison.
 answers each complete state with zero torque at once) and against the real controller, with
 and without the recorder, alternated ``--rounds`` times: what lock-step costs without the
 controller's work, and what that work adds.
+
+``--recorder-transport``: lock-step with the recorder over UDP (the package's,
+``params.resources.RECORDER_TRANSPORT``) and over Fast DDS's default (shared memory),
+alternated ``--rounds`` times: what the recorder's transport costs.
 """
 
 from __future__ import annotations
@@ -48,11 +52,19 @@ def main() -> None:
     parser.add_argument(
         "--floor", action="store_true", help="only the floor: a zero-torque responder's place"
     )
+    parser.add_argument(
+        "--recorder-transport",
+        action="store_true",
+        help="only the recorder over UDP against it over shared memory",
+    )
     args = parser.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if args.floor:
         floor(args)
+        return
+    if args.recorder_transport:
+        recorder_transport(args)
         return
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -184,12 +196,58 @@ def floor(args) -> None:
     )
     print("|---|---|---|---:|---:|")
     for (name, record), runs in rows.items():
-        listed = " / ".join(f"{rtf:.2f}" for rtf in runs)
-        median = np.median(runs)
-        print(
-            f"| {name} | {'on' if record else 'off'} | {listed} | {median:.2f} | "
-            f"{1e3 / median:.0f} |"
-        )
+        print(f"| {name} | {'on' if record else 'off'} | {_rounds(runs)}")
+
+
+def _rounds(runs: list[float]) -> str:
+    """A table row's end: each run's real-time factor, the median and its time per step."""
+    median = np.median(runs)
+    return f"{' / '.join(f'{rtf:.2f}' for rtf in runs)} | {median:.2f} | {1e3 / median:.0f} |"
+
+
+def recorder_transport(args) -> None:
+    """Lock-step with the recorder over UDP and over shared memory, alternated."""
+    import rclpy
+
+    from space_robot_impedance.params.resources import RECORDER_TRANSPORT
+    from space_robot_impedance.tools.run_scenarios import run_one
+
+    ((variable, udp),) = RECORDER_TRANSPORT.items()
+    # named in the environment, the variable is every node's: DEFAULT is what the nodes have
+    # anyway, and the recorder's only change
+    variants = {f"{udp} (the package's)": None, "shared memory (Fast DDS's default)": "DEFAULT"}
+    rclpy.init()
+    status_node = rclpy.create_node("bench_recorder_transport")
+    rows: dict[str, list[float]] = {name: [] for name in variants}
+    try:
+        with tempfile.TemporaryDirectory() as out:
+            for _ in range(args.rounds):
+                for name, transport in variants.items():
+                    os.environ.pop(variable, None)
+                    if transport is not None:
+                        os.environ[variable] = transport
+                    result, _ = run_one(
+                        "recommended/case1",
+                        out,
+                        args.seconds,
+                        True,
+                        True,
+                        status_node,
+                        judge=False,
+                    )
+                    rows[name].append(result["real_time_factor"])
+    finally:
+        os.environ.pop(variable, None)
+        status_node.destroy_node()
+        rclpy.try_shutdown()
+    print(
+        f"lock-step with the recorder, recommended/case1, {args.seconds:g} s, the recorder's "
+        f"transport alternated {args.rounds} times"
+    )
+    print("| recorder's transport | real-time factor per run | median | µs per step |")
+    print("|---|---|---:|---:|")
+    for name, runs in rows.items():
+        print(f"| {name} | {_rounds(runs)}")
 
 
 def against(args) -> None:
