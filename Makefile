@@ -38,6 +38,7 @@ bench: setup
 	$(PY) bench/bench_pieces.py
 	$(PY) bench/bench_sweep.py
 	$(PY) bench/bench_startup.py
+	$(PY) bench/bench_cores.py
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

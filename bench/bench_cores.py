@@ -1,0 +1,83 @@
+"""What a busy neighbour costs a thread on this machine: are its two CPUs two cores' worth?
+
+    python bench/bench_cores.py [--repeats 5]
+
+Times two fixed workloads pinned to CPU 0 — the controller's kind (6x6 numpy solves) and plain
+Python — alone, beside a busy process pinned to the other CPU, and beside one pinned to the
+same CPU (time-sliced: half speed by construction). If the second CPU were a core of its own,
+the middle column would equal the first. Lock-step runs three processes (simulator,
+controller, recorder) plus Fast DDS's threads: where the neighbour costs as much as sharing,
+their speed is set by the sum of their CPU per step, not by the busiest one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+import time
+
+import numpy as np
+
+BUSY = "while True: pass"
+
+
+def numpy_solves() -> None:
+    a = np.random.default_rng(0).random((6, 6)) + 3.0 * np.eye(6)
+    b = np.ones(6)
+    for _ in range(20_000):
+        np.linalg.solve(a, b)
+
+
+def plain_python() -> None:
+    total = 0
+    for i in range(3_000_000):
+        total += i * i
+
+
+def timed(work, repeats: int) -> float:
+    """Median wall seconds of ``work`` in this process, pinned to CPU 0."""
+    times = []
+    for _ in range(repeats):
+        start = time.perf_counter()
+        work()
+        times.append(time.perf_counter() - start)
+    return float(np.median(times))
+
+
+def beside(cpu: int | None, work, repeats: int) -> float:
+    """``timed(work)`` with a busy process pinned to ``cpu`` (None: alone)."""
+    if cpu is None:
+        return timed(work, repeats)
+    busy = subprocess.Popen([sys.executable, "-c", BUSY])
+    try:
+        os.sched_setaffinity(busy.pid, {cpu})
+        time.sleep(0.3)  # it is spinning
+        return timed(work, repeats)
+    finally:
+        busy.kill()
+        busy.wait()
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+    cpus = sorted(os.sched_getaffinity(0))
+    if len(cpus) < 2:
+        sys.exit("bench_cores: needs two CPUs")
+    os.sched_setaffinity(0, {cpus[0]})
+    print(f"a workload pinned to CPU {cpus[0]}, medians of {args.repeats} [ms]")
+    print("| workload | alone | busy process on CPU 1 | busy process on CPU 0 | CPU 1 / alone |")
+    print("|---|---:|---:|---:|---:|")
+    for name, work in (("numpy 6x6 solves", numpy_solves), ("plain Python", plain_python)):
+        alone, other, same = (beside(cpu, work, args.repeats) for cpu in (None, cpus[1], cpus[0]))
+        print(
+            f"| {name} | {1e3 * alone:.0f} | {1e3 * other:.0f} | {1e3 * same:.0f} | "
+            f"{other / alone:.2f}× |"
+        )
+
+
+if __name__ == "__main__":
+    main()
