@@ -174,8 +174,8 @@ def judge(
 
 def run_events(counters: Mapping, verdict: Mapping | None = None) -> list[str]:
     """What made a run unclean, each with its count (``"12 stop contacts"``): the
-    simulator's protocol and limit counters (its status; a state published again leaves the
-    run as it was), the messages its bag lost
+    simulator's protocol and limit counters (its status; not ``repeated_states``, a state
+    published again, which leaves the run as it was), the messages its bag lost
     (``lost_messages``), and, from a verdict (``Verdict.as_dict()``), its damped steps and a
     divergence. Empty for a clean run."""
     events = [
