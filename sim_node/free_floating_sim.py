@@ -79,9 +79,10 @@ except ImportError:  # no tf2_msgs wheel on PyPI: the markers show the capture i
 
 #: the counters whose growth is a WARN on /diagnostics (late answers are waited for and
 #: repeated states are offered again: normal on a loaded machine, and logged)
-DIAGNOSTIC_WARNINGS = tuple(
-    c for c in topics.SIM_COUNTERS if c not in ("late_answers", "repeated_states")
-) + topics.PLANT_COUNTERS
+DIAGNOSTIC_WARNINGS = (
+    tuple(c for c in topics.SIM_COUNTERS if c not in ("late_answers", "repeated_states"))
+    + topics.PLANT_COUNTERS
+)
 
 
 def _on_grid(ns: int, period_ns: int) -> bool:
@@ -257,20 +258,21 @@ class FreeFloatingSimNode(Node):
     def _watchdog(self) -> None:
         if not self._can_step():
             return
-        offered_before = self.pairing.offered
-        if self.pairing.should_offer_first_state(
-            self._state_pub.get_subscription_count(), self._subscribers_ready()
-        ):
-            if offered_before:
-                self.get_logger().info(
-                    f"no answer to t = 0 within {REOFFER_TIMEOUTS * self.command_timeout:g} s: "
-                    "state 0 offered again (a reader that saw it records it twice)"
-                )
-            self._publish_state()
+        if not self.pairing.first_command_seen:  # nothing is overdue before it
+            offered_before = self.pairing.offered
+            # the graph is queried only until then: at 100 Hz all run long it took ~4 % of
+            # the simulator's busy time (py-spy)
+            if self.pairing.should_offer_first_state(
+                self._state_pub.get_subscription_count(), self._subscribers_ready()
+            ):
+                if offered_before:
+                    self.get_logger().info(
+                        f"no answer to t = 0 within {REOFFER_TIMEOUTS * self.command_timeout:g}"
+                        " s: state 0 offered again (a reader that saw it records it twice)"
+                    )
+                self._publish_state()
             return
-        if self.pairing.first_command_seen and self.pairing.should_publish_again(
-            self._state_pub.get_subscription_count()
-        ):
+        if self.pairing.should_publish_again(self._state_pub.get_subscription_count()):
             self.get_logger().info(
                 f"a reader matched while t = {self.sim_ns * 1e-9:.3f} s awaits its answer: "
                 "state published again"
