@@ -279,7 +279,7 @@ class FreeFloatingSimNode(Node):
             )
             self._publish_state(again=True)
             return
-        action = self.pairing.overdue(self._controller_matched())
+        action = self.pairing.overdue(self._controller_matched)
         t = self.sim_ns * 1e-9
         if action is Overdue.WARN:
             waited = self.command_timeout * 2 ** (self.pairing.warnings_sent - 1)

@@ -144,23 +144,25 @@ class CommandPairing:
         self.published_to, self.joined_at = readers, None
         return True
 
-    def overdue(self, controller_matched: bool) -> Overdue:
+    def overdue(self, controller_matched: Callable[[], bool]) -> Overdue:
         """What to do while the answer to the published state has not come.
 
         While a controller is matched the sim waits however long it takes, so a run is the
         same whatever the load: a warning after ``command_timeout``, then after 2x, 4x, ...
         that (``late_answers``). When none is matched (it died) and a first command was
         seen, one period with zero torque (``timeouts``). Before the first command the sim
-        waits for a controller to appear.
+        waits for a controller to appear. ``controller_matched`` (a graph query) is asked
+        only once an answer is ``command_timeout`` late: asked on every tick of a run, such
+        queries slowed lock-step.
         """
         waited = self.clock() - self.published_at
-        if not controller_matched:
-            if self.first_command_seen and waited >= self.command_timeout:
-                self._count("timeouts")
-                self.state_published()
-                return Overdue.ZERO_TORQUE
+        if not self.first_command_seen or waited < self.command_timeout:
             return Overdue.WAIT
-        if self.first_command_seen and waited >= self.command_timeout * 2**self.warnings_sent:
+        if not controller_matched():
+            self._count("timeouts")
+            self.state_published()
+            return Overdue.ZERO_TORQUE
+        if waited >= self.command_timeout * 2**self.warnings_sent:
             self.warnings_sent += 1
             self._count("late_answers")
             return Overdue.WARN

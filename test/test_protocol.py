@@ -86,27 +86,38 @@ def test_torques_beyond_the_limits_are_saturated_and_counted(pairing):
     np.testing.assert_array_equal(pairing.latest_tau, [10.0, -10.0, 1.0])
 
 
+def _not_asked() -> bool:
+    raise AssertionError("the graph was queried for an answer not yet late")
+
+
+def _matched() -> bool:
+    return True
+
+
+def _died() -> bool:
+    return False
+
+
 def test_lockstep_waits_for_a_matched_controller_and_steps_without_one_only(pairing, clock):
     clock.now += 10.0
-    assert pairing.overdue(controller_matched=False) is Overdue.WAIT  # no command ever: wait
-    assert pairing.overdue(controller_matched=True) is Overdue.WAIT
+    assert pairing.overdue(controller_matched=_not_asked) is Overdue.WAIT  # no command ever
     pairing.on_command(np.zeros(3), 0, 0)
     pairing.state_published()
     warned_at = []
     for _ in range(790):  # 7.9 s of a controller that is alive but does not answer
         clock.now += 0.01
-        if pairing.overdue(controller_matched=True) is Overdue.WARN:
+        if pairing.overdue(controller_matched=_matched) is Overdue.WARN:
             warned_at.append(round(clock.now - 110.0, 2))
     # warnings after 0.5, 1, 2, 4 s: back-off; never a zero-torque step
     assert warned_at == [0.5, 1.0, 2.0, 4.0], warned_at
     assert pairing.counters["late_answers"] == 4 and pairing.counters["timeouts"] == 0
     pairing.state_published()
     clock.now += 0.49
-    assert pairing.overdue(controller_matched=False) is Overdue.WAIT
+    assert pairing.overdue(controller_matched=_not_asked) is Overdue.WAIT  # not late yet
     clock.now += 0.02
-    assert pairing.overdue(controller_matched=False) is Overdue.ZERO_TORQUE  # it died
+    assert pairing.overdue(controller_matched=_died) is Overdue.ZERO_TORQUE  # it died
     assert pairing.counters["timeouts"] == 1
-    assert pairing.overdue(controller_matched=False) is Overdue.WAIT  # the deadline moved on
+    assert pairing.overdue(controller_matched=_died) is Overdue.WAIT  # the deadline moved on
 
 
 def test_state_zero_is_offered_once_and_again_only_while_unanswered(pairing, clock):
