@@ -151,6 +151,8 @@ class BagRecorderNode(Node):
 
     def _discover(self) -> None:
         """Subscribe to each other topic once it has a publisher, with that publisher's QoS."""
+        if all(topic in self.connections for topic in self.topics):
+            return  # no graph query at 20 Hz for a whole run (as the simulator's watchdog did)
         types = dict(self.get_topic_names_and_types())
         for topic in self.topics:
             if topic in self.connections or topic not in types:
