@@ -219,6 +219,7 @@ def recorder_transport(args) -> None:
     rclpy.init()
     status_node = rclpy.create_node("bench_recorder_transport")
     rows: dict[str, list[float]] = {name: [] for name in variants}
+    yours = os.environ.pop(variable, None)
     try:
         with tempfile.TemporaryDirectory() as out:
             for _ in range(args.rounds):
@@ -238,6 +239,8 @@ def recorder_transport(args) -> None:
                     rows[name].append(result["real_time_factor"])
     finally:
         os.environ.pop(variable, None)
+        if yours is not None:
+            os.environ[variable] = yours
         status_node.destroy_node()
         rclpy.try_shutdown()
     print(
