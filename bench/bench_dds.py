@@ -145,47 +145,74 @@ def main() -> None:
         against(args)
 
 
+def _alternated(args, variants: dict, record, restore) -> dict:
+    """Each variant's real-time factor per round, the variants alternated ``args.rounds``
+    times: ``variants[key]()`` sets the variant up before its run, ``record(key)`` says
+    whether the recorder runs, ``restore()`` undoes the set-ups. The bags are not read."""
+    import rclpy
+
+    from space_robot_impedance.tools.run_scenarios import run_one
+
+    rclpy.init()
+    status_node = rclpy.create_node("bench_alternated")
+    rows: dict = {key: [] for key in variants}
+    try:
+        with tempfile.TemporaryDirectory() as out:
+            for _ in range(args.rounds):
+                for key, set_up in variants.items():
+                    set_up()
+                    result, _ = run_one(
+                        "recommended/case1",
+                        out,
+                        args.seconds,
+                        True,
+                        record(key),
+                        status_node,
+                        judge=False,  # the responder publishes no telemetry to judge either
+                    )
+                    rows[key].append(result["real_time_factor"])
+    finally:
+        restore()
+        status_node.destroy_node()
+        rclpy.try_shutdown()
+    return rows
+
+
+def _rounds(runs: list[float]) -> str:
+    """A table row's end: each run's real-time factor, the median and its time per step."""
+    median = np.median(runs)
+    return f"{' / '.join(f'{rtf:.2f}' for rtf in runs)} | {median:.2f} | {1e3 / median:.0f} |"
+
+
 def floor(args) -> None:
     """The simulator against the zero-torque responder and against the controller, with and
     without the recorder, alternated."""
-    import rclpy
-
     from space_robot_impedance import topics
     from space_robot_impedance.tools import run_scenarios
 
     responder = [sys.executable, str(Path(__file__).with_name("floor_responder.py"))]
     node_executable = run_scenarios.executable
-    rclpy.init()
-    status_node = rclpy.create_node("bench_floor")
-    variants = [
-        (name, record)
+
+    def in_place_of_the_controller(name: str):
+        def set_up() -> None:
+            run_scenarios.executable = lambda node: (
+                responder
+                if node == topics.CONTROLLER_NODE and name != "controller"
+                else node_executable(node)
+            )
+
+        return set_up
+
+    variants = {
+        (name, record): in_place_of_the_controller(name)
         for record in (False, True)
         for name in ("zero-torque responder", "controller")
-    ]
-    rows: dict[tuple[str, bool], list[float]] = {variant: [] for variant in variants}
-    try:
-        with tempfile.TemporaryDirectory() as out:
-            for _ in range(args.rounds):
-                for name, record in variants:
-                    run_scenarios.executable = lambda node, name=name: (
-                        responder
-                        if node == topics.CONTROLLER_NODE and name != "controller"
-                        else node_executable(node)
-                    )
-                    result, _ = run_scenarios.run_one(
-                        "recommended/case1",
-                        out,
-                        args.seconds,
-                        True,
-                        record,
-                        status_node,
-                        judge=False,  # the responder publishes no telemetry to judge
-                    )
-                    rows[(name, record)].append(result["real_time_factor"])
-    finally:
+    }
+
+    def restore() -> None:
         run_scenarios.executable = node_executable
-        status_node.destroy_node()
-        rclpy.try_shutdown()
+
+    rows = _alternated(args, variants, lambda key: key[1], restore)
     print(
         f"lock-step floor, recommended/case1, {args.seconds:g} s, the simulator against a "
         f"zero-torque responder and against the controller, alternated {args.rounds} times"
@@ -199,50 +226,31 @@ def floor(args) -> None:
         print(f"| {name} | {'on' if record else 'off'} | {_rounds(runs)}")
 
 
-def _rounds(runs: list[float]) -> str:
-    """A table row's end: each run's real-time factor, the median and its time per step."""
-    median = np.median(runs)
-    return f"{' / '.join(f'{rtf:.2f}' for rtf in runs)} | {median:.2f} | {1e3 / median:.0f} |"
-
-
 def recorder_transport(args) -> None:
     """Lock-step with the recorder over UDP and over shared memory, alternated."""
-    import rclpy
-
     from space_robot_impedance.params.resources import RECORDER_TRANSPORT
-    from space_robot_impedance.tools.run_scenarios import run_one
 
     ((variable, udp),) = RECORDER_TRANSPORT.items()
+    yours = os.environ.pop(variable, None)
+
+    def transport(value: str | None):
+        def set_up() -> None:
+            os.environ.pop(variable, None)
+            if value is not None:
+                os.environ[variable] = value
+
+        return set_up
+
+    def restore() -> None:
+        transport(yours)()
+
     # named in the environment, the variable is every node's: DEFAULT is what the nodes have
     # anyway, and the recorder's only change
-    variants = {f"{udp} (the package's)": None, "shared memory (Fast DDS's default)": "DEFAULT"}
-    rclpy.init()
-    status_node = rclpy.create_node("bench_recorder_transport")
-    rows: dict[str, list[float]] = {name: [] for name in variants}
-    yours = os.environ.pop(variable, None)
-    try:
-        with tempfile.TemporaryDirectory() as out:
-            for _ in range(args.rounds):
-                for name, transport in variants.items():
-                    os.environ.pop(variable, None)
-                    if transport is not None:
-                        os.environ[variable] = transport
-                    result, _ = run_one(
-                        "recommended/case1",
-                        out,
-                        args.seconds,
-                        True,
-                        True,
-                        status_node,
-                        judge=False,
-                    )
-                    rows[name].append(result["real_time_factor"])
-    finally:
-        os.environ.pop(variable, None)
-        if yours is not None:
-            os.environ[variable] = yours
-        status_node.destroy_node()
-        rclpy.try_shutdown()
+    variants = {
+        f"{udp} (the package's)": transport(None),
+        "shared memory (Fast DDS's default)": transport("DEFAULT"),
+    }
+    rows = _alternated(args, variants, lambda key: True, restore)
     print(
         f"lock-step with the recorder, recommended/case1, {args.seconds:g} s, the recorder's "
         f"transport alternated {args.rounds} times"

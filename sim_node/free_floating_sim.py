@@ -80,7 +80,11 @@ except ImportError:  # no tf2_msgs wheel on PyPI: the markers show the capture i
 #: the counters whose growth is a WARN on /diagnostics (late answers are waited for and
 #: repeated states are offered again: normal on a loaded machine, and logged)
 DIAGNOSTIC_WARNINGS = (
-    tuple(c for c in topics.SIM_COUNTERS if c not in ("late_answers", "repeated_states"))
+    tuple(
+        c
+        for c in topics.SIM_COUNTERS
+        if c != "late_answers" and c not in topics.RECORDING_COUNTERS
+    )
     + topics.PLANT_COUNTERS
 )
 

@@ -77,6 +77,9 @@ SIM_COUNTERS = (
     "unanswered_steps",  # free-running steps with no command fresh enough: zero torque
     "repeated_states",  # a state published again (state 0 unanswered, a late reader, a resume)
 )
+#: Counters of what a recording holds, not of the run (the same run, a stamp twice): no run
+#: event, no WARN on /diagnostics.
+RECORDING_COUNTERS = ("repeated_states",)
 
 #: The controller's counters on /diagnostics, what each one counts.
 CONTROLLER_COUNTERS = (

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..topics import PLANT_COUNTERS, SIM_COUNTERS
+from ..topics import PLANT_COUNTERS, RECORDING_COUNTERS, SIM_COUNTERS
 from .closed_loop import ClosedLoopResult
 
 
@@ -174,14 +174,14 @@ def judge(
 
 def run_events(counters: Mapping, verdict: Mapping | None = None) -> list[str]:
     """What made a run unclean, each with its count (``"12 stop contacts"``): the
-    simulator's protocol and limit counters (its status; not ``repeated_states``, a state
-    published again, which leaves the run as it was), the messages its bag lost
+    simulator's protocol and limit counters (its status; not ``topics.RECORDING_COUNTERS``,
+    which leave the run as it was), the messages its bag lost
     (``lost_messages``), and, from a verdict (``Verdict.as_dict()``), its damped steps and a
     divergence. Empty for a clean run."""
     events = [
         f"{counters[name]:g} {name.replace('_', ' ')}"
         for name in (*SIM_COUNTERS, *PLANT_COUNTERS, "lost_messages")
-        if counters.get(name, 0) and name != "repeated_states"  # the same run, a stamp twice
+        if counters.get(name, 0) and name not in RECORDING_COUNTERS
     ]
     verdict = verdict or {}
     if verdict.get("damped_steps", 0):
