@@ -44,12 +44,15 @@ def reference():
     return Scenario.from_files(FILES)
 
 
-def _params_files():
+def _params_files(nominal_horizon: float = 1.0):
     """The scenario's files, and no pre-contact phase: these tests publish t = 0 as the
-    contact (the controller then runs untared, as behind another simulator)."""
+    contact (the controller then runs untared, as behind another simulator). They publish
+    less than a second of states: a nominal prediction as long as that (start-up CPU). (A
+    file, as -p would not override one.)"""
     no_phase = Path(tempfile.mkdtemp()) / "no_pre_contact.yaml"
     no_phase.write_text(
-        "impedance_controller:\n  ros__parameters:\n    grasp:\n      contact_time: 0.0\n"
+        f"impedance_controller:\n  ros__parameters:\n    nominal_horizon: {nominal_horizon}\n"
+        "    grasp:\n      contact_time: 0.0\n"
     )
     return [arg for path in [*FILES, str(no_phase)] for arg in ("--params-file", path)]
 
@@ -396,3 +399,43 @@ def test_world_frame_names_the_controllers_world_axes_telemetry(peer, reference)
         peer.publish(reference, 0, effort, wrench_ee)
         assert peer.spin(lambda: used), ctl.output()
     assert used[0].header.frame_id == "map"
+
+
+def test_the_nominal_telemetry_spans_nominal_horizon_then_holds(peer, reference):
+    """/impedance/nominal_wrench is the planner's prediction (from the contact, here t = 0)
+    up to its first sample at or past ``nominal_horizon``, and that sample after it."""
+    from space_robot_impedance.core.planner import predict_nominal
+    from space_robot_impedance.ros.impedance_controller import NOMINAL_DT
+    from space_robot_impedance.ros.qos import message_class
+    from space_robot_impedance.topics import NOMINAL_WRENCH, TELEMETRY_TOPICS
+
+    horizon, period_ns = 0.05, 10_000_000  # the telemetry's period: every 10 ms
+    seen: dict[int, np.ndarray] = {}
+
+    def on_nominal(msg: WrenchStamped) -> None:
+        seen[conv.nanoseconds(msg.header.stamp)] = conv.wrench_from_message(msg.wrench)
+
+    for topic in TELEMETRY_TOPICS:  # every one matched: the controller waits for them
+        callback = on_nominal if topic is NOMINAL_WRENCH else (lambda m: None)
+        peer.node.create_subscription(message_class(topic.type), topic.name, callback, QOS)
+    effort = np.zeros(7)
+    wrench_ee = reference.plant.internal_wrench(effort, frame="ee")
+    args = ("-p", "wait_for_subscribers:=1")
+    with node_process(CONTROLLER, *_params_files(horizon), *args) as ctl:
+        assert peer.wait_for_controller(), ctl.output()
+        stamps = [k * period_ns for k in range(11)]  # 0 to 0.1 s
+        for ns in stamps:
+            peer.publish(reference, ns, effort, wrench_ee)
+            assert peer.spin(lambda ns=ns: ns in seen, 10.0), ctl.output()
+    config = reference.controller_config
+    full = predict_nominal(
+        config.robot, config.estimated_target, config.grasp, reference.plan, 0.2, NOMINAL_DT
+    )
+    last = NOMINAL_DT * np.ceil(horizon / NOMINAL_DT - 1e-9)  # 0.06: the first at or past it
+    for ns in stamps:
+        t = ns * 1e-9
+        np.testing.assert_allclose(
+            seen[ns], full.wrench_at(min(t, last)), rtol=0, atol=1e-9, err_msg=f"t = {t}"
+        )
+    # the held value is not what the prediction goes on to: the test sees the horizon
+    assert np.abs(full.wrench_at(0.1) - full.wrench_at(last)).max() > 1e-6

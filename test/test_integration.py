@@ -50,6 +50,9 @@ from space_robot_impedance.topics import TELEMETRY_TOPICS
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 DURATION = 2.0
+# the controllers these tests start themselves (not through the runner) are not asserted on
+# their nominal telemetry: 2 s of it, held after, instead of 60 s computed at every start-up
+SHORT_NOMINAL = ("-p", "nominal_horizon:=2.0")
 # states of the pre-contact phase (common.yaml's grasp.contact_time) before the contact
 CONTACT_STEPS = pre_contact_steps(
     load_parameter_files([config_path("common.yaml")], "free_floating_sim")["grasp.contact_time"],
@@ -314,7 +317,10 @@ def test_controller_killed_and_restarted_mid_run(node, tmp_path):
         "max_sim_time:=1.5",
     ) as sim:
         with node_process(
-            "space_robot_impedance.ros.impedance_controller", *files, name="controller1"
+            "space_robot_impedance.ros.impedance_controller",
+            *files,
+            *SHORT_NOMINAL,
+            name="controller1",
         ) as first:
             assert spin_until(node, lambda: max(seen["joints"], default=0) > 500_000_000, 60.0), (
                 sim.output()
@@ -331,6 +337,7 @@ def test_controller_killed_and_restarted_mid_run(node, tmp_path):
         with node_process(
             "space_robot_impedance.ros.impedance_controller",
             *files,
+            *SHORT_NOMINAL,
             *("-p", "wait_for_subscribers:=1"),
             name="controller2",
         ) as second:
@@ -393,13 +400,16 @@ def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
 @contextmanager
 def _sim_and_controller(node, *extra: str, scenario=("recommended", "case1"), controller_args=()):
     """The sim, then -- once this test's readers have matched it, so that they see every
-    state from state 0 on -- the controller."""
+    state from state 0 on -- the controller (SHORT_NOMINAL)."""
     files = [arg for path in scenario_files(*scenario) for arg in ("--params-file", path)]
     with node_process("sim_node.free_floating_sim", *files, *extra) as sim:
         assert spin_until(node, lambda: node.count_publishers("/joint_states") > 0, 30.0)
         spin_until(node, lambda: False, 0.5)
         with node_process(
-            "space_robot_impedance.ros.impedance_controller", *files, *controller_args
+            "space_robot_impedance.ros.impedance_controller",
+            *files,
+            *SHORT_NOMINAL,
+            *controller_args,
         ) as ctl:
             yield sim, ctl
 

@@ -58,7 +58,12 @@ def test_the_launch_plan_is_the_runners():
     sim = plan.overrides[SIM_NODE]["ros__parameters"]
     controller = plan.overrides[CONTROLLER_NODE]["ros__parameters"]
     assert sim == {"max_sim_time": contact + 12.5, "wait_for_subscribers": 2, "clock_period": 0.01}
-    assert controller == {"wait_for_subscribers": 1, "force_feedback": True}
+    # the nominal prediction spans the run from the contact, as the runner's figures do
+    assert controller == {
+        "wait_for_subscribers": 1,
+        "nominal_horizon": 12.5,
+        "force_feedback": True,
+    }
     assert plan.topics == tuple(t.name for t in RECORDED_TOPICS)
     # 'family' leaves the family file's switch alone; without a recorder nobody else waits
     quiet = scenario_launch("paper", "case1", "ideal", 5.0, "family", record=False)

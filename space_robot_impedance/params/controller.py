@@ -198,6 +198,16 @@ CONTROLLER_PARAMETERS = (
             (finite, non_negative),
         ),
         ParamSpec(
+            "nominal_horizon",
+            60.0,
+            "span of the planner's prediction published on /impedance/nominal_wrench and "
+            "/impedance/base_pose_nominal, from the contact [s]; its last sample is held "
+            "after (run_scenarios and the launch file set the run's length); computed "
+            "before the first answer, at a cost that grows with it",
+            (finite, positive),
+            high=3600.0,
+        ),
+        ParamSpec(
             "telemetry_period",
             0.01,
             "period of the /impedance/* telemetry in sim time [s]; 0 = with every command",

@@ -56,7 +56,6 @@ from .node_main import ThrottledWarnings, run_node
 from .params import declare_and_read, live_update_validator
 from .qos import INPUT_QOS, publisher, subscription
 
-NOMINAL_HORIZON = 60.0  # s of planner prediction (the paper's figures); held constant after
 NOMINAL_DT = 0.02
 TARE_SAMPLES = 200  # readings averaged by the ~/tare service
 #: the counters whose growth is a WARN on /diagnostics
@@ -89,19 +88,20 @@ class ImpedanceControllerNode(Node):
             )
         # all of it before the first answer: extended in the run instead (one step every 20
         # ms), it cost lock-step ~12 % of its real-time factor (bench_dds, side by side)
+        horizon = self.values["nominal_horizon"]
         predictor = NominalPredictor(
             self.robot,
             self.config.estimated_target,
             self.config.grasp,
             self.plan,
-            NOMINAL_HORIZON,
+            horizon,
             NOMINAL_DT,
         )
         try:
-            self.nominal = predictor.until(NOMINAL_HORIZON)
+            self.nominal = predictor.until(horizon)
         except ValueError as error:  # an infeasible plan run anyway: the nominal ends there
             self.get_logger().warning(f"the nominal prediction stops: {error}")
-            self.nominal = predictor.until(NOMINAL_HORIZON)
+            self.nominal = predictor.until(horizon)
         self.controller.warm_up(
             expected_contact_state(self.robot, self.config.estimated_target, self.config.grasp),
             self.plan.reference(0.0),

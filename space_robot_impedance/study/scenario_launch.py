@@ -40,19 +40,25 @@ LAUNCH_ARGUMENTS = (
 )
 
 
-def runner_overrides(duration: float, force_feedback: bool | None, record: bool) -> dict:
-    """The parameter file layered last by the runner and the launch file: run length,
-    start-up matching (the simulator waits for the controller and, recording, the recorder),
-    ``/clock`` at the telemetry's 100 Hz (these runs are lock-step: no node's timer runs on
-    it; a publication fewer per step for every reader), and the force-feedback switch only
-    when it overrides the family file (the controller's ``use_sim_time: true`` is in
-    common.yaml)."""
+def runner_overrides(
+    contact_time: float, duration: float, force_feedback: bool | None, record: bool
+) -> dict:
+    """The parameter file layered last by the runner and the launch file: run length (the
+    pre-contact phase, then ``duration``; the controller's nominal prediction as long as the
+    run, not longer), start-up matching (the simulator waits for the controller and,
+    recording, the recorder), ``/clock`` at the telemetry's 100 Hz (these runs are
+    lock-step: no node's timer runs on it; a publication fewer per step for every reader),
+    and the force-feedback switch only when it overrides the family file (the controller's
+    ``use_sim_time: true`` is in common.yaml)."""
     sim = {
-        "max_sim_time": float(duration),
+        "max_sim_time": float(contact_time + duration),
         "wait_for_subscribers": 2 if record else 1,
         "clock_period": 0.01,
     }
-    controller: dict = {"wait_for_subscribers": 1 if record else 0}
+    controller: dict = {
+        "wait_for_subscribers": 1 if record else 0,
+        "nominal_horizon": float(duration),
+    }
     if force_feedback is not None:
         controller["force_feedback"] = bool(force_feedback)
     return {
@@ -93,7 +99,7 @@ def scenario_launch(
     switch = None if force_feedback == "family" else force_feedback == "on"
     return ScenarioLaunch(
         files=tuple(files),
-        overrides=runner_overrides(contact_time + duration, switch, record),
+        overrides=runner_overrides(contact_time, duration, switch, record),
         record=record,
         topics=tuple(topic.name for topic in RECORDED_TOPICS),
     )
