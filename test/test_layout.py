@@ -84,6 +84,21 @@ def test_public_api_is_exactly_the_documented_list():
     assert not missing, f"not documented in the README: {missing}"
 
 
+def test_the_recorder_imports_no_dynamics():
+    """The public API is imported on first use: the recorder, which only writes bytes, starts
+    without the core's ~0.4 s of imports (numba, Pinocchio, the control law)."""
+    probe = (
+        "import sys, space_robot_impedance.ros.bag_recorder; "
+        "print(sorted(m for m in ('numba', 'pinocchio', 'space_robot_impedance.core.control') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", probe], capture_output=True, text=True, cwd=REPO, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]", out.stdout
+
+
 def _imports(path: Path) -> set[str]:
     """Absolute names of the package modules and external packages ``path`` imports."""
     module = ".".join(path.relative_to(REPO).with_suffix("").parts)
