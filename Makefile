@@ -33,6 +33,7 @@ bench: setup
 	$(PY) bench/bench_dds.py
 	$(PY) bench/bench_dds.py --floor
 	$(PY) bench/bench_dds.py --recorder-transport
+	$(PY) bench/bench_timeline.py
 	$(PY) bench/bench_node_answer.py
 	$(PY) bench/bench_messages.py
 	$(PY) bench/bench_pieces.py
