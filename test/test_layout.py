@@ -87,16 +87,19 @@ def test_public_api_is_exactly_the_documented_list():
 def test_the_recorder_imports_no_dynamics():
     """The public API is imported on first use: the recorder, which only writes bytes, starts
     without the core's ~0.4 s of imports (numba, Pinocchio, the control law)."""
-    probe = (
-        "import sys, space_robot_impedance.ros.bag_recorder; "
-        "print(sorted(m for m in ('numba', 'pinocchio', 'space_robot_impedance.core.control') "
-        "if m in sys.modules))"
-    )
+    heavy = "m in ('numba', 'pinocchio', 'space_robot_impedance.core.control')"
+    assert _loaded_after("import space_robot_impedance.ros.bag_recorder", heavy) == []
+
+
+def _loaded_after(imports: str, which: str) -> list[str]:
+    """The modules ``m`` for which the expression ``which`` holds that a fresh interpreter
+    has loaded after running ``imports``."""
+    code = f"import sys\n{imports}\nprint(' '.join(m for m in sys.modules if {which}))"
     out = subprocess.run(
-        [sys.executable, "-c", probe], capture_output=True, text=True, cwd=REPO, timeout=120
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
     )
     assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "[]", out.stdout
+    return out.stdout.split()
 
 
 def _imports(path: Path) -> set[str]:
@@ -168,18 +171,16 @@ def test_the_ros_free_layers_load_no_ros_module():
             else (PACKAGE / layer).rglob("*.py")
         )
     )
-    code = (
-        "import sys, importlib\n"
-        f"for m in {modules!r}: importlib.import_module(m)\n"
-        "import sim_node, sim_node.lockstep\n"
-        "print(' '.join(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces')"
-        " or m.split('.')[0].endswith(('_msgs', '_srvs'))))"
+    imports = (
+        f"import importlib\nfor m in {modules!r}: importlib.import_module(m)\n"
+        "import sim_node, sim_node.lockstep"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
+    ros = (
+        "m.split('.')[0] in ('rclpy', 'rcl_interfaces') "
+        "or m.split('.')[0].endswith(('_msgs', '_srvs'))"
     )
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "", f"ROS modules loaded by the ROS-free layers: {out.stdout}"
+    loaded = _loaded_after(imports, ros)
+    assert loaded == [], f"ROS modules loaded by the ROS-free layers: {loaded}"
 
 
 def test_ruff_finds_nothing():
