@@ -268,6 +268,10 @@ def test_a_namespace_moves_every_topic_but_the_clock():
             names = {n for n, _ in node.get_topic_names_and_types()}
             assert "/joint_states" not in names and "/robot1/clock" not in names
             assert "/robot1/diagnostics" not in names
+            # its subscription is discovered on its own schedule, maybe after the topics
+            assert spin_until(
+                node, lambda: node.count_subscribers("/robot1/effort_controller/commands"), 20.0
+            ), sim.output()
             assert node.count_subscribers("/robot1/effort_controller/commands") == 1
             assert node.count_subscribers("/effort_controller/commands") == 0
     finally:
