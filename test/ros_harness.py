@@ -18,7 +18,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from contextlib import contextmanager
 
 from space_robot_impedance.params.resources import FASTDDS_PROFILE, PROFILES_VARIABLE, config_path
@@ -69,7 +69,13 @@ os.environ["ROS_LOG_DIR"] = LOG_DIR
 class NodeProcess:
     """A node started as ``python -m <module> --ros-args ...``, output kept in files."""
 
-    def __init__(self, module: str, ros_args: list[str], name: str | None = None) -> None:
+    def __init__(
+        self,
+        module: str,
+        ros_args: list[str],
+        name: str | None = None,
+        env: Mapping[str, str] | None = None,
+    ) -> None:
         self.module, self.name = module, name or module
         self._log = tempfile.NamedTemporaryFile(
             "w+", prefix=f"{self.name}-", suffix=".log", delete=False, dir=LOG_DIR
@@ -77,7 +83,7 @@ class NodeProcess:
         self.process = subprocess.Popen(
             [sys.executable, "-m", module, "--ros-args", *ros_args],
             cwd=REPO,
-            env={**os.environ, **ROS_ENV},
+            env={**os.environ, **ROS_ENV, **(env or {})},
             stdout=self._log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
@@ -103,8 +109,11 @@ class NodeProcess:
 
 
 @contextmanager
-def node_process(module: str, *ros_args: str, name: str | None = None):
-    process = NodeProcess(module, list(ros_args), name)
+def node_process(
+    module: str, *ros_args: str, name: str | None = None, env: Mapping[str, str] | None = None
+):
+    """``env``: variables set for this node on top of the tests' (a transport, say)."""
+    process = NodeProcess(module, list(ros_args), name, env)
     try:
         yield process
     finally:

@@ -367,8 +367,7 @@ def test_controller_killed_and_restarted_mid_run(node, tmp_path):
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
 def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
     bag = tmp_path / "bag"
-    with node_process(
-        "space_robot_impedance.ros.bag_recorder",
+    with _recorder(
         *("-p", f"output:={bag}", "-p", f"drain_time:={PROFILE_DRAIN_TIME}"),
     ) as recorder:
         with node_process(
@@ -393,8 +392,21 @@ def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
     assert "Traceback" not in recorder.output() and "bag closed" in recorder.output()
     assert (bag / "metadata.yaml").is_file()
     run = read_run(bag)
-    assert run.counts["/joint_states"] > 20 and run.msgtypes["/clock"] == "rosgraph_msgs/msg/Clock"
+    assert run.counts["/joint_states"] > 20, (run.counts, recorder.output(), sim.output())
+    assert run.msgtypes["/clock"] == "rosgraph_msgs/msg/Clock"
     np.testing.assert_allclose(np.diff(run.time["joints"]), 0.01, atol=1e-12)
+
+
+def _recorder(*ros_args: str):
+    """The package's recorder as its own process, over the transport the runner gives it
+    (``recorder_environment``). Over shared memory a writer that finds a reader's port
+    unresponsive for a second (a process starved on a loaded machine) marks it dead and sends
+    it nothing more: a clean run's recorder once recorded no state in 2 s."""
+    return node_process(
+        "space_robot_impedance.ros.bag_recorder",
+        *ros_args,
+        env=recorder_environment(os.environ),
+    )
 
 
 @contextmanager
@@ -585,8 +597,7 @@ def test_a_recorder_stopped_while_behind_takes_what_is_queued_for_it(node, tmp_p
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(k * 1_000_000, 10**9)
         return msg
 
-    with node_process(
-        "space_robot_impedance.ros.bag_recorder",
+    with _recorder(
         *("-p", f"output:={bag}", "-p", "flush_period:=0.1"),
         *("-p", f"drain_time:={PROFILE_DRAIN_TIME}"),
     ) as rec:
@@ -615,8 +626,7 @@ def test_a_recorder_killed_with_sigkill_loses_at_most_one_chunk(node, tmp_path):
 
     bag = tmp_path / "bag"
     chunk = 200
-    with node_process(
-        "space_robot_impedance.ros.bag_recorder",
+    with _recorder(
         "-p",
         f"output:={bag}",
         "-p",
@@ -655,8 +665,7 @@ def test_a_foreign_clock_does_not_retime_the_bag(node, tmp_path):
 
     bag = tmp_path / "bag"
     foreign = node.create_publisher(Clock, "/clock", QOS)
-    with node_process(
-        "space_robot_impedance.ros.bag_recorder",
+    with _recorder(
         *("-p", f"output:={bag}", "-p", f"drain_time:={PROFILE_DRAIN_TIME}"),
     ) as rec:
         assert spin_until(node, lambda: "recording" in rec.output(), 30.0), rec.output()
