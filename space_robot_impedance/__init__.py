@@ -10,64 +10,81 @@ The paper (Abiko, Lampariello, Hirzinger, IROS 2006) and where each of its equat
 lives: docs/design.md.
 """
 
-import importlib
+from .core.control import (
+    ControllerSettings,
+    ControlStep,
+    ImpedanceController,
+    ImpedanceGains,
+    ImpedanceLaw,
+    TaskReference,
+    impedance_law,
+)
+from .core.dynamics import ForwardChain, InvertedChain, forward_chain, inverted_chain
+from .core.estimation import GraspedInertiaEstimator
+from .core.frames import rotate6
+from .core.grasp import GraspConditions, contact_state
+from .core.kinematics import RelativeKinematics, relative_kinematics
+from .core.model import (
+    Compound,
+    FreeFloatingRobot,
+    RobotModelError,
+    RobotState,
+    SerialChain,
+    TargetParams,
+)
+from .core.planner import (
+    NominalPrediction,
+    NominalPredictor,
+    StabilizationPlan,
+    plan_stabilization,
+    predict_nominal,
+)
+from .core.plant import FreeFloatingPlant, JointLimits, PlantDiverged
+from .core.sensor import SensorModel
+from .params.scenarios import scenario_files
+from .params.schema import ParameterError, load_parameter_files
+from .study.closed_loop import ClosedLoopResult, Scenario, run_closed_loop
+from .study.stability import StabilityReport, stability_report
 
-# name -> the module that defines it: imported on first use (PEP 562), so that a node
-# or tool importing one submodule (the recorder: no dynamics at all) does not pay for
-# the whole API (the core's import is ~0.4 s, numba's and Pinocchio's)
-_API = {
-    "ControllerSettings": ".core.control",
-    "ControlStep": ".core.control",
-    "ImpedanceController": ".core.control",
-    "ImpedanceGains": ".core.control",
-    "ImpedanceLaw": ".core.control",
-    "TaskReference": ".core.control",
-    "impedance_law": ".core.control",
-    "ForwardChain": ".core.dynamics",
-    "InvertedChain": ".core.dynamics",
-    "forward_chain": ".core.dynamics",
-    "inverted_chain": ".core.dynamics",
-    "GraspedInertiaEstimator": ".core.estimation",
-    "rotate6": ".core.frames",
-    "GraspConditions": ".core.grasp",
-    "contact_state": ".core.grasp",
-    "RelativeKinematics": ".core.kinematics",
-    "relative_kinematics": ".core.kinematics",
-    "Compound": ".core.model",
-    "FreeFloatingRobot": ".core.model",
-    "RobotModelError": ".core.model",
-    "RobotState": ".core.model",
-    "SerialChain": ".core.model",
-    "TargetParams": ".core.model",
-    "NominalPrediction": ".core.planner",
-    "NominalPredictor": ".core.planner",
-    "StabilizationPlan": ".core.planner",
-    "plan_stabilization": ".core.planner",
-    "predict_nominal": ".core.planner",
-    "FreeFloatingPlant": ".core.plant",
-    "JointLimits": ".core.plant",
-    "PlantDiverged": ".core.plant",
-    "SensorModel": ".core.sensor",
-    "scenario_files": ".params.scenarios",
-    "ParameterError": ".params.schema",
-    "load_parameter_files": ".params.schema",
-    "ClosedLoopResult": ".study.closed_loop",
-    "Scenario": ".study.closed_loop",
-    "run_closed_loop": ".study.closed_loop",
-    "StabilityReport": ".study.stability",
-    "stability_report": ".study.stability",
-}
-
-__all__ = sorted(_API)
-
-
-def __getattr__(name: str):
-    if name not in _API:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    value = getattr(importlib.import_module(_API[name], __name__), name)
-    globals()[name] = value  # once
-    return value
-
-
-def __dir__() -> list[str]:
-    return sorted([*globals(), *_API])
+__all__ = [
+    "ClosedLoopResult",
+    "Compound",
+    "ControlStep",
+    "ControllerSettings",
+    "ForwardChain",
+    "FreeFloatingPlant",
+    "FreeFloatingRobot",
+    "GraspConditions",
+    "GraspedInertiaEstimator",
+    "ImpedanceController",
+    "ImpedanceGains",
+    "ImpedanceLaw",
+    "InvertedChain",
+    "JointLimits",
+    "NominalPrediction",
+    "NominalPredictor",
+    "ParameterError",
+    "PlantDiverged",
+    "RelativeKinematics",
+    "RobotModelError",
+    "RobotState",
+    "Scenario",
+    "SensorModel",
+    "SerialChain",
+    "StabilityReport",
+    "StabilizationPlan",
+    "TargetParams",
+    "TaskReference",
+    "contact_state",
+    "forward_chain",
+    "impedance_law",
+    "inverted_chain",
+    "load_parameter_files",
+    "plan_stabilization",
+    "predict_nominal",
+    "relative_kinematics",
+    "rotate6",
+    "run_closed_loop",
+    "scenario_files",
+    "stability_report",
+]

@@ -377,7 +377,9 @@ def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
                 recorder.output()
             )
             # a loaded machine discovers late: the recorder's reader and the sim's writer
-            # both on the graph before the 2 s it records (a clean run once recorded 0)
+            # both on the graph before the 4 s it records. Both on this test's graph is not
+            # both matched with each other: two clean runs recorded 0 states in 2 s (most
+            # likely a missed participant announcement, which Fast DDS repeats every 3 s)
             assert spin_until(
                 node,
                 lambda: (
@@ -386,22 +388,23 @@ def test_recorder_closes_the_bag_on_signals(node, tmp_path, sig):
                 ),
                 30.0,
             )
-            spin_until(node, lambda: False, 2.0)
+            spin_until(node, lambda: False, 4.0)
             assert recorder.stop(sig) == 0, recorder.output()
             assert sim.alive()
     assert "Traceback" not in recorder.output() and "bag closed" in recorder.output()
     assert (bag / "metadata.yaml").is_file()
     run = read_run(bag)
-    assert run.counts["/joint_states"] > 20, (run.counts, recorder.output(), sim.output())
+    if run.counts["/joint_states"] <= 20:  # the whole logs (an assertion's message is cut)
+        print(f"recorder:\n{recorder.output()}\nsimulator:\n{sim.output()}")
+    assert run.counts["/joint_states"] > 20, run.counts
     assert run.msgtypes["/clock"] == "rosgraph_msgs/msg/Clock"
     np.testing.assert_allclose(np.diff(run.time["joints"]), 0.01, atol=1e-12)
 
 
 def _recorder(*ros_args: str):
-    """The package's recorder as its own process, over the transport the runner gives it
-    (``recorder_environment``). Over shared memory a writer that finds a reader's port
-    unresponsive for a second (a process starved on a loaded machine) marks it dead and sends
-    it nothing more: a clean run's recorder once recorded no state in 2 s."""
+    """The package's recorder as its own process, over the transport the runner and the
+    launch file give it (``recorder_environment``): the recorder these tests check is the
+    one the package runs."""
     return node_process(
         "space_robot_impedance.ros.bag_recorder",
         *ros_args,

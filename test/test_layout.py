@@ -84,13 +84,6 @@ def test_public_api_is_exactly_the_documented_list():
     assert not missing, f"not documented in the README: {missing}"
 
 
-def test_the_recorder_imports_no_dynamics():
-    """The public API is imported on first use: the recorder, which only writes bytes, starts
-    without the core's ~0.4 s of imports (numba, Pinocchio, the control law)."""
-    heavy = "m in ('numba', 'pinocchio', 'space_robot_impedance.core.control')"
-    assert _loaded_after("import space_robot_impedance.ros.bag_recorder", heavy) == []
-
-
 def _loaded_after(imports: str, which: str) -> list[str]:
     """The modules ``m`` for which the expression ``which`` holds that a fresh interpreter
     has loaded after running ``imports``."""

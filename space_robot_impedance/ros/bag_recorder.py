@@ -44,6 +44,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from .. import topics
 from ..params.schema import ParameterError, ParamSpec, finite, non_negative, positive
+from ..study.bag_analysis import mark_jazzy
 from ..topics import QUEUE_DEPTH
 from .node_main import run_node
 from .params import declare_and_read
@@ -106,14 +107,6 @@ def header_stamp_ns(data: bytes) -> int:
     after the 4-byte CDR encapsulation, int32 sec and uint32 nanosec."""
     sec, nanosec = struct.unpack("<iI" if data[1] == 1 else ">iI", data[4:12])
     return sec * 1_000_000_000 + nanosec
-
-
-def mark_jazzy(bag: Path) -> None:
-    """Name the distribution in a bag's ``metadata.yaml`` as rosbag2 Jazzy does (rosbags
-    writes ``ros_distro: rosbags``); the rest of the file is what ``ros2 bag`` reads already."""
-    metadata = Path(bag) / "metadata.yaml"
-    text = metadata.read_text()
-    metadata.write_text(text.replace("ros_distro: rosbags", "ros_distro: jazzy", 1))
 
 
 class BagRecorderNode(Node):

@@ -45,6 +45,14 @@ SERIES = {
 }
 
 
+def mark_jazzy(bag: Path) -> None:
+    """Name the distribution in a bag's ``metadata.yaml`` as rosbag2 Jazzy does (rosbags
+    writes ``ros_distro: rosbags``); the rest of the file is what ``ros2 bag`` reads already."""
+    metadata = Path(bag) / "metadata.yaml"
+    text = metadata.read_text()
+    metadata.write_text(text.replace("ros_distro: rosbags", "ros_distro: jazzy", 1))
+
+
 def _vector3(v) -> list[float]:
     return [v.x, v.y, v.z]
 

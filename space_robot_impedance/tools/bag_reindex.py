@@ -94,7 +94,7 @@ def reindex(bag: str | Path) -> Reindexed:
         # the rebuilt file takes the damaged one's name, in the metadata too
         metadata = yaml.safe_load((staging / "metadata.yaml").read_text())
         info = metadata["rosbag2_bagfile_information"]
-        info["ros_distro"] = "jazzy"  # as the recorder marks its bags (bag_recorder.mark_jazzy)
+        info["ros_distro"] = "jazzy"  # as the recorder marks its bags (bag_analysis.mark_jazzy)
         built = info["relative_file_paths"][0]
         info["relative_file_paths"] = [mcap_path.name]
         for entry in info.get("files", []):
