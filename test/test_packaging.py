@@ -110,7 +110,7 @@ def test_colcon_build_layout(tmp_path):
     # the kernels this tree compiled (make setup) are valid for the installed copy: it loads
     # them instead of compiling its own for 40 s (any it does not find, it compiles)
     installed_cache = site / "space_robot_impedance" / "core" / "__pycache__"
-    installed_cache.mkdir(exist_ok=True)  # nothing imported the installed core yet
+    installed_cache.mkdir(exist_ok=True)  # made only by a first import of the installed core
     for cached in Path(REPO, "space_robot_impedance", "core", "__pycache__").glob("*.nb[ic]"):
         shutil.copy2(cached, installed_cache)
     compiled = installed("compile_kernels", timeout=900)
