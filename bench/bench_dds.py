@@ -39,6 +39,8 @@ import sys
 import tempfile
 import threading
 import time
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -58,8 +60,7 @@ def main() -> None:
         help="only the recorder over UDP against it over shared memory",
     )
     args = parser.parse_args()
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    own_domain()
     if args.floor:
         floor(args)
         return
@@ -145,10 +146,35 @@ def main() -> None:
         against(args)
 
 
-def _alternated(args, variants: dict, record, restore) -> dict:
+def own_domain() -> None:
+    """The benches' nodes in a ROS domain of this process's own (unless ROS_DOMAIN_ID is
+    set), discovered on this host only."""
+    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+
+@contextmanager
+def nodes_started_as(commands: dict[str, list[str]]) -> Iterator[None]:
+    """Inside it, ``run_scenarios`` starts each node named in ``commands`` with that command
+    line, the others as installed."""
+    from space_robot_impedance.tools import run_scenarios
+
+    installed = run_scenarios.executable
+    run_scenarios.executable = lambda node: commands.get(node) or installed(node)
+    try:
+        yield
+    finally:
+        run_scenarios.executable = installed
+
+
+def alternated(
+    args,
+    variants: dict[object, Callable[[], AbstractContextManager]],
+    record: Callable[[object], bool],
+) -> dict:
     """Each variant's real-time factor per round, the variants alternated ``args.rounds``
-    times: ``variants[key]()`` sets the variant up before its run, ``record(key)`` says
-    whether the recorder runs, ``restore()`` undoes the set-ups. The bags are not read."""
+    times: each run is made inside ``variants[key]()`` (its set-up, undone after it), with
+    the recorder if ``record(key)``. The bags are not read."""
     import rclpy
 
     from space_robot_impedance.tools.run_scenarios import run_one
@@ -159,20 +185,19 @@ def _alternated(args, variants: dict, record, restore) -> dict:
     try:
         with tempfile.TemporaryDirectory() as out:
             for _ in range(args.rounds):
-                for key, set_up in variants.items():
-                    set_up()
-                    result, _ = run_one(
-                        "recommended/case1",
-                        out,
-                        args.seconds,
-                        True,
-                        record(key),
-                        status_node,
-                        judge=False,  # the responder publishes no telemetry to judge either
-                    )
+                for key, variant in variants.items():
+                    with variant():
+                        result, _ = run_one(
+                            "recommended/case1",
+                            out,
+                            args.seconds,
+                            True,
+                            record(key),
+                            status_node,
+                            judge=False,  # the responder publishes no telemetry to judge
+                        )
                     rows[key].append(result["real_time_factor"])
     finally:
-        restore()
         status_node.destroy_node()
         rclpy.try_shutdown()
     return rows
@@ -188,31 +213,19 @@ def floor(args) -> None:
     """The simulator against the zero-torque responder and against the controller, with and
     without the recorder, alternated."""
     from space_robot_impedance import topics
-    from space_robot_impedance.tools import run_scenarios
 
     responder = [sys.executable, str(Path(__file__).with_name("floor_responder.py"))]
-    node_executable = run_scenarios.executable
 
     def in_place_of_the_controller(name: str):
-        def set_up() -> None:
-            run_scenarios.executable = lambda node: (
-                responder
-                if node == topics.CONTROLLER_NODE and name != "controller"
-                else node_executable(node)
-            )
-
-        return set_up
+        commands = {} if name == "controller" else {topics.CONTROLLER_NODE: responder}
+        return lambda: nodes_started_as(commands)
 
     variants = {
         (name, record): in_place_of_the_controller(name)
         for record in (False, True)
         for name in ("zero-torque responder", "controller")
     }
-
-    def restore() -> None:
-        run_scenarios.executable = node_executable
-
-    rows = _alternated(args, variants, lambda key: key[1], restore)
+    rows = alternated(args, variants, lambda key: key[1])
     print(
         f"lock-step floor, recommended/case1, {args.seconds:g} s, the simulator against a "
         f"zero-torque responder and against the controller, alternated {args.rounds} times"
@@ -231,26 +244,26 @@ def recorder_transport(args) -> None:
     from space_robot_impedance.params.resources import RECORDER_TRANSPORT
 
     ((variable, udp),) = RECORDER_TRANSPORT.items()
-    yours = os.environ.pop(variable, None)
 
-    def transport(value: str | None):
-        def set_up() -> None:
+    @contextmanager
+    def transport(value: str | None) -> Iterator[None]:
+        yours = os.environ.pop(variable, None)
+        if value is not None:
+            os.environ[variable] = value
+        try:
+            yield
+        finally:
             os.environ.pop(variable, None)
-            if value is not None:
-                os.environ[variable] = value
-
-        return set_up
-
-    def restore() -> None:
-        transport(yours)()
+            if yours is not None:
+                os.environ[variable] = yours
 
     # named in the environment, the variable is every node's: DEFAULT is what the nodes have
     # anyway, and the recorder's only change
     variants = {
-        f"{udp} (the package's)": transport(None),
-        "shared memory (Fast DDS's default)": transport("DEFAULT"),
+        f"{udp} (the package's)": lambda: transport(None),
+        "shared memory (Fast DDS's default)": lambda: transport("DEFAULT"),
     }
-    rows = _alternated(args, variants, lambda key: True, restore)
+    rows = alternated(args, variants, lambda key: True)
     print(
         f"lock-step with the recorder, recommended/case1, {args.seconds:g} s, the recorder's "
         f"transport alternated {args.rounds} times"

@@ -197,40 +197,29 @@ def main() -> None:
     if args.node:
         traced_node(args.node, rest, os.environ["TIMELINE_OUT"] + f".{args.node}.json", args.warm)
         return
-    os.environ.setdefault("ROS_DOMAIN_ID", str(150 + os.getpid() % 50))
-    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    import rclpy
+    from bench_dds import alternated, nodes_started_as, own_domain
 
     from space_robot_impedance import topics
-    from space_robot_impedance.tools import run_scenarios
 
-    node_executable = run_scenarios.executable
-    traced = {topics.SIM_NODE, topics.CONTROLLER_NODE}
+    own_domain()
     warm = ["--warm"] if args.warm else []
-    run_scenarios.executable = lambda node: (
-        [sys.executable, str(Path(__file__).resolve()), "--node", node, *warm]
-        if node in traced
-        else node_executable(node)
-    )
-    rclpy.init()
-    status_node = rclpy.create_node("bench_timeline")
-    try:
-        with tempfile.TemporaryDirectory() as out:
-            os.environ["TIMELINE_OUT"] = os.path.join(out, "spans")
-            result, _ = run_scenarios.run_one(
-                "recommended/case1", out, args.seconds, True, True, status_node, judge=False
-            )
-            sim, controller = (
-                _spans(f"{os.environ['TIMELINE_OUT']}.{node}.json")
-                for node in (topics.SIM_NODE, topics.CONTROLLER_NODE)
-            )
-    finally:
-        run_scenarios.executable = node_executable
-        status_node.destroy_node()
-        rclpy.try_shutdown()
+    traced = {
+        node: [sys.executable, str(Path(__file__).resolve()), "--node", node, *warm]
+        for node in (topics.SIM_NODE, topics.CONTROLLER_NODE)
+    }
+    args.rounds = 1
+    with tempfile.TemporaryDirectory() as spans:
+        os.environ["TIMELINE_OUT"] = os.path.join(spans, "spans")
+        ((rtf,),) = alternated(
+            args, {"traced": lambda: nodes_started_as(traced)}, lambda key: True
+        ).values()
+        sim, controller = (
+            _spans(f"{os.environ['TIMELINE_OUT']}.{node}.json")
+            for node in (topics.SIM_NODE, topics.CONTROLLER_NODE)
+        )
     print(
         f"one lock-step step, recommended/case1 with the recorder, {args.seconds:g} s at RTF "
-        f"{result['real_time_factor']:.2f} (the tracing included), µs"
+        f"{rtf:.2f} (the tracing included), µs"
     )
     print("| segment | median | mean |" + (" warm median |" if args.warm else ""))
     print("|---|---:|---:|" + ("---:|" if args.warm else ""))

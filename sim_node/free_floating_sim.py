@@ -307,7 +307,7 @@ class FreeFloatingSimNode(Node):
         wanted = self.config.values["wait_for_subscribers"]
         others = (self._wrench_pub, self._base_pub, self._target_pub, self._clock_pub)
         return (
-            self.count_publishers(topics.COMMANDS.relative) > 0
+            self._controller_matched()
             and self._state_pub.get_subscription_count() >= wanted
             and all(pub.get_subscription_count() >= wanted - 1 for pub in others)
         )

@@ -84,17 +84,6 @@ def test_public_api_is_exactly_the_documented_list():
     assert not missing, f"not documented in the README: {missing}"
 
 
-def _loaded_after(imports: str, which: str) -> list[str]:
-    """The modules ``m`` for which the expression ``which`` holds that a fresh interpreter
-    has loaded after running ``imports``."""
-    code = f"import sys\n{imports}\nprint(' '.join(m for m in sys.modules if {which}))"
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
-    )
-    assert out.returncode == 0, out.stderr
-    return out.stdout.split()
-
-
 def _imports(path: Path) -> set[str]:
     """Absolute names of the package modules and external packages ``path`` imports."""
     module = ".".join(path.relative_to(REPO).with_suffix("").parts)
@@ -164,16 +153,18 @@ def test_the_ros_free_layers_load_no_ros_module():
             else (PACKAGE / layer).rglob("*.py")
         )
     )
-    imports = (
-        f"import importlib\nfor m in {modules!r}: importlib.import_module(m)\n"
-        "import sim_node, sim_node.lockstep"
+    code = (
+        "import sys, importlib\n"
+        f"for m in {modules!r}: importlib.import_module(m)\n"
+        "import sim_node, sim_node.lockstep\n"
+        "print(' '.join(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces')"
+        " or m.split('.')[0].endswith(('_msgs', '_srvs'))))"
     )
-    ros = (
-        "m.split('.')[0] in ('rclpy', 'rcl_interfaces') "
-        "or m.split('.')[0].endswith(('_msgs', '_srvs'))"
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
     )
-    loaded = _loaded_after(imports, ros)
-    assert loaded == [], f"ROS modules loaded by the ROS-free layers: {loaded}"
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "", f"ROS modules loaded by the ROS-free layers: {out.stdout}"
 
 
 def test_ruff_finds_nothing():
