@@ -8,6 +8,10 @@ same CPU (time-sliced: half speed by construction). If the second CPU were a cor
 the middle column would equal the first. Lock-step runs three processes (simulator,
 controller, recorder) plus Fast DDS's threads: where the neighbour costs as much as sharing,
 their speed is set by the sum of their CPU per step, not by the busiest one.
+
+Then what waking a process on the other CPU costs: a one-byte pipe ping-pong between two
+processes, both on CPU 0 and one on each CPU (median round trip of 20 000): each lock-step
+hop is such wake-ups (Fast DDS's listener thread, then the executor's).
 """
 
 from __future__ import annotations
@@ -60,6 +64,29 @@ def beside(cpu: int | None, work, repeats: int) -> float:
         busy.wait()
 
 
+def ping_pong(cpus: tuple[int, int], trips: int = 20_000) -> float:
+    """Mean µs per round trip of one byte between this process on ``cpus[0]`` and a child
+    on ``cpus[1]``, through two pipes."""
+    to_child, from_parent = os.pipe()
+    to_parent, from_child = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: echo each byte back
+        os.sched_setaffinity(0, {cpus[1]})
+        for _ in range(trips):
+            os.write(from_child, os.read(to_child, 1))
+        os._exit(0)
+    os.sched_setaffinity(0, {cpus[0]})
+    start = time.perf_counter()
+    for _ in range(trips):
+        os.write(from_parent, b"x")
+        os.read(to_parent, 1)
+    elapsed = time.perf_counter() - start
+    os.waitpid(pid, 0)
+    for fd in (to_child, from_parent, to_parent, from_child):
+        os.close(fd)
+    return 1e6 * elapsed / trips
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -77,6 +104,11 @@ def main() -> None:
             f"| {name} | {1e3 * alone:.0f} | {1e3 * other:.0f} | {1e3 * same:.0f} | "
             f"{other / alone:.2f}× |"
         )
+    same, across = ping_pong((cpus[0], cpus[0])), ping_pong((cpus[0], cpus[1]))
+    print("\na pipe ping-pong between two processes, µs per round trip")
+    print("| both on CPU 0 | one on each CPU | ratio |")
+    print("|---:|---:|---:|")
+    print(f"| {same:.1f} | {across:.1f} | {across / same:.1f}× |")
 
 
 if __name__ == "__main__":
