@@ -12,6 +12,11 @@ their speed is set by the sum of their CPU per step, not by the busiest one.
 Then what waking a process on the other CPU costs: a one-byte pipe ping-pong between two
 processes, both on CPU 0 and one on each CPU (median round trip of 20 000): each lock-step
 hop is such wake-ups (Fast DDS's listener thread, then the executor's).
+
+Then what a step costs when it comes after a wait, as each lock-step step does: the
+controller's step (recommended/case1, realistic sensor; median of 2000 calls) back to back,
+after a 0.5 ms sleep, after the same sleep with idle-priority busy processes on both CPUs
+(the vCPU never halts), and after reading 8 MB (its caches evicted by other work).
 """
 
 from __future__ import annotations
@@ -87,6 +92,43 @@ def ping_pong(cpus: tuple[int, int], trips: int = 20_000) -> float:
     return 1e6 * elapsed / trips
 
 
+def step_after(between, calls: int = 2000) -> float:
+    """Median µs of the controller's step, each call after ``between()``."""
+    from space_robot_impedance.params.scenarios import scenario_files
+    from space_robot_impedance.study.closed_loop import Scenario
+
+    scenario = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
+    state, effort = scenario.plant.state(), np.zeros(scenario.controller.robot.n_joints)
+    wrench = scenario.plant.internal_wrench(effort, frame="ee")
+    reference = scenario.plan.reference(0.5)
+    for _ in range(500):  # compiled and warm
+        scenario.controller.step(state, reference, wrench, effort)
+    times = []
+    for _ in range(calls):
+        between()
+        start = time.perf_counter_ns()
+        scenario.controller.step(state, reference, wrench, effort)
+        times.append(time.perf_counter_ns() - start)
+    return float(np.median(times)) / 1e3
+
+
+def sleep_with_spinners(cpus: list[int], seconds: float) -> float:
+    """``step_after`` a sleep, with an idle-priority busy process on each CPU meanwhile."""
+    spinners = [
+        subprocess.Popen(
+            ["chrt", "--idle", "0", "taskset", "-c", str(cpu), sys.executable, "-c", BUSY]
+        )
+        for cpu in cpus
+    ]
+    try:
+        time.sleep(0.3)
+        return step_after(lambda: time.sleep(seconds))
+    finally:
+        for spinner in spinners:
+            spinner.kill()
+            spinner.wait()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -109,6 +151,22 @@ def main() -> None:
     print("| both on CPU 0 | one on each CPU | ratio |")
     print("|---:|---:|---:|")
     print(f"| {same:.1f} | {across:.1f} | {across / same:.1f}× |")
+    pause = 0.5e-3
+    evicting = np.ones(8 * 2**20 // 8)
+    back_to_back = step_after(lambda: None)
+    rows = {
+        "back to back": back_to_back,
+        "after a 0.5 ms sleep": step_after(lambda: time.sleep(pause)),
+        "after a 0.5 ms sleep, idle-priority busy processes on both CPUs": sleep_with_spinners(
+            cpus[:2], pause
+        ),
+        "after reading 8 MB": step_after(evicting.sum),
+    }
+    print("\nthe controller's step after what comes before it, median µs of 2000")
+    print("| before each step | µs | / back to back |")
+    print("|---|---:|---:|")
+    for name, us in rows.items():
+        print(f"| {name} | {us:.1f} | {us / back_to_back:.2f}× |")
 
 
 if __name__ == "__main__":

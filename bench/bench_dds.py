@@ -21,7 +21,9 @@ comparison.
 ``--floor``: the simulator against ``bench/floor_responder.py`` in the controller's place (it
 answers each complete state with zero torque at once) and against the real controller, with
 and without the recorder, alternated ``--rounds`` times: what lock-step costs without the
-controller's work, and what that work adds.
+controller's work, and what that work adds. ``--work 0,100,200`` makes one responder for each
+of those amounts of CPU work per answer [µs] (a busy loop before it answers): the real-time
+factor as a function of the controller's own work, i.e. the work budget real time leaves.
 
 ``--recorder-transport``: lock-step with the recorder over UDP (the package's,
 ``params.resources.RECORDER_TRANSPORT``) and over Fast DDS's default (shared memory),
@@ -53,6 +55,11 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument(
         "--floor", action="store_true", help="only the floor: a zero-torque responder's place"
+    )
+    parser.add_argument(
+        "--work",
+        default="0",
+        help="--floor: the responders' CPU work per answer, comma-separated µs (default 0)",
     )
     parser.add_argument(
         "--recorder-transport",
@@ -215,15 +222,22 @@ def floor(args) -> None:
     from space_robot_impedance import topics
 
     responder = [sys.executable, str(Path(__file__).with_name("floor_responder.py"))]
+    works = [float(us) for us in args.work.split(",")]
 
-    def in_place_of_the_controller(name: str):
-        commands = {} if name == "controller" else {topics.CONTROLLER_NODE: responder}
+    def in_place_of_the_controller(work: float | None):
+        commands = (
+            {} if work is None else {topics.CONTROLLER_NODE: [*responder, "--work", f"{work:g}"]}
+        )
         return lambda: nodes_started_as(commands)
 
+    names = {
+        **{work: f"zero-torque responder, {work:g} µs of work" for work in works},
+        None: "controller",
+    }
     variants = {
-        (name, record): in_place_of_the_controller(name)
+        (names[work], record): in_place_of_the_controller(work)
         for record in (False, True)
-        for name in ("zero-torque responder", "controller")
+        for work in names
     }
     rows = alternated(args, variants, lambda key: key[1])
     print(

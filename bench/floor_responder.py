@@ -2,7 +2,12 @@
 (joint state, base odometry and wrist wrench of one stamp, taken as bytes) with zero torque,
 at once — DDS, the executor and the simulator, without the controller's work.
 
-    python bench/floor_responder.py --ros-args ...   (bench_dds.py --floor starts it)
+    python bench/floor_responder.py [--work US] --ros-args ...   (bench_dds.py --floor starts it)
+
+``--work US``: before each answer, US microseconds of this thread's CPU time in a busy loop:
+a controller whose own work per step (its callbacks' Python, the law, the serialization) took
+that long, warm, with DDS's part as the floor's. bench_dds.py --floor --work finds from it the
+work at which lock-step falls below real time.
 """
 
 from __future__ import annotations
@@ -10,10 +15,12 @@ from __future__ import annotations
 import collections
 import struct
 import sys
+import time
 
 import numpy as np
 import rclpy
 from rclpy.node import Node
+from rclpy.utilities import remove_ros_args
 
 from space_robot_impedance import topics
 from space_robot_impedance.protocol import NS_PER_S, templates
@@ -25,7 +32,16 @@ INPUTS = (topics.JOINT_STATES, topics.BASE_ODOM, topics.WRIST_WRENCH)
 N_JOINTS = 7  # the chaser's arm: bench_dds runs recommended/case1
 
 
+def busy(ns: int) -> None:
+    """``ns`` of this thread's CPU time spent."""
+    end = time.thread_time_ns() + ns
+    while time.thread_time_ns() < end:
+        pass
+
+
 def main() -> None:
+    args = remove_ros_args(sys.argv)
+    work_ns = round(float(args[args.index("--work") + 1]) * 1e3) if "--work" in args else 0
     rclpy.init(args=sys.argv)
     node = Node(topics.CONTROLLER_NODE)
     command = templates.command_template(N_JOINTS)
@@ -39,6 +55,8 @@ def main() -> None:
         seen[ns] += 1
         if seen[ns] == len(INPUTS):
             del seen[ns]
+            if work_ns:
+                busy(work_ns)
             commands.publish(command.serialize(ns, data=zeros))
 
     for topic in INPUTS:
