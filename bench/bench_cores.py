@@ -92,8 +92,9 @@ def ping_pong(cpus: tuple[int, int], trips: int = 20_000) -> float:
     return 1e6 * elapsed / trips
 
 
-def step_after(between, calls: int = 2000) -> float:
-    """Median µs of the controller's step, each call after ``between()``."""
+def controller_step():
+    """The core controller's step on one recommended/case1 state (realistic sensor), compiled
+    and warm, as a call."""
     from space_robot_impedance.params.scenarios import scenario_files
     from space_robot_impedance.study.closed_loop import Scenario
 
@@ -101,18 +102,27 @@ def step_after(between, calls: int = 2000) -> float:
     state, effort = scenario.plant.state(), np.zeros(scenario.controller.robot.n_joints)
     wrench = scenario.plant.internal_wrench(effort, frame="ee")
     reference = scenario.plan.reference(0.5)
-    for _ in range(500):  # compiled and warm
+
+    def step() -> None:
         scenario.controller.step(state, reference, wrench, effort)
+
+    for _ in range(500):
+        step()
+    return step
+
+
+def step_after(step, between, calls: int = 2000) -> float:
+    """Median µs of ``step()``, each call after ``between()``."""
     times = []
     for _ in range(calls):
         between()
         start = time.perf_counter_ns()
-        scenario.controller.step(state, reference, wrench, effort)
+        step()
         times.append(time.perf_counter_ns() - start)
     return float(np.median(times)) / 1e3
 
 
-def sleep_with_spinners(cpus: list[int], seconds: float) -> float:
+def sleep_with_spinners(step, cpus: list[int], seconds: float) -> float:
     """``step_after`` a sleep, with an idle-priority busy process on each CPU meanwhile."""
     spinners = [
         subprocess.Popen(
@@ -122,7 +132,7 @@ def sleep_with_spinners(cpus: list[int], seconds: float) -> float:
     ]
     try:
         time.sleep(0.3)
-        return step_after(lambda: time.sleep(seconds))
+        return step_after(step, lambda: time.sleep(seconds))
     finally:
         for spinner in spinners:
             spinner.kill()
@@ -153,14 +163,15 @@ def main() -> None:
     print(f"| {same:.1f} | {across:.1f} | {across / same:.1f}× |")
     pause = 0.5e-3
     evicting = np.ones(8 * 2**20 // 8)
-    back_to_back = step_after(lambda: None)
+    step = controller_step()
+    back_to_back = step_after(step, lambda: None)
     rows = {
         "back to back": back_to_back,
-        "after a 0.5 ms sleep": step_after(lambda: time.sleep(pause)),
+        "after a 0.5 ms sleep": step_after(step, lambda: time.sleep(pause)),
         "after a 0.5 ms sleep, idle-priority busy processes on both CPUs": sleep_with_spinners(
-            cpus[:2], pause
+            step, cpus[:2], pause
         ),
-        "after reading 8 MB": step_after(evicting.sum),
+        "after reading 8 MB": step_after(step, evicting.sum),
     }
     print("\nthe controller's step after what comes before it, median µs of 2000")
     print("| before each step | µs | / back to back |")

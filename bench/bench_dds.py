@@ -25,6 +25,10 @@ controller's work, and what that work adds. ``--work 0,100,200`` makes one respo
 of those amounts of CPU work per answer [µs] (a busy loop before it answers): the real-time
 factor as a function of the controller's own work, i.e. the work budget real time leaves.
 
+``--cpu-latency``: lock-step with the recorder, the nodes holding the CPUs' wake-up latency at
+0 µs (``cpu_dma_latency``, the runner's default) and not holding it, alternated ``--rounds``
+times: what idle CPUs sleeping between steps cost.
+
 ``--recorder-transport``: lock-step with the recorder over UDP (the package's,
 ``params.resources.RECORDER_TRANSPORT``) and over Fast DDS's default (shared memory),
 alternated ``--rounds`` times: what the recorder's transport costs.
@@ -33,6 +37,7 @@ alternated ``--rounds`` times: what the recorder's transport costs.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import shutil
@@ -62,6 +67,11 @@ def main() -> None:
         help="--floor: the responders' CPU work per answer, comma-separated µs (default 0)",
     )
     parser.add_argument(
+        "--cpu-latency",
+        action="store_true",
+        help="only the nodes holding the CPUs' wake-up latency at 0 µs against not holding it",
+    )
+    parser.add_argument(
         "--recorder-transport",
         action="store_true",
         help="only the recorder over UDP against it over shared memory",
@@ -73,6 +83,9 @@ def main() -> None:
         return
     if args.recorder_transport:
         recorder_transport(args)
+        return
+    if args.cpu_latency:
+        cpu_latency(args)
         return
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
@@ -177,11 +190,12 @@ def nodes_started_as(commands: dict[str, list[str]]) -> Iterator[None]:
 def alternated(
     args,
     variants: dict[object, Callable[[], AbstractContextManager]],
-    record: Callable[[object], bool],
+    options: Callable[[object], dict],
 ) -> dict:
     """Each variant's real-time factor per round, the variants alternated ``args.rounds``
     times: each run is made inside ``variants[key]()`` (its set-up, undone after it), with
-    the recorder if ``record(key)``. The bags are not read."""
+    ``run_one``'s keyword arguments ``options(key)`` (``record``, ``cpu_dma_latency``). The
+    bags are not read."""
     import rclpy
 
     from space_robot_impedance.tools.run_scenarios import run_one
@@ -199,9 +213,9 @@ def alternated(
                             out,
                             args.seconds,
                             True,
-                            record(key),
-                            status_node,
+                            status_node=status_node,
                             judge=False,  # the responder publishes no telemetry to judge
+                            **{"record": True, **options(key)},
                         )
                     rows[key].append(result["real_time_factor"])
     finally:
@@ -239,7 +253,7 @@ def floor(args) -> None:
         for record in (False, True)
         for work in names
     }
-    rows = alternated(args, variants, lambda key: key[1])
+    rows = alternated(args, variants, lambda key: {"record": key[1]})
     print(
         f"lock-step floor, recommended/case1, {args.seconds:g} s, the simulator against a "
         f"zero-torque responder and against the controller, alternated {args.rounds} times"
@@ -277,7 +291,7 @@ def recorder_transport(args) -> None:
         f"{udp} (the package's)": lambda: transport(None),
         "shared memory (Fast DDS's default)": lambda: transport("DEFAULT"),
     }
-    rows = alternated(args, variants, lambda key: True)
+    rows = alternated(args, variants, lambda key: {})
     print(
         f"lock-step with the recorder, recommended/case1, {args.seconds:g} s, the recorder's "
         f"transport alternated {args.rounds} times"
@@ -288,6 +302,26 @@ def recorder_transport(args) -> None:
         print(f"| {name} | {_rounds(runs)}")
 
 
+def cpu_latency(args) -> None:
+    """Lock-step with the recorder, the nodes holding the CPUs' wake-up latency at 0 µs
+    (the runner's default) and not holding it, alternated."""
+    from space_robot_impedance.ros.cpu_latency import DEVICE
+
+    if not os.access(DEVICE, os.W_OK):
+        sys.exit(f"bench_dds --cpu-latency: {DEVICE} is not writable here")
+    names = {0: "0 µs (the runner's)", -1: "-1 (none)"}
+    variants = dict.fromkeys(names, contextlib.nullcontext)
+    rows = alternated(args, variants, lambda value: {"cpu_dma_latency": value})
+    print(
+        f"lock-step with the recorder, recommended/case1, {args.seconds:g} s, the nodes' "
+        f"cpu_dma_latency alternated {args.rounds} times"
+    )
+    print("| cpu_dma_latency | real-time factor per run | median | µs per step |")
+    print("|---|---|---:|---:|")
+    for value, runs in rows.items():
+        print(f"| {names[value]} | {_rounds(runs)}")
+
+
 def against(args) -> None:
     """The nodes of ``args.against`` and of this tree, alternated, with the recorder."""
     import resource
@@ -296,7 +330,9 @@ def against(args) -> None:
     from side_by_side import REPO, baseline_tree
 
     from space_robot_impedance import topics
+    from space_robot_impedance.ros.cpu_latency import CpuLatencyRequest
     from space_robot_impedance.study import scenario_launch as launch
+    from space_robot_impedance.study.scenario_launch import RUN_CPU_DMA_LATENCY
     from space_robot_impedance.tools.run_scenarios import run_one
 
     # the other tree's nodes refuse a parameter they do not have (this tree's clock_period)
@@ -333,6 +369,12 @@ def against(args) -> None:
         cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
         return result["real_time_factor"], cpu / ((args.seconds + result["contact_time"]) * 1e3)
 
+    # a tree before cpu_dma_latency cannot hold it: this process holds it for both trees
+    try:
+        latency = CpuLatencyRequest(RUN_CPU_DMA_LATENCY)
+    except OSError as error:
+        latency = None
+        print(f"bench_dds --against: the CPUs' wake-up latency is not held ({error.strerror})")
     rclpy.init()
     status_node = rclpy.create_node("bench_against")
     folder = tempfile.mkdtemp()
@@ -350,6 +392,8 @@ def against(args) -> None:
                     rows[name].append(one_run(tree, out))
     finally:
         shutil.rmtree(folder)
+        if latency is not None:
+            latency.close()
     status_node.destroy_node()
     rclpy.try_shutdown()
     print(

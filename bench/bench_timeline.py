@@ -211,7 +211,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as spans:
         os.environ["TIMELINE_OUT"] = os.path.join(spans, "spans")
         ((rtf,),) = alternated(
-            args, {"traced": lambda: nodes_started_as(traced)}, lambda key: True
+            args, {"traced": lambda: nodes_started_as(traced)}, lambda key: {}
         ).values()
         sim, controller = (
             _spans(f"{os.environ['TIMELINE_OUT']}.{node}.json")

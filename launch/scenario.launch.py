@@ -47,6 +47,7 @@ def _processes(context):
         float(given["duration"]),
         given["force_feedback"],
         record,
+        int(given["cpu_dma_latency"]),
     )
     overrides = os.path.join(tempfile.mkdtemp(prefix="scenario_launch_"), "overrides.yaml")
     with open(overrides, "w") as handle:

@@ -37,6 +37,7 @@ def test_the_launch_arguments_are_the_runners_options():
         "duration",
         "record",
         "bag",
+        "cpu_dma_latency",
     }
     # --scenarios FAMILY/CASE: the launch's family x case, with the runner's choices
     assert ARGUMENTS["family"].choices == FAMILIES and ARGUMENTS["case"].choices == tuple(CASES)
@@ -49,6 +50,7 @@ def test_the_launch_arguments_are_the_runners_options():
         assert ARGUMENTS[name].choices == tuple(options[name].choices), name
     assert float(ARGUMENTS["duration"].default) == options["duration"].default
     assert ARGUMENTS["record"].default == "true" and options["no_record"].default is False
+    assert int(ARGUMENTS["cpu_dma_latency"].default) == options["cpu_dma_latency"].default == 0
 
 
 def test_the_launch_plan_is_the_runners():
@@ -57,11 +59,17 @@ def test_the_launch_plan_is_the_runners():
     contact = load_parameter_files(list(plan.files), SIM_NODE)["grasp.contact_time"]
     sim = plan.overrides[SIM_NODE]["ros__parameters"]
     controller = plan.overrides[CONTROLLER_NODE]["ros__parameters"]
-    assert sim == {"max_sim_time": contact + 12.5, "wait_for_subscribers": 2, "clock_period": 0.01}
+    assert sim == {
+        "max_sim_time": contact + 12.5,
+        "wait_for_subscribers": 2,
+        "clock_period": 0.01,
+        "cpu_dma_latency": 0,
+    }
     # the nominal prediction spans the run from the contact, as the runner's figures do
     assert controller == {
         "wait_for_subscribers": 1,
         "nominal_horizon": 12.5,
+        "cpu_dma_latency": 0,
         "force_feedback": True,
     }
     assert plan.topics == tuple(t.name for t in RECORDED_TOPICS)
@@ -69,6 +77,8 @@ def test_the_launch_plan_is_the_runners():
     quiet = scenario_launch("paper", "case1", "ideal", 5.0, "family", record=False)
     assert "force_feedback" not in quiet.overrides[CONTROLLER_NODE]["ros__parameters"]
     assert quiet.overrides[SIM_NODE]["ros__parameters"]["wait_for_subscribers"] == 1
+    left = scenario_launch("paper", "case1", "ideal", 5.0, cpu_dma_latency=-1).overrides
+    assert {left[node]["ros__parameters"]["cpu_dma_latency"] for node in left} == {-1}
     with pytest.raises(ValueError, match="force_feedback = 'maybe'"):
         scenario_launch("paper", "case1", "ideal", 5.0, "maybe")
     with pytest.raises(ValueError, match="duration"):

@@ -16,6 +16,10 @@ pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
 from std_msgs.msg import String  # noqa: E402
 
+from space_robot_impedance.ros.cpu_latency import (  # noqa: E402
+    CpuLatencyRequest,
+    hold_cpu_latency,
+)
 from space_robot_impedance.ros.node_main import SPIN_TIMEOUT, spin  # noqa: E402
 
 
@@ -100,3 +104,31 @@ def test_the_events_executor_pitfall_spin_runs_no_callbacks():
         out, _ = child.communicate()
     assert b"spinning" in out, out
     assert b"callback" not in out, "EventsExecutor.spin() works now: simplify node_main.spin"
+
+
+class _Logger:
+    def __init__(self) -> None:
+        self.lines: list[tuple[str, str]] = []
+
+    def info(self, text: str) -> None:
+        self.lines.append(("info", text))
+
+    def warning(self, text: str) -> None:
+        self.lines.append(("warning", text))
+
+
+def test_a_cpu_latency_request_writes_the_kernels_binary_form_until_closed(tmp_path):
+    device = tmp_path / "cpu_dma_latency"
+    device.write_bytes(b"")
+    request = CpuLatencyRequest(7, str(device))
+    assert device.read_bytes() == (7).to_bytes(4, sys.byteorder, signed=True)
+    request.close()
+    request.close()  # a second close is harmless
+
+
+def test_an_unwritable_latency_device_is_warned_about_naming_the_parameter(tmp_path):
+    logger = _Logger()
+    assert hold_cpu_latency(logger, 0, str(tmp_path)) is None  # a folder: cannot be written
+    ((level, text),) = logger.lines
+    assert level == "warning" and "cpu_dma_latency = 0" in text and str(tmp_path) in text
+    assert hold_cpu_latency(logger, -1, "/nonexistent") is None and len(logger.lines) == 1

@@ -4,7 +4,9 @@ services, signals. A test node in this process plays the controller."""
 from __future__ import annotations
 
 import json
+import os
 import signal
+import struct
 import subprocess
 import sys
 import time
@@ -28,6 +30,7 @@ from std_srvs.srv import Trigger
 from sim_node import FreeFloatingPlant
 from space_robot_impedance.core.model import TargetParams
 from space_robot_impedance.ros import conversions as conv
+from space_robot_impedance.ros.cpu_latency import DEVICE
 
 pytestmark = pytest.mark.ros
 
@@ -496,6 +499,7 @@ def test_clean_exit_on_signals(controller, sig):
         (params(physics_dt=0.001, control_period=1.0), "'control_period' = 1.0: must be <= 0.1"),
         (params(control_period=1e-10), "'control_period' = 1e-10: must be >= 1e-05"),
         (params(command_timeout=1e-9), "'command_timeout' = 1e-09: must be >= 0.01"),
+        (params(cpu_dma_latency=-5), "'cpu_dma_latency' = -5: must be -1 or 0..2e9 µs"),
         (
             params(**{"grasp__joint_positions": "[0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 4.0]"}),
             "joint 'joint7' at 4.0 rad is outside its URDF limits",
@@ -512,6 +516,32 @@ def test_bad_parameters_exit_2_naming_the_parameter(args, message):
         assert sim.process.returncode == 2
         assert message in sim.output()
         assert "Traceback" not in sim.output()
+
+
+def _holds_the_device(pid: int) -> bool:
+    fds = Path(f"/proc/{pid}/fd")
+    return any(os.path.realpath(fd) == DEVICE for fd in fds.iterdir())
+
+
+@pytest.mark.skipif(not os.access(DEVICE, os.W_OK), reason=f"{DEVICE} is not writable here")
+def test_cpu_dma_latency_is_held_while_the_node_runs_and_only_when_asked():
+    """cpu_dma_latency: 0 opens the PM QoS device and writes 0 (the kernel's effective value
+    reads 0 while the node runs); the node's default, -1, leaves the device alone."""
+    with node_process(SIM, *params(cpu_dma_latency=0)) as asked:
+        deadline = time.monotonic() + 30.0
+        while "holding the CPUs' wake-up latency at 0 µs" not in asked.output():
+            assert time.monotonic() < deadline and asked.alive(), asked.output()
+            time.sleep(0.1)
+        assert _holds_the_device(asked.process.pid)
+        with open(DEVICE, "rb") as device:
+            assert struct.unpack("i", device.read(4)) == (0,)
+    with node_process(SIM) as default:
+        deadline = time.monotonic() + 30.0
+        while "lockstep, control period" not in default.output():
+            assert time.monotonic() < deadline and default.alive(), default.output()
+            time.sleep(0.1)
+        assert not _holds_the_device(default.process.pid)
+        assert "wake-up latency" not in default.output()
 
 
 def test_parameter_file_with_a_wrong_key(tmp_path):

@@ -27,6 +27,11 @@ from .schema import (
 
 _positive_each = each(lambda x: x > 0, "must be > 0")
 
+
+def _latency(value: int) -> str | None:
+    return None if value == -1 or 0 <= value <= 2_000_000_000 else "must be -1 or 0..2e9 µs"
+
+
 COMMON_PARAMETERS = (
     ParamSpec(
         "urdf_path",
@@ -92,6 +97,14 @@ COMMON_PARAMETERS = (
         (finite,),
         low=1e-5,
         high=0.1,
+    ),
+    ParamSpec(
+        "cpu_dma_latency",
+        -1,
+        "the CPUs' wake-up latency held while the node runs [µs] (Linux PM QoS through "
+        "/dev/cpu_dma_latency: root or write access to it); 0 keeps idle CPUs polling between "
+        "steps (the package's common.yaml), -1 = leave the system alone",
+        (_latency,),
     ),
 )
 

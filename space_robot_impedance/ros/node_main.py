@@ -16,6 +16,7 @@ from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
 
 from ..params.schema import ParameterError, check_parameter_files, parameter_files_in
+from .cpu_latency import hold_cpu_latency
 
 
 class ThrottledWarnings:
@@ -140,6 +141,9 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
     parameter, an unloadable URDF) is printed with the node, the parameter and the value it
     concerns, and the process exits with status 2.
 
+    A node with a ``cpu_dma_latency`` parameter holds that CPU wake-up latency while it spins
+    (:mod:`.cpu_latency`).
+
     ``drains``: the node is :class:`Draining`; on SIGINT/SIGTERM it goes on taking what its
     publishers still hold for it until its count of messages stands still
     (:func:`_drained_stop`) — a recorder behind its publishers closes its bag with
@@ -164,8 +168,13 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
     else:  # installed before the node is made: a stop request during start-up is kept
         rclpy.init(args=[sys.argv[0], *argv], signal_handler_options=SignalHandlerOptions.NO)
         stop = _drained_stop(lambda: node)
+    latency = None
     try:
         node = node_class()
+        if node.has_parameter("cpu_dma_latency"):  # held for the process's life
+            latency = hold_cpu_latency(
+                node.get_logger(), node.get_parameter("cpu_dma_latency").value
+            )
         spin(node, stop)
     except ParameterError as error:
         print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
@@ -178,6 +187,8 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
         # SIGINT/SIGTERM shut the context down in the middle of a callback, whose next
         # publish then fails: that is the shutdown, not an error
     finally:
+        if latency is not None:
+            latency.close()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

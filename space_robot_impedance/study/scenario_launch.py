@@ -23,6 +23,10 @@ class LaunchArgument:
 
 
 FORCE_FEEDBACK_CHOICES = ("family", "on", "off")
+#: the runner's and the launch file's ``cpu_dma_latency`` for both nodes: idle CPUs poll
+#: between lock-step steps (lock-step with the recorder 0.82 -> 1.01x real time on this
+#: package's 2-vCPU machine, ``bench/bench_dds.py --cpu-latency``)
+RUN_CPU_DMA_LATENCY = 0
 
 LAUNCH_ARGUMENTS = (
     LaunchArgument("family", "recommended", "control law family", FAMILIES),
@@ -37,27 +41,40 @@ LAUNCH_ARGUMENTS = (
     LaunchArgument("duration", "60.0", "simulation time from the contact [s]"),
     LaunchArgument("record", "true", "record a bag with ros2 bag record", ("true", "false")),
     LaunchArgument("bag", "", "bag folder ('' = <family>_<case>)"),
+    LaunchArgument(
+        "cpu_dma_latency",
+        str(RUN_CPU_DMA_LATENCY),
+        "the CPUs' wake-up latency both nodes hold [µs]: 0 keeps idle CPUs polling between "
+        "lock-step steps (needs write access to /dev/cpu_dma_latency); -1 = leave it",
+    ),
 )
 
 
 def runner_overrides(
-    contact_time: float, duration: float, force_feedback: bool | None, record: bool
+    contact_time: float,
+    duration: float,
+    force_feedback: bool | None,
+    record: bool,
+    cpu_dma_latency: int = RUN_CPU_DMA_LATENCY,
 ) -> dict:
     """The parameter file layered last by the runner and the launch file: run length (the
     pre-contact phase, then ``duration``; the controller's nominal prediction as long as the
     run, not longer), start-up matching (the simulator waits for the controller and,
     recording, the recorder), ``/clock`` at the telemetry's 100 Hz (these runs are
     lock-step: no node's timer runs on it; a publication fewer per step for every reader),
-    and the force-feedback switch only when it overrides the family file (the controller's
-    ``use_sim_time: true`` is in common.yaml)."""
+    the CPU wake-up latency both nodes hold (``cpu_dma_latency``), and the force-feedback
+    switch only when it overrides the family file (the controller's ``use_sim_time: true``
+    is in common.yaml)."""
     sim = {
         "max_sim_time": float(contact_time + duration),
         "wait_for_subscribers": 2 if record else 1,
         "clock_period": 0.01,
+        "cpu_dma_latency": int(cpu_dma_latency),
     }
     controller: dict = {
         "wait_for_subscribers": 1 if record else 0,
         "nominal_horizon": float(duration),
+        "cpu_dma_latency": int(cpu_dma_latency),
     }
     if force_feedback is not None:
         controller["force_feedback"] = bool(force_feedback)
@@ -85,6 +102,7 @@ def scenario_launch(
     duration: float,
     force_feedback: str = "family",
     record: bool = True,
+    cpu_dma_latency: int = RUN_CPU_DMA_LATENCY,
 ) -> ScenarioLaunch:
     """What ``run_scenarios`` starts for one scenario and ``scenario.launch.py`` launches;
     ``duration`` counts from the contact (the pre-contact phase comes first)."""
@@ -99,7 +117,7 @@ def scenario_launch(
     switch = None if force_feedback == "family" else force_feedback == "on"
     return ScenarioLaunch(
         files=tuple(files),
-        overrides=runner_overrides(contact_time, duration, switch, record),
+        overrides=runner_overrides(contact_time, duration, switch, record, cpu_dma_latency),
         record=record,
         topics=tuple(topic.name for topic in RECORDED_TOPICS),
     )

@@ -60,7 +60,7 @@ from ..study.bag_analysis import (
 )
 from ..study.closed_loop import configs_from_files
 from ..study.progress import Progress
-from ..study.scenario_launch import FORCE_FEEDBACK_CHOICES, scenario_launch
+from ..study.scenario_launch import FORCE_FEEDBACK_CHOICES, RUN_CPU_DMA_LATENCY, scenario_launch
 from ..study.verdict import run_events
 from ..topics import PLANT_COUNTERS
 from ..topics import SIM_COUNTERS as COUNTERS
@@ -162,6 +162,7 @@ def run_one(
     progress_position: int = 0,
     capture_frames: int = 0,
     judge: bool = True,
+    cpu_dma_latency: int = RUN_CPU_DMA_LATENCY,
 ) -> tuple[dict, RunData | None]:
     """One scenario: its three nodes started in ``status_node``'s ROS domain (the children
     inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped, judged, and its
@@ -172,7 +173,7 @@ def run_one(
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
     switch = "family" if force_feedback is None else ("on" if force_feedback else "off")
-    plan = scenario_launch(family, case, sensor, duration, switch, record)
+    plan = scenario_launch(family, case, sensor, duration, switch, record, cpu_dma_latency)
     files = list(plan.files)
     # the run lasts `duration` from the contact: the pre-contact phase comes first
     contact_time = load_parameter_files(files, topics.SIM_NODE).get("grasp.contact_time", 0.0)
@@ -396,6 +397,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--overwrite", action="store_true", help="remove an existing --out folder first"
     )
     parser.add_argument(
+        "--cpu-dma-latency",
+        type=int,
+        default=RUN_CPU_DMA_LATENCY,
+        metavar="US",
+        help="the CPUs' wake-up latency both nodes hold [µs]: 0 keeps idle CPUs polling between "
+        "lock-step steps (needs write access to /dev/cpu_dma_latency, else each node warns); "
+        "-1 = leave the system alone (default: %(default)s)",
+    )
+    parser.add_argument(
         "--jobs",
         type=int,
         default=DEFAULT_JOBS,
@@ -449,6 +459,7 @@ def run_all(args, feedback: bool | None) -> tuple[list[dict], dict]:
                 stop=stop,
                 progress_position=slot,
                 capture_frames=args.capture_frames,
+                cpu_dma_latency=args.cpu_dma_latency,
             )
         finally:
             with lock:
