@@ -16,7 +16,8 @@ hop is such wake-ups (Fast DDS's listener thread, then the executor's).
 Then what a step costs when it comes after a wait, as each lock-step step does: the
 controller's step (recommended/case1, realistic sensor; median of 2000 calls) back to back,
 after a 0.5 ms sleep, after the same sleep with idle-priority busy processes on both CPUs
-(the vCPU never halts), and after reading 8 MB (its caches evicted by other work).
+(the vCPU never halts), holding the CPUs' wake-up latency at 0 µs (``cpu_dma_latency``: idle
+CPUs poll), and after reading 8 MB (its caches evicted by other work).
 """
 
 from __future__ import annotations
@@ -139,6 +140,21 @@ def sleep_with_spinners(step, cpus: list[int], seconds: float) -> float:
             spinner.wait()
 
 
+def sleep_holding_latency(step, seconds: float) -> float | None:
+    """``step_after`` a sleep while this process holds the CPUs' wake-up latency at 0 µs
+    (None when the device cannot be written)."""
+    from space_robot_impedance.ros.cpu_latency import CpuLatencyRequest
+
+    try:
+        request = CpuLatencyRequest(0)
+    except OSError:
+        return None
+    try:
+        return step_after(step, lambda: time.sleep(seconds))
+    finally:
+        request.close()
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -171,13 +187,19 @@ def main() -> None:
         "after a 0.5 ms sleep, idle-priority busy processes on both CPUs": sleep_with_spinners(
             step, cpus[:2], pause
         ),
+        "after a 0.5 ms sleep, holding cpu_dma_latency at 0 µs": sleep_holding_latency(
+            step, pause
+        ),
         "after reading 8 MB": step_after(step, evicting.sum),
     }
     print("\nthe controller's step after what comes before it, median µs of 2000")
     print("| before each step | µs | / back to back |")
     print("|---|---:|---:|")
     for name, us in rows.items():
-        print(f"| {name} | {us:.1f} | {us / back_to_back:.2f}× |")
+        shown = (
+            "— (not writable here) | —" if us is None else f"{us:.1f} | {us / back_to_back:.2f}×"
+        )
+        print(f"| {name} | {shown} |")
 
 
 if __name__ == "__main__":

@@ -6,7 +6,6 @@ from __future__ import annotations
 import json
 import os
 import signal
-import struct
 import subprocess
 import sys
 import time
@@ -525,16 +524,15 @@ def _holds_the_device(pid: int) -> bool:
 
 @pytest.mark.skipif(not os.access(DEVICE, os.W_OK), reason=f"{DEVICE} is not writable here")
 def test_cpu_dma_latency_is_held_while_the_node_runs_and_only_when_asked():
-    """cpu_dma_latency: 0 opens the PM QoS device and writes 0 (the kernel's effective value
-    reads 0 while the node runs); the node's default, -1, leaves the device alone."""
+    """cpu_dma_latency: 0 keeps the PM QoS device open while the node runs (the value written
+    is test_node_main's; the device's reading is the minimum over every holder, this session's
+    too); the node's default, -1, leaves the device alone."""
     with node_process(SIM, *params(cpu_dma_latency=0)) as asked:
         deadline = time.monotonic() + 30.0
         while "holding the CPUs' wake-up latency at 0 µs" not in asked.output():
             assert time.monotonic() < deadline and asked.alive(), asked.output()
             time.sleep(0.1)
         assert _holds_the_device(asked.process.pid)
-        with open(DEVICE, "rb") as device:
-            assert struct.unpack("i", device.read(4)) == (0,)
     with node_process(SIM) as default:
         deadline = time.monotonic() + 30.0
         while "lockstep, control period" not in default.output():
