@@ -103,7 +103,7 @@ COMMON_PARAMETERS = (
         -1,
         "the CPUs' wake-up latency held while the node runs [µs] (Linux PM QoS through "
         "/dev/cpu_dma_latency: root or write access to it); 0 keeps idle CPUs polling between "
-        "steps (the package's common.yaml), -1 = leave the system alone",
+        "steps (run_scenarios and the launch file ask for it), -1 = leave the system alone",
         (_latency,),
     ),
 )

@@ -7,8 +7,9 @@ On a virtual machine a halted vCPU lets the host run other work on the core, and
 comes back to cold caches. On this package's 2-vCPU KVM guest, the controller's step took
 48 µs back to back and 93–232 µs after a 0.5 ms sleep (``bench/bench_cores.py``). A request
 of 0 µs keeps idle CPUs in the kernel's polling idle state. That state ends as soon as a
-thread is woken, and it yields to any runnable thread, so it costs the machine nothing but
-power. Real-time set-ups do the same (cyclictest, tuned's latency-performance profile).
+thread is woken and gives way to any runnable thread, so this machine's own work loses
+nothing. What it costs is power, and on a shared host the CPU time other guests could have
+had. Real-time set-ups do the same (cyclictest, tuned's latency-performance profile).
 
 The kernel holds a request while its file stays open and drops it when the process exits,
 however it exits, so a node never leaves it behind. Opening the file needs root or write

@@ -24,7 +24,7 @@ class LaunchArgument:
 
 FORCE_FEEDBACK_CHOICES = ("family", "on", "off")
 #: the runner's and the launch file's ``cpu_dma_latency`` for both nodes: idle CPUs poll
-#: between lock-step steps (lock-step with the recorder 0.82 -> 1.01x real time on this
+#: between lock-step steps (lock-step with the recorder 0.74 -> 1.03x real time on this
 #: package's 2-vCPU machine, ``bench/bench_dds.py --cpu-latency``)
 RUN_CPU_DMA_LATENCY = 0
 
