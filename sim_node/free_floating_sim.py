@@ -13,7 +13,8 @@ Publishes, every control period, in simulation time (``/clock`` every ``clock_pe
   ``ee``, about its origin.
 * ``/base/odom``, ``/target/odom`` (nav_msgs/Odometry): ``world`` -> ``base_link`` /
   ``target`` (the target's centre of mass, principal axes); twist in the child frame.
-* ``~/status`` (std_msgs/String, JSON): step, sim time, counters; on change and at 1 Hz.
+* ``~/status`` (std_msgs/String, JSON): step, sim time, the wall time since the first step
+  (frozen at max_sim_time), counters; on change and at 1 Hz.
 * ``/robot_description`` (transient local), ``~/markers`` at ``markers_rate``, and, where
   tf2_msgs is importable, ``/tf`` ``world`` -> ``base_link`` at the same rate.
 
@@ -46,6 +47,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 
 import numpy as np
 import pinocchio as pin
@@ -205,6 +207,10 @@ class FreeFloatingSimNode(Node):
         self.held_tau = np.zeros(self.robot.n_joints)
         self.pairing.reset()
         self.diverged = False
+        # wall clock of the first step and of reaching max_sim_time: the run's real-time
+        # factor, which the status's 1 Hz would blur by up to a second
+        self._stepping_since: float | None = None
+        self._finished_at: float | None = None
         if offer:
             self.pairing.offered_now(self._state_pub.get_subscription_count())
             self._publish_state()
@@ -227,6 +233,8 @@ class FreeFloatingSimNode(Node):
         return not (self.paused or self.diverged or self.finished)
 
     def _advance(self, tau: np.ndarray) -> None:
+        if self._stepping_since is None:
+            self._stepping_since = time.monotonic()
         self.pairing.stepped(self.sim_ns)
         try:
             for _ in range(self.substeps if self.in_contact else 0):
@@ -240,6 +248,7 @@ class FreeFloatingSimNode(Node):
         self.step_index += 1
         self._publish_state()
         if self.finished:
+            self._finished_at = time.monotonic()
             self.get_logger().info(f"reached max_sim_time at step {self.step_index}")
             self._publish_status()
 
@@ -390,10 +399,19 @@ class FreeFloatingSimNode(Node):
             (base, state.base_twist),
         )
 
+    @property
+    def stepping_wall_time(self) -> float:
+        """Wall-clock seconds from the first step to now, or to max_sim_time once reached
+        (pauses included); 0 before the first step."""
+        if self._stepping_since is None:
+            return 0.0
+        return (self._finished_at or time.monotonic()) - self._stepping_since
+
     def status(self) -> dict:
         return {
             "step": self.step_index,
             "sim_time": self.sim_ns * 1e-9,
+            "stepping_wall_time": self.stepping_wall_time,
             "mode": self.mode,
             "paused": self.paused,
             "diverged": self.diverged,

@@ -93,7 +93,14 @@ def recorded(node, tmp_path_factory, scenario: str, force_feedback: bool, tag: s
     key = (scenario, force_feedback, tag)
     if key not in _recorded:
         out = str(tmp_path_factory.mktemp("runs"))
+        started = time.monotonic()
         result, run = run_one(scenario, out, DURATION, force_feedback, True, node)
+        # the real-time factor is the simulator's own clock of its stepping: all the
+        # simulated time (the pre-contact phase, then the run) over less than the runner's
+        # whole wait
+        assert 0 < result["wall_time"] < time.monotonic() - started
+        assert result["stepped_time"] == pytest.approx(result["contact_time"] + DURATION, abs=1e-9)
+        assert result["real_time_factor"] == result["stepped_time"] / result["wall_time"]
         _recorded[key] = (result, run)
     return _recorded[key]
 

@@ -139,9 +139,19 @@ def _sine(k, _msg):
 
 def test_lockstep_topics_frames_stamps_and_causal_wrench(controller):
     ctl = controller(_sine)
+    started = time.monotonic()
     with node_process(SIM, *params(max_sim_time=0.3, clock_period=0.005)) as sim:
         assert ctl.spin_until(lambda: ctl.status.get("finished"), 30.0), sim.output()
+        waited = time.monotonic() - started
+        finished = len(ctl.history)
         ctl.spin_until(lambda: len(ctl.msgs["target"]) >= 31 and len(ctl.msgs["clock"]) >= 61, 5.0)
+        ctl.spin_until(lambda: len(ctl.history) > finished, 5.0)  # the next 1 Hz status
+    # the wall time of the stepping, from the first step to max_sim_time, frozen there
+    stepping = ctl.history[finished - 1]["stepping_wall_time"]
+    assert 0 < stepping < waited
+    assert [h["stepping_wall_time"] for h in ctl.history[finished - 1 :]] == [stepping] * (
+        len(ctl.history) - finished + 1
+    )
     # states 0..300, 1 ms apart in sim time; /target/odom every target_odom_period (10 ms by
     # default), /clock every clock_period, both on the states' stamps
     periods_ms = {"joints": 1, "wrench": 1, "base": 1, "target": 10, "clock": 5}

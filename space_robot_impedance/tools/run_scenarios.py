@@ -260,7 +260,8 @@ def run_one(
                 raise RunFailed(
                     f"{scenario}: not finished after {deadline - start:.0f} s of wall time"
                 )
-        wall = time.monotonic() - (first_step or start)
+        # the simulator's own clock of its stepping, exact where the 1 Hz status is not
+        wall = status.get("stepping_wall_time") or time.monotonic() - (first_step or start)
     finally:
         progress.close()
         # recorder first: it takes what is still coming to it (bag_recorder's docstring) and
@@ -276,7 +277,8 @@ def run_one(
         "case": case,
         "force_feedback": controller_values["force_feedback"],
         "wall_time": wall,
-        "real_time_factor": duration / wall,
+        "stepped_time": status["sim_time"],  # the pre-contact phase too
+        "real_time_factor": status["sim_time"] / wall,
         **{name: status.get(name, 0) for name in (*COUNTERS, *PLANT_COUNTERS)},
         "folder": folder,
         "contact_time": contact_time,
