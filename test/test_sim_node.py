@@ -535,8 +535,8 @@ def _holds_the_device(pid: int) -> bool:
 @pytest.mark.skipif(not os.access(DEVICE, os.W_OK), reason=f"{DEVICE} is not writable here")
 def test_cpu_dma_latency_is_held_while_the_node_runs_and_only_when_asked():
     """cpu_dma_latency: 0 keeps the PM QoS device open while the node runs (the value written
-    is test_node_main's; the device's reading is the minimum over every holder, this session's
-    too); the node's default, -1, leaves the device alone."""
+    is test_node_main's: the device reads the minimum over every holder, and the runner's runs
+    of other tests hold one too); the node's default, -1, leaves the device alone."""
     with node_process(SIM, *params(cpu_dma_latency=0)) as asked:
         deadline = time.monotonic() + 30.0
         while "holding the CPUs' wake-up latency at 0 µs" not in asked.output():
