@@ -31,8 +31,9 @@ bench: setup
 	$(PY) bench/bench_plant.py
 	$(PY) bench/bench_controller.py
 	$(PY) bench/bench_dds.py
-	$(PY) bench/bench_dds.py --floor
+	$(PY) bench/bench_dds.py --floor --work 0,100,200,300
 	$(PY) bench/bench_dds.py --recorder-transport
+	$(PY) bench/bench_dds.py --cpu-latency
 	$(PY) bench/bench_timeline.py
 	$(PY) bench/bench_node_answer.py
 	$(PY) bench/bench_messages.py

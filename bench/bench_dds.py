@@ -307,8 +307,9 @@ def cpu_latency(args) -> None:
     (the runner's default) and not holding it, alternated."""
     from space_robot_impedance.ros.cpu_latency import DEVICE
 
-    if not os.access(DEVICE, os.W_OK):
-        sys.exit(f"bench_dds --cpu-latency: {DEVICE} is not writable here")
+    if not os.access(DEVICE, os.W_OK):  # nothing to compare (make bench goes on)
+        print(f"bench_dds --cpu-latency: {DEVICE} is not writable here: no comparison")
+        return
     names = {0: "0 µs (the runner's)", -1: "-1 (none)"}
     variants = dict.fromkeys(names, contextlib.nullcontext)
     rows = alternated(args, variants, lambda value: {"cpu_dma_latency": value})
