@@ -27,6 +27,8 @@ import os
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import AbstractContextManager, contextmanager, nullcontext
 
 import numpy as np
 
@@ -123,8 +125,9 @@ def step_after(step, between, calls: int = 2000) -> float:
     return float(np.median(times)) / 1e3
 
 
-def sleep_with_spinners(step, cpus: list[int], seconds: float) -> float:
-    """``step_after`` a sleep, with an idle-priority busy process on each CPU meanwhile."""
+@contextmanager
+def idle_spinners(cpus: list[int]) -> Iterator[bool]:
+    """An idle-priority busy process on each of ``cpus`` (a vCPU that never halts)."""
     spinners = [
         subprocess.Popen(
             ["chrt", "--idle", "0", "taskset", "-c", str(cpu), sys.executable, "-c", BUSY]
@@ -132,27 +135,36 @@ def sleep_with_spinners(step, cpus: list[int], seconds: float) -> float:
         for cpu in cpus
     ]
     try:
-        time.sleep(0.3)
-        return step_after(step, lambda: time.sleep(seconds))
+        time.sleep(0.3)  # they are spinning
+        yield True
     finally:
         for spinner in spinners:
             spinner.kill()
             spinner.wait()
 
 
-def sleep_holding_latency(step, seconds: float) -> float | None:
-    """``step_after`` a sleep while this process holds the CPUs' wake-up latency at 0 µs
-    (None when the device cannot be written)."""
+@contextmanager
+def latency_held() -> Iterator[bool]:
+    """This process holding the CPUs' wake-up latency at 0 µs; False where the device cannot
+    be written."""
     from space_robot_impedance.ros.cpu_latency import CpuLatencyRequest
 
     try:
         request = CpuLatencyRequest(0)
     except OSError:
-        return None
+        yield False
+        return
     try:
-        return step_after(step, lambda: time.sleep(seconds))
+        yield True
     finally:
         request.close()
+
+
+def step_after_sleep(step, seconds: float, beside: AbstractContextManager) -> float | None:
+    """``step_after`` a sleep of ``seconds``, inside ``beside`` (None when it says it could
+    not be set up)."""
+    with beside as ready:
+        return step_after(step, lambda: time.sleep(seconds)) if ready else None
 
 
 def main() -> None:
@@ -183,12 +195,12 @@ def main() -> None:
     back_to_back = step_after(step, lambda: None)
     rows = {
         "back to back": back_to_back,
-        "after a 0.5 ms sleep": step_after(step, lambda: time.sleep(pause)),
-        "after a 0.5 ms sleep, idle-priority busy processes on both CPUs": sleep_with_spinners(
-            step, cpus[:2], pause
+        "after a 0.5 ms sleep": step_after_sleep(step, pause, nullcontext(True)),
+        "after a 0.5 ms sleep, idle-priority busy processes on both CPUs": step_after_sleep(
+            step, pause, idle_spinners(cpus[:2])
         ),
-        "after a 0.5 ms sleep, holding cpu_dma_latency at 0 µs": sleep_holding_latency(
-            step, pause
+        "after a 0.5 ms sleep, holding cpu_dma_latency at 0 µs": step_after_sleep(
+            step, pause, latency_held()
         ),
         "after reading 8 MB": step_after(step, evicting.sum),
     }

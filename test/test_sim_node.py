@@ -533,21 +533,18 @@ def _holds_the_device(pid: int) -> bool:
 
 
 @pytest.mark.skipif(not os.access(DEVICE, os.W_OK), reason=f"{DEVICE} is not writable here")
-def test_cpu_dma_latency_is_held_while_the_node_runs_and_only_when_asked():
+def test_cpu_dma_latency_is_held_while_the_node_runs_and_only_when_asked(controller):
     """cpu_dma_latency: 0 keeps the PM QoS device open while the node runs (the value written
     is test_node_main's: the device reads the minimum over every holder, and the runner's runs
     of other tests hold one too); the node's default, -1, leaves the device alone."""
+    ctl = controller()
     with node_process(SIM, *params(cpu_dma_latency=0)) as asked:
-        deadline = time.monotonic() + 30.0
-        while "holding the CPUs' wake-up latency at 0 µs" not in asked.output():
-            assert time.monotonic() < deadline and asked.alive(), asked.output()
-            time.sleep(0.1)
+        held = "holding the CPUs' wake-up latency at 0 µs"
+        assert ctl.spin_until(lambda: held in asked.output(), 30.0), asked.output()
         assert _holds_the_device(asked.process.pid)
     with node_process(SIM) as default:
-        deadline = time.monotonic() + 30.0
-        while "lockstep, control period" not in default.output():
-            assert time.monotonic() < deadline and default.alive(), default.output()
-            time.sleep(0.1)
+        started = "lockstep, control period"
+        assert ctl.spin_until(lambda: started in default.output(), 30.0), default.output()
         assert not _holds_the_device(default.process.pid)
         assert "wake-up latency" not in default.output()
 

@@ -32,9 +32,8 @@ class CpuLatencyRequest:
     ``device`` cannot be opened for writing)."""
 
     def __init__(self, microseconds: int, device: str = DEVICE) -> None:
-        self.microseconds, self.device = int(microseconds), device
         self._fd: int | None = os.open(device, os.O_WRONLY)
-        os.write(self._fd, struct.pack("i", self.microseconds))  # the kernel's binary form
+        os.write(self._fd, struct.pack("i", int(microseconds)))  # the kernel's binary form
 
     def close(self) -> None:
         """Give the request up (also done by the process's exit)."""

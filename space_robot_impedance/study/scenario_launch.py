@@ -55,7 +55,7 @@ def runner_overrides(
     duration: float,
     force_feedback: bool | None,
     record: bool,
-    cpu_dma_latency: int = RUN_CPU_DMA_LATENCY,
+    cpu_dma_latency: int,
 ) -> dict:
     """The parameter file layered last by the runner and the launch file: run length (the
     pre-contact phase, then ``duration``; the controller's nominal prediction as long as the

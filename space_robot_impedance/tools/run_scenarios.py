@@ -239,7 +239,6 @@ def run_one(
             Child(topics.CONTROLLER_NODE, params, os.path.join(folder, "controller.log"), env)
         )
         deadline = start + 60.0 + timeout_factor * duration
-        first_step = None
         while not status.get("finished"):
             rclpy.spin_once(status_node, executor=executor, timeout_sec=0.2)
             check()
@@ -247,21 +246,19 @@ def run_one(
                 raise RunFailed(
                     f"{scenario}: the simulation diverged at t = {status.get('sim_time')} s"
                 )
-            if first_step is None and status.get("step", 0) > 0:
-                first_step = time.monotonic()
-            if first_step is not None and time.monotonic() > first_step + 0.5:
-                wall = time.monotonic() - first_step
+            # the simulator's own clock of its stepping: its sim time and wall time of one instant
+            stepping = status.get("stepping_wall_time", 0.0)
+            if stepping > 0.5:
                 progress.update_to(
                     round(max(0.0, status["sim_time"] - contact_time), 1),
-                    rtf=f"{status['sim_time'] / max(wall, 1e-9):.2f}",
+                    rtf=f"{status['sim_time'] / stepping:.2f}",
                     timeouts=status.get("timeouts", 0),
                 )
             if time.monotonic() > deadline:
                 raise RunFailed(
                     f"{scenario}: not finished after {deadline - start:.0f} s of wall time"
                 )
-        # the simulator's own clock of its stepping, exact where the 1 Hz status is not
-        wall = status.get("stepping_wall_time") or time.monotonic() - (first_step or start)
+        wall = status["stepping_wall_time"]
     finally:
         progress.close()
         # recorder first: it takes what is still coming to it (bag_recorder's docstring) and
