@@ -58,7 +58,6 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from space_robot_impedance import topics
-from space_robot_impedance.core.grasp import pre_contact_steps
 from space_robot_impedance.core.plant import PlantDiverged
 from space_robot_impedance.core.visual import CaptureShapes
 from space_robot_impedance.params.common import urdf_file
@@ -71,6 +70,7 @@ from space_robot_impedance.ros.inputs import CommandReader
 from space_robot_impedance.ros.node_main import ThrottledWarnings, run_node
 from space_robot_impedance.ros.params import declare_and_read
 from space_robot_impedance.ros.qos import LATCHED_QOS, publisher, subscription
+from space_robot_impedance.session.simulator import Measurement, SimulatorSession
 
 from .lockstep import REOFFER_TIMEOUTS, CommandPairing, Overdue
 
@@ -155,8 +155,8 @@ class FreeFloatingSimNode(Node):
             )
         self.get_logger().info(
             f"{self.mode}, control period {self.control_period_ns * 1e-6:g} ms, "
-            f"{self.substeps} RK4 step(s) per period, robot {self.robot.n_joints} joints from "
-            f"{self.urdf}, target {self.target.mass:g} kg, max_sim_time "
+            f"{self.session.substeps} RK4 step(s) per period, robot {self.robot.n_joints} "
+            f"joints from {self.urdf}, target {self.target.mass:g} kg, max_sim_time "
             f"{self.max_sim_ns * 1e-9:g} s"
         )
 
@@ -169,22 +169,23 @@ class FreeFloatingSimNode(Node):
     def _configure(self, config: SimConfig) -> None:
         p = config.values
         self.robot, self.target, self.sensor = config.robot, config.target, config.sensor
-        self.substeps, self.control_period_ns = config.substeps, config.control_period_ns
+        self.control_period_ns = config.control_period_ns
         self.mode, self.command_timeout = p["mode"], p["command_timeout"]
         self.max_sim_ns = int(round(p["max_sim_time"] * 1e9))
         self.ground_truth_ns, self.target_odom_ns, self.clock_ns = (
             int(round(p[name] * 1e9))
             for name in ("ground_truth_period", "target_odom_period", "clock_period")
         )
-        self.contact_steps = pre_contact_steps(p["grasp.contact_time"], p["control_period"])
         self.world_frame, self.ee_frame = p["world_frame"], p["ee_frame"]
         self.urdf = urdf_file(p)
         self.plant = config.make_plant()
+        self.session = SimulatorSession(
+            self.plant, p["control_period"], p["grasp.contact_time"], self.sensor
+        )
         self.shapes = CaptureShapes(self.plant.compound)
         self.description = config.robot_description(self.shapes)
         rate = p["markers_rate"]
         self.markers_ns = int(round(1e9 / rate)) if rate > 0 else 0
-        self.initial_state = config.initial_state()
         # the per-step messages as serialized templates: a fifth of the publishing cost
         self._templates = {
             "clock": templates.clock_template(),
@@ -198,13 +199,9 @@ class FreeFloatingSimNode(Node):
     # --- stepping -----------------------------------------------------------------
 
     def _reset(self, offer: bool = True) -> None:
-        self.plant.set_state(self.initial_state)
-        self.plant.stop_contacts = self.plant.speed_limit_events = 0
-        self.sensor.reset()
+        self.session.reset()
         self._next_markers_ns = 0
-        self._measured = None
-        self.step_index = 0
-        self.held_tau = np.zeros(self.robot.n_joints)
+        self._published: tuple | None = None
         self.pairing.reset()
         self.diverged = False
         # wall clock of the first step and of reaching max_sim_time: the run's real-time
@@ -217,13 +214,7 @@ class FreeFloatingSimNode(Node):
 
     @property
     def sim_ns(self) -> int:
-        return self.step_index * self.control_period_ns
-
-    @property
-    def in_contact(self) -> bool:
-        """Past the pre-contact phase (``grasp.contact_time``), in which the plant is held at
-        the contact state and the wrist sensor carries nothing."""
-        return self.step_index >= self.contact_steps
+        return self.session.sim_ns
 
     @property
     def finished(self) -> bool:
@@ -237,19 +228,16 @@ class FreeFloatingSimNode(Node):
             self._stepping_since = time.monotonic()
         self.pairing.stepped(self.sim_ns)
         try:
-            for _ in range(self.substeps if self.in_contact else 0):
-                self.plant.step(tau)
+            self.session.advance(tau)
         except PlantDiverged as error:
             self.diverged = True
             self.get_logger().error(f"the plant diverged: {error}; stepping stopped, call ~/reset")
             self._publish_status()
             return
-        self.held_tau = tau
-        self.step_index += 1
         self._publish_state()
         if self.finished:
             self._finished_at = time.monotonic()
-            self.get_logger().info(f"reached max_sim_time at step {self.step_index}")
+            self.get_logger().info(f"reached max_sim_time at step {self.session.step_index}")
             self._publish_status()
 
     def _on_command(self, raw: bytes) -> None:
@@ -336,11 +324,13 @@ class FreeFloatingSimNode(Node):
         ns = self.sim_ns
         if not again:
             self.pairing.state_published(self._state_pub.get_subscription_count())
-        if self._measured is None or self._measured[0] != self.step_index:
-            self._measured = (self.step_index, *self._measure(ns))
+        reading, fresh = self.session.measure()
+        if fresh:
+            self._published = self._serialize(ns, reading)
         else:  # the same stamp twice: a bag's reader tells repeats from losses by it
             self.counters["repeated_states"] += 1
-        _, joints, wrench, base, state, base_pose = self._measured
+        joints, wrench, base, base_pose = self._published
+        state, held_tau = reading.state, self.session.held_tau
         self._state_pub.publish(joints)
         self._wrench_pub.publish(wrench)
         self._base_pub.publish(base)
@@ -353,7 +343,7 @@ class FreeFloatingSimNode(Node):
                     ns,
                     position=state.joint_positions,
                     velocity=state.joint_velocities,
-                    effort=self.held_tau,
+                    effort=held_tau,
                 )
             )
         if _on_grid(ns, self.target_odom_ns):
@@ -373,29 +363,23 @@ class FreeFloatingSimNode(Node):
                     TFMessage(transforms=[conv.transform_from_odometry(odometry)])
                 )
 
-    def _measure(self, ns: int) -> tuple:
+    def _serialize(self, ns: int, reading: Measurement) -> tuple:
         """The serialized controller inputs of the state at ``ns`` (:mod:`.templates`:
-        joints, wrench, base odometry), the plant's state and the base's pose and twist: the
-        encoders and the wrist sensor read through the sensor model (joints first, then the
-        wrench, as the in-process runner does)."""
-        state = self.plant.state()
-        positions, velocities = self.sensor.joints(state.joint_positions, state.joint_velocities)
-        true_wrench = (
-            self.plant.internal_wrench(self.held_tau, frame="ee")
-            if self.in_contact
-            else np.zeros(6)
-        )
-        wrench = self.sensor.wrench(true_wrench, self.control_period_ns * 1e-9)
+        joints, wrench, base odometry) as the sensors read them, and the base's true pose and
+        twist."""
+        state, measured = reading.state, reading.measured
         base = pin.XYZQUATToSE3(np.concatenate([state.base_position, state.base_orientation]))
         base_pose, base_twist = conv.odometry_fields(base, state.base_twist)
         t = self._templates
         return (
             t["joints"].serialize(
-                ns, position=positions, velocity=velocities, effort=self.held_tau
+                ns,
+                position=measured.joint_positions,
+                velocity=measured.joint_velocities,
+                effort=self.session.held_tau,
             ),
-            t["wrench"].serialize(ns, wrench=wrench),
+            t["wrench"].serialize(ns, wrench=reading.wrench),
             t["base"].serialize(ns, pose=base_pose, twist=base_twist),
-            state,
             (base, state.base_twist),
         )
 
@@ -409,7 +393,7 @@ class FreeFloatingSimNode(Node):
 
     def status(self) -> dict:
         return {
-            "step": self.step_index,
+            "step": self.session.step_index,
             "sim_time": self.sim_ns * 1e-9,
             "stepping_wall_time": self.stepping_wall_time,
             "mode": self.mode,

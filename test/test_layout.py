@@ -60,14 +60,15 @@ PUBLIC_API = [
 # layer -> the package's layers it may import (besides itself)
 ALLOWED = {
     "core": set(),
+    "session": {"core"},
     "params": {"core"},
-    "study": {"core", "params", "topics", "protocol"},
+    "study": {"core", "params", "session", "topics", "protocol"},
     "topics": set(),
     "protocol": set(),
-    "ros": {"core", "params", "study", "topics", "protocol"},
-    "tools": {"core", "params", "study", "topics", "protocol"},
+    "ros": {"core", "params", "session", "study", "topics", "protocol"},
+    "tools": {"core", "params", "session", "study", "topics", "protocol"},
 }
-ROS_FREE = ("core", "params", "study", "topics", "protocol")
+ROS_FREE = ("core", "session", "params", "study", "topics", "protocol")
 
 
 def test_public_api_is_exactly_the_documented_list():

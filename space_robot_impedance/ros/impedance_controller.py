@@ -40,15 +40,14 @@ from std_srvs.srv import Trigger
 
 from .. import topics
 from ..core.control import ControlStep, TaskReference
-from ..core.grasp import pre_contact_steps
 from ..core.model import RobotState
 from ..core.planner import NominalPredictor, expected_contact_state
-from ..core.wrist import WristTare
 from ..params.common import urdf_file
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
 from ..params.schema import ParameterError
 from ..params.sim import SIM_PARAMETERS
 from ..protocol import ExactStampSync, LatestSync, templates
+from ..session.controller import TARE_SAMPLES, ControllerSession
 from . import conversions as conv
 from .diagnostics import Diagnostics, Health
 from .inputs import InputReader
@@ -57,7 +56,6 @@ from .params import declare_and_read, live_update_validator
 from .qos import INPUT_QOS, publisher, subscription
 
 NOMINAL_DT = 0.02
-TARE_SAMPLES = 200  # readings averaged by the ~/tare service
 #: the counters whose growth is a WARN on /diagnostics
 DIAGNOSTIC_WARNINGS = (
     "stale_inputs",
@@ -118,19 +116,18 @@ class ImpedanceControllerNode(Node):
             if self.latest_mode
             else ExactStampSync(int(self.values["state_timeout"] * 1e9))
         )
-        self.telemetry_ns = int(round(self.values["telemetry_period"] * 1e9))
-        self._tau_prev = np.zeros(self.robot.n_joints)
-        self.contact_ns = pre_contact_steps(
-            self.values["grasp.contact_time"], self.values["control_period"]
-        ) * int(round(self.values["control_period"] * 1e9))
-        self._phase_seen: str | None = None  # "pre-contact" or "untared"
-        # where t = 0 is on the inputs' clock: the simulator starts at 0; in 'latest' (a real
-        # stack, stamps on its own clock) the first state answered
-        self._origin_ns: int | None = None if self.latest_mode else 0
-        self._tare_requested: WristTare | None = None
+        # in 'latest' (a real stack, stamps on its own clock) t = 0 is the first state
+        self.session = ControllerSession(
+            self.controller,
+            self.plan,
+            self.values["grasp.contact_time"],
+            self.values["control_period"],
+            self.values["telemetry_period"],
+            origin_at_first_state=self.latest_mode,
+            on_event=self._log_event,
+        )
         self.create_service(Trigger, "~/tare", self._on_tare)
         self._last_command = None
-        self._last_telemetry_ns: int | None = None
         self._last_state_wall, self._silence_reported = 0.0, False
         # inputs keep only their newest sample: a controller that falls behind (free-running)
         # answers the newest state instead of working through a backlog; taken as bytes
@@ -333,80 +330,38 @@ class ImpedanceControllerNode(Node):
             self._drop(t_ns)
             self._warn(f"non-finite state at t = {t_ns * 1e-9:.3f} s dropped")
             return
-        if self.sync.went_back(t_ns):
-            self.get_logger().info(
-                "state stamp went back in time: plan, tare and estimate restart"
+        tau_held, plausible = self.session.held_torque(joints.efforts)
+        if not plausible:
+            self._warn(
+                f"JointState.effort {joints.efforts.tolist()} at t = {t_ns * 1e-9:.3f} s is not "
+                "a plausible torque (non-finite or beyond twice the URDF limits): using the "
+                "last command instead"
             )
-            self.controller.reset()
-            self._tau_prev = np.zeros(self.robot.n_joints)
-            self._phase_seen = None
-            if self.latest_mode:
-                self._origin_ns = None
-        if self._origin_ns is None:
-            self._origin_ns = t_ns
-        self._answer(t_ns, state, self._held_torque(joints.efforts, t_ns))
+        self._answer(t_ns, state, tau_held)
 
-    def _held_torque(self, efforts: np.ndarray | None, t_ns: int) -> np.ndarray:
-        """The torque the wrist wrench was read under: the joint state's effort when it is
-        there and plausible (finite, within twice the URDF limits), else this node's last
-        command."""
-        if efforts is None:
-            return self._tau_prev
-        if np.isfinite(efforts).all() and (np.abs(efforts) <= 2 * self.robot.effort_limit).all():
-            return efforts
-        self._warn(
-            f"JointState.effort {efforts.tolist()} at t = {t_ns * 1e-9:.3f} s is not a plausible "
-            "torque (non-finite or beyond twice the URDF limits): using the last command instead"
-        )
-        return self._tau_prev
+    def _log_event(self, level: str, message: str) -> None:
+        getattr(self.get_logger(), level)(message)
 
     def _on_tare(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self._tare_requested = WristTare()
+        self.session.request_tare(TARE_SAMPLES)
         response.success = True
         response.message = (
             f"taring from the next {TARE_SAMPLES} wrist readings: nothing may touch the sensor"
         )
         return response
 
-    def _tare(self, t_ns: int, reading: np.ndarray | None) -> bool:
-        """Pre-contact phase and the ~/tare service; True while the sample only tares."""
-        if reading is not None and self._tare_requested is not None:
-            self._tare_requested.add(reading)
-            if self._tare_requested.samples >= TARE_SAMPLES:
-                self.controller.tare = self._tare_requested
-                self._tare_requested = None
-                self.get_logger().info(f"tared: offset {self.controller.tare.offset.tolist()}")
-        if t_ns - self._origin_ns < self.contact_ns:
-            if reading is not None:
-                self.controller.tare.add(reading)
-            self._phase_seen = self._phase_seen or "pre-contact"
-            return True
-        if self._phase_seen is None:
-            self._phase_seen = "untared"
-            if self.controller.settings.force_feedback:
-                self.get_logger().warning(
-                    f"the first state (t = {t_ns * 1e-9:.3f} s) is past grasp.contact_time: no "
-                    "pre-contact phase, the wrist sensor runs untared (call ~/tare when "
-                    "nothing touches it)"
-                )
-        return False
-
-    def _answer(self, t_ns: int, state: RobotState, tau_prev: np.ndarray) -> None:
-        reading = None
-        if self.controller.settings.force_feedback:
-            reading = self.sync.message("wrench")
-        if self._tare(t_ns, reading):
-            self._publish_command(t_ns, np.zeros(self.robot.n_joints))
-            return
-        t = (t_ns - self._origin_ns - self.contact_ns) * 1e-9
-        reference = self.plan.reference(t)
+    def _answer(self, t_ns: int, state: RobotState, tau_held: np.ndarray) -> None:
+        reading = self.sync.message("wrench") if self.controller.settings.force_feedback else None
         try:
-            out = self.controller.step(state, reference, reading, tau_prev)
+            answer = self.session.step(t_ns, state, reading, tau_held)
         except ValueError as error:  # the controller's state is unchanged: later inputs work
             self._count("failed_steps")
-            self._warn(f"no command for t = {t:.3f} s: {error}")
+            self._warn(f"no command for t = {self.session.plan_time(t_ns):.3f} s: {error}")
             return
-        self._publish_command(t_ns, out.tau)
+        self._publish_command(t_ns, answer.tau)
+        out = answer.out
+        if out is None:  # the pre-contact phase
+            return
         if out.saturated:
             self._count("saturated_commands")
             self._warn(
@@ -415,31 +370,14 @@ class ImpedanceControllerNode(Node):
             )
         if out.law.damped:
             self._count("damped_steps")
-            self._warn(f"near a singularity at t = {t:.3f} s: damped least squares")
-        if self._telemetry_due(t_ns):
-            self._publish_telemetry(t_ns, t, out, reference)
-
-    def _telemetry_due(self, t_ns: int) -> bool:
-        """Every telemetry_period: on its multiples of simulation time in lock-step (the
-        simulator's ground truth comes on the same stamps); in 'latest', whose stamps are
-        another clock's, once that much has passed since the last."""
-        if self.telemetry_ns == 0:
-            return True
-        if not self.latest_mode:
-            return t_ns % self.telemetry_ns == 0
-        if (
-            self._last_telemetry_ns is not None
-            and t_ns - self._last_telemetry_ns < self.telemetry_ns
-        ):
-            return False
-        self._last_telemetry_ns = t_ns
-        return True
+            self._warn(f"near a singularity at t = {answer.t:.3f} s: damped least squares")
+        if self.session.telemetry_due(t_ns):
+            self._publish_telemetry(t_ns, answer.t, out, answer.reference)
 
     def _publish_command(self, t_ns: int, tau: np.ndarray) -> None:
         self._last_command = self._command_template.serialize(t_ns, data=tau)
         self._command_pub.publish(self._last_command)
         self.sync.answered(t_ns)
-        self._tau_prev = tau
         self._count("commands")
 
     def _publish_telemetry(

@@ -16,7 +16,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..core.control import ImpedanceController, TaskReference, pose_error
-from ..core.grasp import contact_state, pre_contact_steps
+from ..core.grasp import contact_state
 from ..core.kinematics import relative_kinematics
 from ..core.model import RobotState
 from ..core.planner import StabilizationPlan, predict_nominal, task_pose_twist
@@ -25,6 +25,8 @@ from ..core.sensor import SensorModel
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig
 from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
+from ..session.controller import ControllerSession
+from ..session.simulator import SimulatorSession
 from ..topics import CONTROLLER_NODE, SIM_NODE
 from .stability import PlanStability, StabilityReport, stability_along_plan, stability_report
 
@@ -153,82 +155,110 @@ def run_closed_loop(
     contact_time: float = 0.0,
     record_every: int = 1,
 ) -> ClosedLoopResult:
-    """Run ``duration`` seconds from the plant's current state. The plant's step must divide
-    the control period. Stops early (``diverged``) when the plant diverges. The diagnostics
-    (true wrenches, residuals, momentum, true errors) are computed for the rows only, one
-    every ``record_every`` periods.
+    """Run the plant and the controller in one process, as the nodes do in lock-step.
 
-    With the causal sensor the controller sees what the nodes see: the joint encoders and
-    the wrist reading of ``sensor_model`` (the simulator's, read in the same order: joints,
-    then wrench, once per period), in the sensor frame, as the controller node does.
-    ``F_measured`` records that reading in world axes. The first ``contact_time`` seconds
-    are the pre-contact phase: the plant is held, the sensor reads no load and the
-    controller tares it (as the nodes do); the rows start at contact, t = 0.
+    The simulator's rules (:class:`~..session.simulator.SimulatorSession`) and the
+    controller's (:class:`~..session.controller.ControllerSession`) are the nodes' own;
+    only the messages between them are missing.
+
+    Parameters
+    ----------
+    plant : FreeFloatingPlant
+        Runs from its current state; its step must divide ``control_period``.
+    controller : ImpedanceController
+        The law and its state (tare, predictor, estimate), changed by the run.
+    plan : StabilizationPlan
+        The reference, t = 0 at the contact.
+    duration : float
+        Simulation time from the contact [s].
+    control_period : float
+        [s].
+    sensor : {"causal", "ideal"}
+        "causal": the controller sees the encoders and the wrist reading of
+        ``sensor_model`` (exact without one), read at t_k under the torque held from the
+        previous period, as the nodes do. "ideal": the wrench under the torque being
+        computed, solved exactly (the paper's error-free measurement).
+    sensor_model : SensorModel, optional
+        The simulator's encoders and wrist sensor (causal only).
+    contact_time : float
+        The pre-contact phase [s]: the plant is held, the sensor reads no load and the
+        controller tares it; the rows start at the contact.
+    record_every : int
+        One row every this many control periods; the diagnostics (true wrenches,
+        residuals, momentum, true errors) are computed for the rows only.
+
+    Returns
+    -------
+    ClosedLoopResult
+        Stopped early, with ``diverged`` set, when the plant or the torque turns
+        non-finite.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``sensor``, a period that is not a multiple of the plant step, or
+        ``record_every`` < 1.
     """
     if sensor not in SENSORS:
         raise ValueError(f"sensor = {sensor!r}: must be one of {list(SENSORS)}")
-    substeps = control_period / plant.dt
-    if abs(substeps - round(substeps)) > 1e-9 * substeps:
-        raise ValueError(
-            f"control_period = {control_period!r} is not a multiple of the plant step {plant.dt!r}"
-        )
-    substeps = int(round(substeps))
-    n = plant.robot.n_joints
-    tau_prev = np.zeros(n)
+    if record_every < 1:
+        raise ValueError(f"record_every = {record_every!r}: must be >= 1")
+    ideal = sensor == "ideal"
+    simulator = SimulatorSession(
+        plant, control_period, contact_time, None if ideal else sensor_model
+    )
+    session = ControllerSession(controller, plan, contact_time, control_period)
     rows: dict[str, list] = {
         name: [] for name in ClosedLoopResult.__dataclass_fields__ if name != "diverged"
     }
-    causal_model = sensor_model if sensor == "causal" else None
-    if causal_model is not None:
-        state = plant.state()
-        for _ in range(pre_contact_steps(contact_time, control_period)):
-            causal_model.joints(state.joint_positions, state.joint_velocities)
-            controller.tare.add(causal_model.wrench(np.zeros(6), control_period))
-    if record_every < 1:
-        raise ValueError(f"record_every = {record_every!r}: must be >= 1")
     diverged = False
     damped = saturated = False
     sigma_ratio = np.inf
-    for k in range(int(round(duration / control_period))):
-        t = k * control_period
-        state = plant.state()
-        reference: TaskReference = plan.reference(t)
-        measured = state
-        wrench_ee = None  # the ideal sensor's controller takes the wrench model instead
-        if sensor != "ideal":
-            wrench_ee = plant.internal_wrench(tau_prev, frame="ee")
-        if causal_model is not None:
-            measured = RobotState.of_fresh_arrays(
-                state.base_position,
-                state.base_orientation,
-                state.base_twist,
-                *causal_model.joints(state.joint_positions, state.joint_velocities),
+    steps = simulator.contact_steps + int(round(duration / control_period))
+    while simulator.step_index < steps:
+        k = simulator.step_index - simulator.contact_steps
+        if ideal:  # no sensor is read: the controller takes the wrench model instead
+            state = measured = plant.state()
+            wrench_ee, model = None, wrench_model(plant) if k >= 0 else None
+        else:
+            reading, _ = simulator.measure()
+            state, measured, wrench_ee, model = (
+                reading.state,
+                reading.measured,
+                reading.wrench,
+                None,
             )
-            wrench_ee = causal_model.wrench(wrench_ee, control_period)
         try:
-            if sensor == "ideal":
-                out = controller.step(state, reference, wrench_model=wrench_model(plant))
-            else:
-                out = controller.step(measured, reference, wrench_ee, tau_prev)
+            answer = session.step(simulator.sim_ns, measured, wrench_ee, simulator.held_tau, model)
         except ValueError:  # a non-finite torque: the loop has lost physical validity
             diverged = True
             break
-        law = out.law
-        damped, saturated = damped or law.damped, saturated or out.saturated
-        sigma_ratio = min(sigma_ratio, law.sigma_ratio)
-        if k % record_every == 0:
-            if wrench_ee is None:  # the row's reading: the true wrench (still at tau_prev)
-                wrench_ee = plant.internal_wrench(tau_prev, frame="ee")
-            _record(rows, plant, controller, state, measured, reference, out, wrench_ee, t)
-            rows["damped"].append(damped)
-            rows["saturated"].append(saturated)
-            rows["sigma_ratio"].append(sigma_ratio)
-            damped = saturated = False
-            sigma_ratio = np.inf
-        tau_prev = out.tau
+        out = answer.out
+        if out is not None:
+            law = out.law
+            damped, saturated = damped or law.damped, saturated or out.saturated
+            sigma_ratio = min(sigma_ratio, law.sigma_ratio)
+            if k % record_every == 0:
+                if wrench_ee is None:  # the row's reading: the true wrench (still at tau_prev)
+                    wrench_ee = plant.internal_wrench(simulator.held_tau, frame="ee")
+                _record(
+                    rows,
+                    plant,
+                    controller,
+                    state,
+                    measured,
+                    answer.reference,
+                    out,
+                    wrench_ee,
+                    answer.t,
+                )
+                rows["damped"].append(damped)
+                rows["saturated"].append(saturated)
+                rows["sigma_ratio"].append(sigma_ratio)
+                damped = saturated = False
+                sigma_ratio = np.inf
         try:
-            for _ in range(substeps):
-                plant.step(out.tau)
+            simulator.advance(answer.tau)
         except PlantDiverged:
             diverged = True
             break
