@@ -23,7 +23,8 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from space_robot_impedance import topics
-from space_robot_impedance.protocol import NS_PER_S, templates
+from space_robot_impedance.protocol import templates
+from space_robot_impedance.protocol.stamps import NS_PER_S
 from space_robot_impedance.ros.node_main import spin
 from space_robot_impedance.ros.qos import publisher, subscription
 

@@ -2,89 +2,74 @@
 
 The public Python API, ROS-free (the nodes are in :mod:`space_robot_impedance.ros`, the
 command-line tools in :mod:`space_robot_impedance.tools`). Layers, each importing only the
-ones before it: ``core`` (numpy + Pinocchio), ``params`` (parameter tables and scenario
-files), ``study`` (in-process closed loop, stability report, bag analysis, figures),
-``ros`` (the nodes), ``tools``.
+ones before it: ``core`` (numpy + Pinocchio), ``session`` (each node's per-period rules),
+``params`` (parameter tables and scenario files), ``study`` (in-process closed loop,
+stability report, bag analysis, figures), ``ros`` (the nodes and the process runner),
+``tools``. The names below load on first use, so that a module that needs no physics (the
+bag recorder) does not load Pinocchio and numba by importing the package.
 
 The paper (Abiko, Lampariello, Hirzinger, IROS 2006) and where each of its equations
 lives: docs/design.md.
 """
 
-from .core.control import (
-    ControllerSettings,
-    ControlStep,
-    ImpedanceController,
-    ImpedanceGains,
-    ImpedanceLaw,
-    TaskReference,
-    impedance_law,
-)
-from .core.dynamics import ForwardChain, InvertedChain, forward_chain, inverted_chain
-from .core.estimation import GraspedInertiaEstimator
-from .core.frames import rotate6
-from .core.grasp import GraspConditions, contact_state
-from .core.kinematics import RelativeKinematics, relative_kinematics
-from .core.model import (
-    Compound,
-    FreeFloatingRobot,
-    RobotModelError,
-    RobotState,
-    SerialChain,
-    TargetParams,
-)
-from .core.planner import (
-    NominalPrediction,
-    NominalPredictor,
-    StabilizationPlan,
-    plan_stabilization,
-    predict_nominal,
-)
-from .core.plant import FreeFloatingPlant, JointLimits, PlantDiverged
-from .core.sensor import SensorModel
-from .params.scenarios import scenario_files
-from .params.schema import ParameterError, load_parameter_files
-from .study.closed_loop import ClosedLoopResult, Scenario, run_closed_loop
-from .study.stability import StabilityReport, stability_report
+from __future__ import annotations
 
-__all__ = [
-    "ClosedLoopResult",
-    "Compound",
-    "ControlStep",
-    "ControllerSettings",
-    "ForwardChain",
-    "FreeFloatingPlant",
-    "FreeFloatingRobot",
-    "GraspConditions",
-    "GraspedInertiaEstimator",
-    "ImpedanceController",
-    "ImpedanceGains",
-    "ImpedanceLaw",
-    "InvertedChain",
-    "JointLimits",
-    "NominalPrediction",
-    "NominalPredictor",
-    "ParameterError",
-    "PlantDiverged",
-    "RelativeKinematics",
-    "RobotModelError",
-    "RobotState",
-    "Scenario",
-    "SensorModel",
-    "SerialChain",
-    "StabilityReport",
-    "StabilizationPlan",
-    "TargetParams",
-    "TaskReference",
-    "contact_state",
-    "forward_chain",
-    "impedance_law",
-    "inverted_chain",
-    "load_parameter_files",
-    "plan_stabilization",
-    "predict_nominal",
-    "relative_kinematics",
-    "rotate6",
-    "run_closed_loop",
-    "scenario_files",
-    "stability_report",
-]
+import importlib
+from typing import Any
+
+#: each public name and the module that defines it
+_WHERE = {
+    "ControlStep": ".core.control",
+    "ControllerSettings": ".core.control",
+    "ImpedanceController": ".core.control",
+    "ImpedanceGains": ".core.control",
+    "ImpedanceLaw": ".core.control",
+    "TaskReference": ".core.control",
+    "impedance_law": ".core.control",
+    "ForwardChain": ".core.dynamics",
+    "InvertedChain": ".core.dynamics",
+    "forward_chain": ".core.dynamics",
+    "inverted_chain": ".core.dynamics",
+    "GraspedInertiaEstimator": ".core.estimation",
+    "rotate6": ".core.frames",
+    "GraspConditions": ".core.grasp",
+    "contact_state": ".core.grasp",
+    "RelativeKinematics": ".core.kinematics",
+    "relative_kinematics": ".core.kinematics",
+    "Compound": ".core.model",
+    "FreeFloatingRobot": ".core.model",
+    "RobotModelError": ".core.model",
+    "RobotState": ".core.model",
+    "SerialChain": ".core.model",
+    "TargetParams": ".core.model",
+    "NominalPrediction": ".core.planner",
+    "NominalPredictor": ".core.planner",
+    "StabilizationPlan": ".core.planner",
+    "plan_stabilization": ".core.planner",
+    "predict_nominal": ".core.planner",
+    "FreeFloatingPlant": ".core.plant",
+    "JointLimits": ".core.plant",
+    "PlantDiverged": ".core.plant",
+    "SensorModel": ".core.sensor",
+    "scenario_files": ".params.scenarios",
+    "ParameterError": ".params.schema",
+    "load_parameter_files": ".params.schema",
+    "ClosedLoopResult": ".study.closed_loop",
+    "Scenario": ".study.closed_loop",
+    "run_closed_loop": ".study.closed_loop",
+    "StabilityReport": ".study.stability",
+    "stability_report": ".study.stability",
+}
+__all__ = sorted(_WHERE)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(_WHERE[name], __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *__all__])

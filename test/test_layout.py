@@ -168,6 +168,21 @@ def test_the_ros_free_layers_load_no_ros_module():
     assert out.stdout.strip() == "", f"ROS modules loaded by the ROS-free layers: {out.stdout}"
 
 
+def test_the_recorder_loads_no_physics():
+    """The bag recorder starts without Pinocchio and numba: its bag helpers import no core,
+    and the package's public names load on first use."""
+    code = (
+        "import sys\n"
+        "import space_robot_impedance.ros.bag_recorder, space_robot_impedance.tools.bag_reindex\n"
+        "print(' '.join(m for m in ('pinocchio', 'numba') if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "", f"the recorder loads {out.stdout.strip()}"
+
+
 def test_ruff_finds_nothing():
     ruff = shutil.which("ruff") or os.path.join(os.path.dirname(sys.executable), "ruff")
     out = subprocess.run(

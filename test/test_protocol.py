@@ -7,14 +7,13 @@ import numpy as np
 import pytest
 
 from sim_node.lockstep import CommandPairing, Overdue
-from space_robot_impedance.protocol import (
-    ExactStampSync,
-    LatestSync,
+from space_robot_impedance.protocol.stamps import (
     command_label,
     parse_command_tag,
     split_ns,
     stamp_ns,
 )
+from space_robot_impedance.protocol.sync import ExactStampSync, LatestSync
 
 LIMIT = np.full(3, 10.0)
 

@@ -12,7 +12,8 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from space_robot_impedance.protocol import COMMAND_TAG, templates
+from space_robot_impedance.protocol import templates
+from space_robot_impedance.protocol.stamps import COMMAND_TAG
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros import inputs
 

@@ -35,7 +35,7 @@ import numpy as np
 from rosbags.interfaces import Nodetype
 from rosbags.typesys import Stores, get_typestore
 
-from . import NS_PER_S, TAG_DIGITS, command_label, split_ns
+from .stamps import NS_PER_S, TAG_DIGITS, command_label, split_ns
 
 _STAMP = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
 _SENTINEL_STAMP = (0x5EC0_0DD5, 0x0BAD_CAFE)

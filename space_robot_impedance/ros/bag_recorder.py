@@ -43,44 +43,13 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 from rosbags.typesys import Stores, get_typestore
 
 from .. import topics
-from ..params.schema import ParameterError, ParamSpec, finite, non_negative, positive
-from ..study.bag_analysis import mark_jazzy
+from ..params.recorder import RECORDER_PARAMETERS as PARAMETERS
+from ..params.schema import ParameterError
+from ..protocol.bags import mark_jazzy
 from ..topics import QUEUE_DEPTH
 from .node_main import run_node
 from .params import declare_and_read
 from .qos import message_class
-
-DEFAULT_TOPICS = [topic.name for topic in topics.RECORDED_TOPICS]
-
-PARAMETERS = (
-    ParamSpec(
-        "output",
-        "",
-        "rosbag2 directory to create (must not exist)",
-        (lambda value: None if value else "must be set",),
-    ),
-    ParamSpec("topics", DEFAULT_TOPICS, "topics to record"),
-    ParamSpec(
-        "chunk_messages",
-        500,
-        "write a chunk to disk after this many messages (what a SIGKILL can lose at most)",
-        (lambda value: None if value >= 1 else "must be >= 1",),
-    ),
-    ParamSpec(
-        "flush_period",
-        1.0,
-        "and at least this often, wall clock [s]",
-        (finite, positive),
-    ),
-    ParamSpec(
-        "drain_time",
-        3.5,
-        "on SIGINT/SIGTERM, record on at least this long, then until 0.5 s without a message "
-        "[s]: longer than the publishers' heartbeat period (Fast DDS: 3 s, config/fastdds.xml: "
-        "0.1 s)",
-        (finite, non_negative),
-    ),
-)
 
 
 def _bag_qos(reliability: ReliabilityPolicy, durability: DurabilityPolicy) -> Qos:

@@ -32,7 +32,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 from ..core.frames import rotate6, rotation_matrix
 from ..core.model import RobotState
 from ..core.visual import BodyShape
-from ..protocol import command_label, parse_command_tag, split_ns, stamp_ns
+from ..protocol.stamps import command_label, parse_command_tag, split_ns, stamp_ns
 
 
 class MessageError(ValueError):

@@ -46,7 +46,8 @@ from ..params.common import urdf_file
 from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, settings_from_params
 from ..params.schema import ParameterError
 from ..params.sim import SIM_PARAMETERS
-from ..protocol import ExactStampSync, LatestSync, templates
+from ..protocol import templates
+from ..protocol.sync import ExactStampSync, LatestSync
 from ..session.controller import TARE_SAMPLES, ControllerSession
 from . import conversions as conv
 from .diagnostics import Diagnostics, Health

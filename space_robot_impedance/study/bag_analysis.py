@@ -24,8 +24,9 @@ from ..core.frames import rotate6
 from ..core.kinematics import relative_kinematics
 from ..core.model import Compound, RobotState, TargetParams
 from ..core.planner import task_pose_twist
-from ..protocol import parse_command_tag, templates
-from ..protocol import stamp_ns as _ns
+from ..protocol import templates
+from ..protocol.stamps import parse_command_tag
+from ..protocol.stamps import stamp_ns as _ns
 from .verdict import Verdict, VerdictBands, judge
 
 SERIES = {
@@ -43,14 +44,6 @@ SERIES = {
     topics.POSE.name: "pose",
     topics.POSE_DESIRED.name: "pose_desired",
 }
-
-
-def mark_jazzy(bag: Path) -> None:
-    """Name the distribution in a bag's ``metadata.yaml`` as rosbag2 Jazzy does (rosbags
-    writes ``ros_distro: rosbags``); the rest of the file is what ``ros2 bag`` reads already."""
-    metadata = Path(bag) / "metadata.yaml"
-    text = metadata.read_text()
-    metadata.write_text(text.replace("ros_distro: rosbags", "ros_distro: jazzy", 1))
 
 
 def _vector3(v) -> list[float]:

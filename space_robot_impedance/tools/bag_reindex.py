@@ -29,6 +29,8 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, W
 from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_typestore
 
+from ..protocol.bags import ROS_DISTRO
+
 
 @dataclass(frozen=True)
 class Reindexed:
@@ -94,7 +96,7 @@ def reindex(bag: str | Path) -> Reindexed:
         # the rebuilt file takes the damaged one's name, in the metadata too
         metadata = yaml.safe_load((staging / "metadata.yaml").read_text())
         info = metadata["rosbag2_bagfile_information"]
-        info["ros_distro"] = "jazzy"  # as the recorder marks its bags (bag_analysis.mark_jazzy)
+        info["ros_distro"] = ROS_DISTRO  # as the recorder marks its bags
         built = info["relative_file_paths"][0]
         info["relative_file_paths"] = [mcap_path.name]
         for entry in info.get("files", []):
