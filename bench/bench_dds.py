@@ -94,7 +94,7 @@ def main() -> None:
 
     from space_robot_impedance.ros import conversions as conv
     from space_robot_impedance.ros.qos import STATE_QOS
-    from space_robot_impedance.tools.run_scenarios import run_one
+    from space_robot_impedance.ros.runner import run_one
 
     rclpy.init()
     status_node = rclpy.create_node("bench_status")
@@ -177,14 +177,14 @@ def own_domain() -> None:
 def nodes_started_as(commands: dict[str, list[str]]) -> Iterator[None]:
     """Inside it, ``run_scenarios`` starts each node named in ``commands`` with that command
     line, the others as installed."""
-    from space_robot_impedance.tools import run_scenarios
+    from space_robot_impedance.ros import runner
 
-    installed = run_scenarios.executable
-    run_scenarios.executable = lambda node: commands.get(node) or installed(node)
+    installed = runner.executable
+    runner.executable = lambda node: commands.get(node) or installed(node)
     try:
         yield
     finally:
-        run_scenarios.executable = installed
+        runner.executable = installed
 
 
 def alternated(
@@ -198,7 +198,7 @@ def alternated(
     bags are not read."""
     import rclpy
 
-    from space_robot_impedance.tools.run_scenarios import run_one
+    from space_robot_impedance.ros.runner import run_one
 
     rclpy.init()
     status_node = rclpy.create_node("bench_alternated")
@@ -332,9 +332,9 @@ def against(args) -> None:
 
     from space_robot_impedance import topics
     from space_robot_impedance.ros.cpu_latency import CpuLatencyRequest
+    from space_robot_impedance.ros.runner import run_one
     from space_robot_impedance.study import scenario_launch as launch
     from space_robot_impedance.study.scenario_launch import RUN_CPU_DMA_LATENCY
-    from space_robot_impedance.tools.run_scenarios import run_one
 
     # the other tree's nodes refuse a parameter they do not have (this tree's clock_period)
     this_trees_overrides = launch.runner_overrides

@@ -45,7 +45,7 @@ def traced_node(name: str, args: list[str], out: str, warm: bool) -> None:
     import rclpy.node
     import rclpy.publisher
 
-    from space_robot_impedance.tools.run_scenarios import EXECUTABLES
+    from space_robot_impedance.ros.runner import EXECUTABLES
 
     spans: dict[str, list] = collections.defaultdict(list)
     now = time.perf_counter_ns  # CLOCK_MONOTONIC: one clock for every process

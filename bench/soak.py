@@ -65,8 +65,8 @@ def main() -> int:
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     import rclpy
 
+    from space_robot_impedance.ros.runner import run_one
     from space_robot_impedance.study.bag_analysis import read_run
-    from space_robot_impedance.tools.run_scenarios import run_one
 
     samples: dict[str, list[tuple[float, float, float]]] = {}
     done = threading.Event()

@@ -42,9 +42,10 @@ from space_robot_impedance.params.schema import load_parameter_files
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.impedance_controller import NOMINAL_DT
 from space_robot_impedance.ros.qos import subscription
+from space_robot_impedance.ros.runner import UNCLEAN, run_all, run_one
 from space_robot_impedance.study.bag_analysis import SERIES, read_run, task_errors
 from space_robot_impedance.study.closed_loop import Scenario
-from space_robot_impedance.tools.run_scenarios import UNCLEAN, build_parser, run_all, run_one
+from space_robot_impedance.tools.run_scenarios import build_parser, request_from_args
 from space_robot_impedance.topics import TELEMETRY_TOPICS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
@@ -194,8 +195,8 @@ def test_the_recorded_run_is_judged_by_every_criterion(node, tmp_path_factory):
     """summary.json and the results table carry the verdict of the bag: the telemetry's
     pose and twist errors, the stops and speed limits from the status, the singular-value
     ratio and the momentum from the joint states."""
+    from space_robot_impedance.ros.runner import results_table
     from space_robot_impedance.study.verdict import VerdictBands
-    from space_robot_impedance.tools.run_scenarios import results_table
 
     result, _ = recorded(node, tmp_path_factory, "recommended/case1", True)
     verdict = result["verdict"]
@@ -702,7 +703,7 @@ def test_two_runs_at_once_are_the_in_process_loop(tmp_path):
         + ["--capture-frames", "0", "--scenarios"]
         + ["paper/case1", "recommended/case1"]
     )
-    results, runs = run_all(args, None)
+    results, runs = run_all(request_from_args(args))
     assert [r["scenario"] for r in results] == args.scenarios
     for result, (name, run) in zip(results, runs.items(), strict=True):
         assert all(result[counter] == 0 for counter in UNCLEAN), result
