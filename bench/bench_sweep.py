@@ -23,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from space_robot_impedance.study.sweep import load_sweep, run_sweep
+from space_robot_impedance.study.sweep.client import run_sweep
+from space_robot_impedance.study.sweep.spec import load_sweep
 
 SWEEP = """
 sweep:

@@ -8,6 +8,10 @@ import numpy as np
 import pinocchio as pin
 
 from space_robot_impedance.core.model import RobotState
+from space_robot_impedance.params.controller import PlanCache
+
+#: the plans of this test process: scenarios that differ only in the plant share one
+PLANS = PlanCache()
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 CHASER_URDF = os.path.join(REPO, "config", "chaser.urdf")
@@ -76,8 +80,14 @@ def scenario_run(family: str, case: str, duration: float, sensor: str, overrides
     """(scenario after the run, result, stability report at the contact configuration) of
     one of the paper's scenarios in-process (a :class:`ParallelRuns` function)."""
     from space_robot_impedance.params.scenarios import scenario_files
-    from space_robot_impedance.study.closed_loop import Scenario
 
-    scenario = Scenario.from_files(scenario_files(family, case, sensor), dict(overrides))
+    scenario = cached_scenario(scenario_files(family, case, sensor), dict(overrides))
     report = scenario.stability()
     return scenario, scenario.run(duration), report
+
+
+def cached_scenario(files, controller_overrides=None, sim_overrides=None):
+    """:meth:`Scenario.from_files` with this process's :data:`PLANS`."""
+    from space_robot_impedance.study.closed_loop import Scenario
+
+    return Scenario.from_files(files, controller_overrides, sim_overrides, PLANS)

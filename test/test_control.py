@@ -8,7 +8,7 @@ import pickle
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_rel_close
+from helpers import assert_rel_close, cached_scenario
 
 from space_robot_impedance.core.control import (
     ImpedanceController,
@@ -27,7 +27,7 @@ from space_robot_impedance.core.planner import (
 from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import ParameterError, validate
-from space_robot_impedance.study.closed_loop import Scenario, wrench_model
+from space_robot_impedance.study.closed_loop import wrench_model
 
 TABLE_III = ImpedanceGains([100.0] * 3 + [300.0] * 3, [300.0] * 6, [100.0] * 3 + [500.0] * 3)
 
@@ -142,7 +142,7 @@ def test_plan_is_consistent_and_ends_at_rest():
 
 @pytest.fixture(scope="module")
 def case1():
-    return Scenario.from_files(scenario_files("recommended", "case1"))
+    return cached_scenario(scenario_files("recommended", "case1"))
 
 
 def test_predicted_wrench_with_the_true_inertia_is_exact(case1):
@@ -184,7 +184,7 @@ def _estimator_run(case, estimator, seconds, noise_std=0.0, seed=3):
 def test_estimator_identifies_the_target_from_the_encoders():
     """Exact readings of a smooth, well-excited motion: the estimate moves from the prior
     (50 kg) to the true target (140 kg), the acceleration from the velocity alone."""
-    case = Scenario.from_files(scenario_files("recommended", "case1"))
+    case = cached_scenario(scenario_files("recommended", "case1"))
     estimator = GraspedInertiaEstimator(
         case.controller_config.estimated_target.inertia_in_ee(),
         bandwidth=50.0,
@@ -203,7 +203,7 @@ def test_estimator_is_not_pulled_negative_by_sensor_noise():
     """Errors-in-variables: with 1 N of noise on every reading (ten times the realistic
     profile) the estimate stays physical and within its prior bound, and no sample that
     the motion does not excite moves it."""
-    case = Scenario.from_files(scenario_files("recommended", "case1"))
+    case = cached_scenario(scenario_files("recommended", "case1"))
     prior = case.controller_config.estimated_target.inertia_in_ee()
     estimator = GraspedInertiaEstimator(prior, excitation=1e9)  # nothing is excitation
     _estimator_run(case, estimator, 1.0, noise_std=1.0)
@@ -229,7 +229,7 @@ def test_warm_up_leaves_the_controller_as_it_was():
     the predictor's memory, the counters — so the loop run after ``warm_up`` is the loop run
     without it, bit for bit."""
     files = scenario_files("recommended", "case1", "realistic")
-    cold, warm = Scenario.from_files(files), Scenario.from_files(files)
+    cold, warm = cached_scenario(files), cached_scenario(files)
     before = pickle.dumps(warm.controller)
     state = warm.plant.state()
     moving = RobotState(
@@ -267,7 +267,7 @@ def test_exact_closed_loop_relation(task_frame, force_feedback, sensor):
         "wrench_prediction": False,
         "nullspace_damping": 0.5,
     }
-    scenario = Scenario.from_files(scenario_files("paper", "impact"), overrides)
+    scenario = cached_scenario(scenario_files("paper", "impact"), overrides)
     result = scenario.run(1.5, sensor, record_every=1)
     usable = ~(result.damped | result.saturated)
     assert usable.sum() > 1000
@@ -284,7 +284,7 @@ def test_exact_closed_loop_relation(task_frame, force_feedback, sensor):
 
 def test_printed_eq_19_misses_a_term():
     """With G replaced by H_e^-1 (the printed (19)-(20)), the relation fails."""
-    scenario = Scenario.from_files(
+    scenario = cached_scenario(
         scenario_files("paper", "impact"), {"task_frame": "inertial", "force_feedback": False}
     )
     state = scenario.plant.state()
@@ -322,7 +322,7 @@ def test_the_nominal_prediction_grows_as_asked_and_is_the_whole_one_to_the_bit(c
 def test_a_nominal_prediction_that_meets_a_singularity_ends_at_the_sample_before():
     """The 0.1 rad/s tumble's 20 s plan (README, envelope): the arm's dynamics are singular
     after about 6.7 s; the prediction says so once and then ends there."""
-    scenario = Scenario.from_files(
+    scenario = cached_scenario(
         scenario_files("recommended", "case1"),
         {"grasp.tumble_rate": 0.1, "planner.on_infeasible": "warn"},
         {"grasp.tumble_rate": 0.1},

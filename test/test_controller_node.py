@@ -11,6 +11,7 @@ import pytest
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
+from helpers import cached_scenario
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import Parameter as ParameterMsg
 from rcl_interfaces.msg import ParameterType, ParameterValue
@@ -22,7 +23,6 @@ from std_msgs.msg import Float64MultiArray
 
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.ros import conversions as conv
-from space_robot_impedance.study.closed_loop import Scenario
 
 pytestmark = pytest.mark.ros
 
@@ -41,7 +41,7 @@ def ros():
 @pytest.fixture(scope="module")
 def reference():
     """The scenario in-process: the same files, the same state the test publishes."""
-    return Scenario.from_files(FILES)
+    return cached_scenario(FILES)
 
 
 def _params_files(nominal_horizon: float = 1.0):
@@ -149,7 +149,7 @@ def peer():
 
 def _expected(reference, effort, wrench_ee, gains=None):
     """The core controller's answer to the same inputs (a fresh controller, like the node's)."""
-    scenario = Scenario.from_files(FILES, gains or {})
+    scenario = cached_scenario(FILES, gains or {})
     state = reference.plant.state()
     return scenario.controller.step(state, scenario.plan.reference(0.0), wrench_ee, effort).tau
 
@@ -243,7 +243,7 @@ def test_live_gain_change_is_validated_and_applied(peer, reference):
         positions = reference.plant.state().joint_positions + 0.01
         peer.publish(reference, 0, effort, wrench_ee, positions=positions)
         assert peer.spin(lambda: peer.commands), ctl.output()
-    scenario = Scenario.from_files(FILES, {"gains.K_d": stiff})
+    scenario = cached_scenario(FILES, {"gains.K_d": stiff})
     state = reference.plant.state()
     state.joint_positions = positions
     expected = scenario.controller.step(state, scenario.plan.reference(0.0), wrench_ee, effort).tau
@@ -270,7 +270,7 @@ def test_effort_is_reordered_by_name_and_bad_samples_never_stick(peer, reference
     state = reference.plant.state()
     effort = np.linspace(-0.3, 0.3, 7)
     wrench_ee = reference.plant.internal_wrench(effort, frame="ee")
-    core = Scenario.from_files(FILES)
+    core = cached_scenario(FILES)
 
     def core_answer(t, held):
         return core.controller.step(state, core.plan.reference(t), wrench_ee, held).tau
@@ -372,7 +372,7 @@ def test_sync_latest_commands_at_its_rate_from_inputs_at_their_own(peer, referen
     assert 0.6 * answerable <= len(tags) <= 1.2 * WINDOW / 0.005 + 5, (len(tags), answerable)
     assert set(tags) <= set(published) and np.all(np.diff(tags) >= 0)
     assert 0.004 <= np.median(np.diff(tags)) * 1e-9 <= 0.006
-    scenario = Scenario.from_files(FILES)
+    scenario = cached_scenario(FILES)
     for command in peer.commands[:: max(1, len(peer.commands) // 20)]:
         tau, tag = conv.parse_command(command)
         expected = scenario.controller.step(

@@ -19,6 +19,7 @@ import pinocchio as pin
 import pytest
 import rclpy
 import yaml
+from helpers import cached_scenario
 from ros_harness import READER_QOS as QOS
 from ros_harness import node_process, spin_until
 from rosbags.highlevel import AnyReader
@@ -44,7 +45,6 @@ from space_robot_impedance.ros.impedance_controller import NOMINAL_DT
 from space_robot_impedance.ros.qos import subscription
 from space_robot_impedance.ros.runner import UNCLEAN, run_all, run_one
 from space_robot_impedance.study.bag_analysis import SERIES, read_run, task_errors
-from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.tools.run_scenarios import build_parser, request_from_args
 from space_robot_impedance.topics import TELEMETRY_TOPICS
 
@@ -235,7 +235,7 @@ def test_plot_figures_draws_a_recorded_run_with_the_status_it_recorded(
 def test_dds_run_equals_the_in_process_closed_loop(node, tmp_path_factory):
     """Same files, same law: the ROS plumbing loses, reorders and distorts nothing."""
     _, run = recorded(node, tmp_path_factory, "recommended/case1", True)
-    scenario = Scenario.from_files(
+    scenario = cached_scenario(
         scenario_files("recommended", "case1"), {"force_feedback": True}
     )
     result = scenario.run(DURATION + 1e-3, record_every=1)
@@ -708,7 +708,7 @@ def test_two_runs_at_once_are_the_in_process_loop(tmp_path):
     for result, (name, run) in zip(results, runs.items(), strict=True):
         assert all(result[counter] == 0 for counter in UNCLEAN), result
         family, case = name.split("/")
-        scenario = Scenario.from_files(scenario_files(family, case, args.sensor))
+        scenario = cached_scenario(scenario_files(family, case, args.sensor))
         expected = scenario.run(duration + 1e-3, record_every=1)
         np.testing.assert_allclose(run.data["command"], expected.tau, rtol=0, atol=1e-10)
 
@@ -917,7 +917,7 @@ def test_dds_run_equals_the_in_process_loop_with_a_realistic_sensor(node, tmp_pa
         "recommended/case1", str(tmp_path), duration, None, True, node, sensor="realistic"
     )
     assert result["timeouts"] == 0
-    scenario = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
+    scenario = cached_scenario(scenario_files("recommended", "case1", "realistic"))
     assert not scenario.sim.sensor.ideal
     expected = scenario.run(duration + 1e-3, record_every=1)
     # the tare of the pre-contact phase, the predictor's sensor replica and the estimate's

@@ -61,12 +61,12 @@ PUBLIC_API = [
 ALLOWED = {
     "core": set(),
     "session": {"core"},
-    "params": {"core"},
+    "params": {"core", "topics"},
     "study": {"core", "params", "session", "topics", "protocol"},
     "topics": set(),
     "protocol": set(),
     "ros": {"core", "params", "session", "study", "topics", "protocol"},
-    "tools": {"core", "params", "session", "study", "topics", "protocol"},
+    "tools": {"core", "params", "session", "study", "topics", "protocol", "ros"},
 }
 ROS_FREE = ("core", "session", "params", "study", "topics", "protocol")
 

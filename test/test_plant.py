@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from helpers import assert_rel_close
+from helpers import assert_rel_close, cached_scenario
 
 from sim_node import FreeFloatingPlant, SensorModel
 from space_robot_impedance.core.dynamics import forward_chain, inverted_chain
@@ -294,11 +294,10 @@ def test_the_in_process_runner_reads_the_sensor_model():
     """Round 1 accepted sensor.* and ignored it: torques must now depend on it, and repeat
     for the same seed."""
     from space_robot_impedance.params.scenarios import scenario_files
-    from space_robot_impedance.study.closed_loop import Scenario
 
     runs = {}
     for sensor in ("ideal", "realistic", "realistic again"):
-        scenario = Scenario.from_files(scenario_files("recommended", "case1", sensor.split()[0]))
+        scenario = cached_scenario(scenario_files("recommended", "case1", sensor.split()[0]))
         runs[sensor] = scenario.run(0.05).tau
     assert not np.array_equal(runs["ideal"], runs["realistic"])
     np.testing.assert_array_equal(runs["realistic"], runs["realistic again"])

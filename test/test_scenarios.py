@@ -5,11 +5,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from helpers import ParallelRuns, scenario_run
+from helpers import ParallelRuns, cached_scenario, scenario_run
 
 from space_robot_impedance.core.planner import expected_contact_state
 from space_robot_impedance.params.scenarios import scenario_files
-from space_robot_impedance.study.closed_loop import Scenario
 from space_robot_impedance.study.verdict import judge
 
 pytestmark = pytest.mark.slow
@@ -103,7 +102,7 @@ def test_recommended_impact_starts_off_by_the_rate_error():
 def test_paper_force_feedback_with_a_causal_sensor_is_unstable():
     """The sensor's one-step loop gain is just below 1, the sampled loop has a mode
     outside the unit circle, and the error grows."""
-    scenario = Scenario.from_files(scenario_files("paper", "case1"), {"force_feedback": True})
+    scenario = cached_scenario(scenario_files("paper", "case1"), {"force_feedback": True})
     report = scenario.stability()
     assert 0.99 < np.max(np.abs(report.sensor_loop_eigenvalues)) < 1.0
     assert not report.stable and report.spectral_radius > 1.0001
@@ -113,7 +112,7 @@ def test_paper_force_feedback_with_a_causal_sensor_is_unstable():
         error[result.time >= 29.0].max()
         > 10 * error[(result.time > 4.0) & (result.time < 5.0)].max()
     )
-    remedy = Scenario.from_files(scenario_files("recommended", "case1")).stability()
+    remedy = cached_scenario(scenario_files("recommended", "case1")).stability()
     assert np.max(np.abs(remedy.sensor_loop_eigenvalues)) < 0.6
 
 
@@ -134,7 +133,7 @@ def test_the_reading_fed_back_at_full_rate_fails_with_the_realistic_sensor():
     """The remedy with the reading in the torque at full rate (round 1's, here with the tare,
     the delay and the filter compensated) against the realistic sensor: the reading's error
     acts as Lambda_d G delta and the verdict must say not converged, naming the twist."""
-    scenario = Scenario.from_files(
+    scenario = cached_scenario(
         scenario_files("recommended", "case1", "realistic"),
         {"wrench_correction_bandwidth": 1e9},
     )
@@ -151,13 +150,13 @@ def test_the_stability_report_carries_the_sensor_stages_and_sees_an_unknown_dela
     the sensor loop is the low-pass alone, its pole exp(-2 pi 200 Hz T). The ideal profile's
     full-rate reading with a one-period delay the controller is not told of: the report says
     unstable, and the run saturates the drives and fails, as it predicts."""
-    realistic = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
+    realistic = cached_scenario(scenario_files("recommended", "case1", "realistic"))
     report = realistic.stability()
     assert report.stable and len(report.eigenvalues) == 21 + 6 + 6
     np.testing.assert_allclose(
         np.max(np.abs(report.sensor_loop_eigenvalues)), np.exp(-2 * np.pi * 200 * 1e-3), 1e-6
     )
-    late = Scenario.from_files(
+    late = cached_scenario(
         scenario_files("recommended", "case1", "ideal"), sim_overrides={"sensor.delay_periods": 1}
     )
     report = late.stability()
@@ -173,7 +172,7 @@ def test_the_stability_along_the_plan_has_every_point_and_says_where_it_is_worst
     arm holds the end-effector and every mode decays; at contact, with the tumble's momentum,
     the frozen-time modulus exceeds 1 by a few 1e-5 for every target: a conservative test for
     this time-varying loop (the runs converge), so it is a margin, not the verdict."""
-    scenario = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
+    scenario = cached_scenario(scenario_files("recommended", "case1", "realistic"))
     along = scenario.stability_along_plan(fractions=(0.0, 1.0))
     assert len(along.points) == 5 * 3
     true = {p.time: p for p in along.points if p.target == "true"}

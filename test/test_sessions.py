@@ -7,6 +7,7 @@ import copy
 
 import numpy as np
 import pytest
+from helpers import cached_scenario
 
 from space_robot_impedance.core.sensor import SensorModel
 from space_robot_impedance.params.scenarios import scenario_files
@@ -21,7 +22,7 @@ PERIOD_NS = 1_000_000
 
 @pytest.fixture(scope="module")
 def built() -> Scenario:
-    return Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
+    return cached_scenario(scenario_files("recommended", "case1", "realistic"))
 
 
 @pytest.fixture

@@ -1,4 +1,4 @@
-"""Sweeps (``study/sweep.py``, the ``sweep`` tool): a sweep file is checked before anything
+"""Sweeps (``study/sweep/``, the ``sweep`` tool): a sweep file is checked before anything
 runs; its points are the grid x the draws, reproducible from the seed; the rows a 2-worker
 Dask LocalCluster writes equal the serial ones, with a worker killed mid-point; a resumed
 sweep runs only what is missing; a failing point is recorded, not fatal."""
@@ -12,22 +12,14 @@ from pathlib import Path
 import cloudpickle
 import numpy as np
 import pytest
+from helpers import cached_scenario
 
 from space_robot_impedance.params.scenarios import scenario_files
-from space_robot_impedance.study.closed_loop import Scenario
-from space_robot_impedance.study.sweep import (
-    CRITERION_NAMES,
-    OUTCOMES,
-    ResultsFile,
-    SweepError,
-    load_sweep,
-    point_columns,
-    read_results,
-    run_point,
-    run_sweep,
-    summary_table,
-)
-from space_robot_impedance.study.verdict import judge
+from space_robot_impedance.study.sweep.client import run_sweep
+from space_robot_impedance.study.sweep.points import point_columns, run_point
+from space_robot_impedance.study.sweep.results import ResultsFile, read_results, summary_table
+from space_robot_impedance.study.sweep.spec import OUTCOMES, SweepError, load_sweep
+from space_robot_impedance.study.verdict import CRITERION_NAMES, judge
 from space_robot_impedance.tools.sweep import main as sweep_main
 
 # the worker-killing run below travels to the workers by value (they need not import tests)
@@ -214,7 +206,7 @@ def test_a_serial_sweep_writes_one_complete_row_per_point(small):
         "target.grasp_offset": [0.0, 0.0, 0.3],
         "sensor.seed": row["seed"],
     }
-    scenario = Scenario.from_files(scenario_files("recommended", "case1", "realistic"), {}, sim)
+    scenario = cached_scenario(scenario_files("recommended", "case1", "realistic"), {}, sim)
     verdict = judge(scenario.run(1.0), scenario.sim.robot.velocity_limit, 1.0, spec.bands)
     assert (row["target.mass"], row["target.grasp_offset[2]"]) == (1000.0, 0.3)
     assert {c.name: c.value for c in verdict.criteria} == {n: row[n] for n in CRITERION_NAMES}

@@ -289,16 +289,36 @@ def settings_from_params(values: dict[str, Any]) -> ControllerSettings:
         raise ParameterError(str(error)) from None
 
 
-#: plans already checked in this process, by everything they depend on (:func:`_plan_key`):
-#: a sweep's points, or a test's scenarios, that differ only in the plant share one
-_PLANS: dict[str, tuple[StabilizationPlan, list[str]] | PlanRefused] = {}
-
-
 def _plan_key(values: dict[str, Any]) -> str:
     """The planner's inputs: every parameter (a superset), and the URDF file's identity."""
     urdf = urdf_file(values)
     stat = os.stat(urdf)
     return json.dumps([values, urdf, stat.st_size, stat.st_mtime_ns], sort_keys=True)
+
+
+class PlanCache:
+    """Plans already checked, by everything they depend on (:func:`_plan_key`), for whoever
+    builds many scenarios in one process (a sweep's worker, a test session): scenarios
+    that differ only in the plant share one plan, and a refusal is remembered too."""
+
+    def __init__(self) -> None:
+        self._plans: dict[str, tuple[StabilizationPlan, list[str]] | PlanRefused] = {}
+
+    def __len__(self) -> int:
+        return len(self._plans)
+
+    def get(self, key: str, compute) -> tuple[StabilizationPlan, list[str]]:
+        """The plan of ``key``, computed by ``compute()`` the first time; raises the same
+        :class:`PlanRefused` each time for a plan the planner refused."""
+        if key not in self._plans:
+            try:
+                self._plans[key] = compute()
+            except PlanRefused as error:
+                self._plans[key] = error
+        found = self._plans[key]
+        if isinstance(found, PlanRefused):
+            raise PlanRefused(str(found))
+        return found
 
 
 @dataclass
@@ -340,18 +360,26 @@ class ControllerConfig:
         predictor = WrenchPredictor(bandwidth, delay, v["wrench_correction_bandwidth"])
         return ImpedanceController(self.robot, self.settings, estimator, predictor)
 
-    def make_plan(self) -> StabilizationPlan:
+    def make_plan(self, plans: PlanCache | None = None) -> StabilizationPlan:
         """The stabilization plan, checked on its nominal prediction (estimated target);
         what it violates is kept in ``plan_violations``.
 
-        Raises ParameterError naming what an infeasible plan violates and when, unless
-        ``planner.on_infeasible`` is 'warn'.
+        Parameters
+        ----------
+        plans : PlanCache, optional
+            Plans already checked in this process; None plans afresh.
+
+        Raises
+        ------
+        PlanRefused
+            Naming what an infeasible plan violates and when, unless
+            ``planner.on_infeasible`` is 'warn'.
         """
         v = self.values
-        key = _plan_key(v)
-        if key not in _PLANS:
+
+        def compute() -> tuple[StabilizationPlan, list[str]]:
             try:
-                _PLANS[key] = feasible_plan(
+                return feasible_plan(
                     self.robot,
                     self.estimated_target,
                     self.grasp,
@@ -362,10 +390,9 @@ class ControllerConfig:
                     v["planner.effort_fraction"],
                 )
             except ValueError as error:
-                _PLANS[key] = PlanRefused(str(error))
-        if isinstance(_PLANS[key], PlanRefused):
-            raise PlanRefused(str(_PLANS[key]))
-        plan, violations = _PLANS[key]
+                raise PlanRefused(str(error)) from None
+
+        plan, violations = compute() if plans is None else plans.get(_plan_key(v), compute)
         self.plan_violations = list(violations)
         if self.plan_violations and v["planner.on_infeasible"] == "refuse":
             raise PlanRefused(

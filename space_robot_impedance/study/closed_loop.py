@@ -22,7 +22,7 @@ from ..core.model import RobotState
 from ..core.planner import StabilizationPlan, predict_nominal, task_pose_twist
 from ..core.plant import FreeFloatingPlant, PlantDiverged
 from ..core.sensor import SensorModel
-from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig
+from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, PlanCache
 from ..params.schema import load_parameter_files, validate
 from ..params.sim import SIM_PARAMETERS, SimConfig
 from ..session.controller import ControllerSession
@@ -307,15 +307,17 @@ class Scenario:
         files: list[str],
         controller_overrides: dict | None = None,
         sim_overrides: dict | None = None,
+        plans: PlanCache | None = None,
     ) -> Scenario:
-        """The scenario of ``files`` (layered in order), then each node's overrides."""
+        """The scenario of ``files`` (layered in order), then each node's overrides; its
+        plan from ``plans`` when that has it."""
         sim, config = configs_from_files(files, controller_overrides, sim_overrides)
         return cls(
             sim=sim,
             controller_config=config,
             plant=sim.make_plant(),
             controller=config.make_controller(),
-            plan=config.make_plan(),
+            plan=config.make_plan(plans),
         )
 
     def run(

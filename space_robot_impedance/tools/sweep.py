@@ -24,7 +24,9 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from ..study.sweep import SweepError, load_sweep, run_sweep, summary_table
+from ..study.sweep.client import run_sweep
+from ..study.sweep.results import summary_table
+from ..study.sweep.spec import SweepError, load_sweep
 
 
 def _parser() -> argparse.ArgumentParser:
