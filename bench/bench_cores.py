@@ -99,7 +99,7 @@ def controller_step():
     """The core controller's step on one recommended/case1 state (realistic sensor), compiled
     and warm, as a call."""
     from space_robot_impedance.params.scenarios import scenario_files
-    from space_robot_impedance.study.closed_loop import Scenario
+    from space_robot_impedance.study.loop.closed_loop import Scenario
 
     scenario = Scenario.from_files(scenario_files("recommended", "case1", "realistic"))
     state, effort = scenario.plant.state(), np.zeros(scenario.controller.robot.n_joints)

@@ -333,8 +333,8 @@ def against(args) -> None:
     from space_robot_impedance import topics
     from space_robot_impedance.ros.cpu_latency import CpuLatencyRequest
     from space_robot_impedance.ros.runner import run_one
-    from space_robot_impedance.study import scenario_launch as launch
-    from space_robot_impedance.study.scenario_launch import RUN_CPU_DMA_LATENCY
+    from space_robot_impedance.study.runs import scenario_launch as launch
+    from space_robot_impedance.study.runs.scenario_launch import RUN_CPU_DMA_LATENCY
 
     # the other tree's nodes refuse a parameter they do not have (this tree's clock_period)
     this_trees_overrides = launch.runner_overrides

@@ -33,7 +33,7 @@ def main() -> None:
     from space_robot_impedance.protocol import templates
     from space_robot_impedance.ros import conversions as conv
     from space_robot_impedance.ros.impedance_controller import ImpedanceControllerNode
-    from space_robot_impedance.study.closed_loop import Scenario
+    from space_robot_impedance.study.loop.closed_loop import Scenario
 
     files = scenario_files("recommended", "case1", "realistic")
     rclpy.init(args=["bench", "--ros-args", *[a for f in files for a in ("--params-file", f)]])

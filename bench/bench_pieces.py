@@ -19,7 +19,7 @@ import pinocchio as pin
 
 from space_robot_impedance.core.model import RobotState
 from space_robot_impedance.params.scenarios import scenario_files
-from space_robot_impedance.study.closed_loop import Scenario
+from space_robot_impedance.study.loop.closed_loop import Scenario
 
 
 def main() -> None:

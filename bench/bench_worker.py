@@ -22,7 +22,7 @@ import pinocchio as pin  # noqa: E402
 from space_robot_impedance.core.dynamics import forward_chain, inverted_chain  # noqa: E402
 from space_robot_impedance.core.model import RobotState  # noqa: E402
 from space_robot_impedance.params.scenarios import scenario_files  # noqa: E402
-from space_robot_impedance.study.closed_loop import Scenario  # noqa: E402
+from space_robot_impedance.study.loop.closed_loop import Scenario  # noqa: E402
 
 #: law name -> (sensor profile, controller overrides) of recommended/case1
 LAWS = {

@@ -66,7 +66,7 @@ def main() -> int:
     import rclpy
 
     from space_robot_impedance.ros.runner import run_one
-    from space_robot_impedance.study.bag_analysis import read_run
+    from space_robot_impedance.study.runs.bag_analysis import read_run
 
     samples: dict[str, list[tuple[float, float, float]]] = {}
     done = threading.Event()

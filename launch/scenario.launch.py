@@ -1,6 +1,6 @@
 """One scenario of the paper's study, as ``run_scenarios`` runs it: the simulator, the
 controller, robot_state_publisher and ``ros2 bag record``, with the same parameter files and
-start-up matching (``space_robot_impedance.study.scenario_launch``).
+start-up matching (``space_robot_impedance.study.runs.scenario_launch``).
 
     ros2 launch space_robot_impedance scenario.launch.py family:=recommended case:=case1 \
         sensor:=realistic force_feedback:=family duration:=60.0 record:=true bag:=case1
@@ -26,7 +26,7 @@ from space_robot_impedance.params.resources import (
 )
 from space_robot_impedance.params.schema import load_parameter_files, validate
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
-from space_robot_impedance.study.scenario_launch import LAUNCH_ARGUMENTS, scenario_launch
+from space_robot_impedance.study.runs.scenario_launch import LAUNCH_ARGUMENTS, scenario_launch
 from space_robot_impedance.topics import CONTROLLER_NODE, SIM_NODE
 
 PACKAGE = "space_robot_impedance"

@@ -54,11 +54,11 @@ _WHERE = {
     "scenario_files": ".params.scenarios",
     "ParameterError": ".params.schema",
     "load_parameter_files": ".params.schema",
-    "ClosedLoopResult": ".study.closed_loop",
-    "Scenario": ".study.closed_loop",
-    "run_closed_loop": ".study.closed_loop",
-    "StabilityReport": ".study.stability",
-    "stability_report": ".study.stability",
+    "ClosedLoopResult": ".study.loop.closed_loop",
+    "Scenario": ".study.loop.closed_loop",
+    "run_closed_loop": ".study.loop.closed_loop",
+    "StabilityReport": ".study.loop.stability",
+    "stability_report": ".study.loop.stability",
 }
 __all__ = sorted(_WHERE)
 

@@ -88,6 +88,6 @@ def scenario_run(family: str, case: str, duration: float, sensor: str, overrides
 
 def cached_scenario(files, controller_overrides=None, sim_overrides=None):
     """:meth:`Scenario.from_files` with this process's :data:`PLANS`."""
-    from space_robot_impedance.study.closed_loop import Scenario
+    from space_robot_impedance.study.loop.closed_loop import Scenario
 
     return Scenario.from_files(files, controller_overrides, sim_overrides, PLANS)

@@ -27,7 +27,7 @@ from space_robot_impedance.core.planner import (
 from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.params.schema import ParameterError, validate
-from space_robot_impedance.study.closed_loop import wrench_model
+from space_robot_impedance.study.loop.closed_loop import wrench_model
 
 TABLE_III = ImpedanceGains([100.0] * 3 + [300.0] * 3, [300.0] * 6, [100.0] * 3 + [500.0] * 3)
 

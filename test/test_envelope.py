@@ -9,7 +9,7 @@ import pytest
 from helpers import ParallelRuns
 
 from space_robot_impedance.params.controller import PlanRefused
-from space_robot_impedance.study.envelope import ENVELOPE, run_row, scaled_urdf, scenario_for
+from space_robot_impedance.study.loop.envelope import ENVELOPE, run_row, scaled_urdf, scenario_for
 
 pytestmark = pytest.mark.slow
 

@@ -6,8 +6,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from space_robot_impedance.study.bag_analysis import RunData
-from space_robot_impedance.study.figures import (
+from space_robot_impedance.study.loop.verdict import VerdictBands, run_events
+from space_robot_impedance.study.pictures.figures import (
     NOTES_GID,
     STYLES,
     NominalNote,
@@ -17,7 +17,7 @@ from space_robot_impedance.study.figures import (
     plot_figures,
     velocity_figure,
 )
-from space_robot_impedance.study.verdict import VerdictBands, run_events
+from space_robot_impedance.study.runs.bag_analysis import RunData
 
 T = np.linspace(0.0, 20.0, 201)
 

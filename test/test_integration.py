@@ -44,7 +44,7 @@ from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.impedance_controller import NOMINAL_DT
 from space_robot_impedance.ros.qos import subscription
 from space_robot_impedance.ros.runner import UNCLEAN, run_all, run_one
-from space_robot_impedance.study.bag_analysis import SERIES, read_run, task_errors
+from space_robot_impedance.study.runs.bag_analysis import SERIES, read_run, task_errors
 from space_robot_impedance.tools.run_scenarios import build_parser, request_from_args
 from space_robot_impedance.topics import TELEMETRY_TOPICS
 
@@ -196,7 +196,7 @@ def test_the_recorded_run_is_judged_by_every_criterion(node, tmp_path_factory):
     pose and twist errors, the stops and speed limits from the status, the singular-value
     ratio and the momentum from the joint states."""
     from space_robot_impedance.ros.runner import results_table
-    from space_robot_impedance.study.verdict import VerdictBands
+    from space_robot_impedance.study.loop.verdict import VerdictBands
 
     result, _ = recorded(node, tmp_path_factory, "recommended/case1", True)
     verdict = result["verdict"]
@@ -967,8 +967,8 @@ def test_render_animates_the_recorded_capture(node, tmp_path_factory, tmp_path):
     end-effector in every frame, the base box of the base's inertia, one GIF frame each."""
     from PIL import Image
 
-    from space_robot_impedance.study.animation import CaptureFrames
-    from space_robot_impedance.study.bag_analysis import read_description
+    from space_robot_impedance.study.pictures.animation import CaptureFrames
+    from space_robot_impedance.study.runs.bag_analysis import read_description
 
     _, run = recorded(node, tmp_path_factory, "recommended/case1", True)
     bag = run.path

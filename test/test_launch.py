@@ -13,7 +13,7 @@ import pytest
 
 from space_robot_impedance.params.scenarios import CASES, FAMILIES, scenario_files
 from space_robot_impedance.params.schema import load_parameter_files
-from space_robot_impedance.study.scenario_launch import LAUNCH_ARGUMENTS, scenario_launch
+from space_robot_impedance.study.runs.scenario_launch import LAUNCH_ARGUMENTS, scenario_launch
 from space_robot_impedance.topics import CONTROLLER_NODE, RECORDED_TOPICS, SIM_NODE
 
 LAUNCH_FILE = Path(__file__).resolve().parents[1] / "launch" / "scenario.launch.py"

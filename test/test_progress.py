@@ -6,7 +6,7 @@ import io
 
 import numpy as np
 
-from space_robot_impedance.study.progress import Progress
+from space_robot_impedance.study.runs.progress import Progress
 
 
 class _Terminal(io.StringIO):

@@ -9,7 +9,7 @@ from helpers import ParallelRuns, cached_scenario, scenario_run
 
 from space_robot_impedance.core.planner import expected_contact_state
 from space_robot_impedance.params.scenarios import scenario_files
-from space_robot_impedance.study.verdict import judge
+from space_robot_impedance.study.loop.verdict import judge
 
 pytestmark = pytest.mark.slow
 

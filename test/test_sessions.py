@@ -13,7 +13,7 @@ from space_robot_impedance.core.sensor import SensorModel
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.session.controller import ControllerSession
 from space_robot_impedance.session.simulator import SimulatorSession
-from space_robot_impedance.study.closed_loop import Scenario
+from space_robot_impedance.study.loop.closed_loop import Scenario
 
 PERIOD = 1e-3
 CONTACT = 0.005  # five pre-contact periods

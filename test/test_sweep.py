@@ -15,11 +15,11 @@ import pytest
 from helpers import cached_scenario
 
 from space_robot_impedance.params.scenarios import scenario_files
+from space_robot_impedance.study.loop.verdict import CRITERION_NAMES, judge
 from space_robot_impedance.study.sweep.client import run_sweep
 from space_robot_impedance.study.sweep.points import point_columns, run_point
 from space_robot_impedance.study.sweep.results import ResultsFile, read_results, summary_table
 from space_robot_impedance.study.sweep.spec import OUTCOMES, SweepError, load_sweep
-from space_robot_impedance.study.verdict import CRITERION_NAMES, judge
 from space_robot_impedance.tools.sweep import main as sweep_main
 
 # the worker-killing run below travels to the workers by value (they need not import tests)

@@ -273,7 +273,7 @@ def test_a_bag_reads_the_same_at_the_offsets_as_deserialized(tmp_path, monkeypat
     from rosbags.typesys import Stores, get_typestore
 
     from space_robot_impedance import topics
-    from space_robot_impedance.study import bag_analysis
+    from space_robot_impedance.study.runs import bag_analysis
 
     store = get_typestore(Stores.ROS2_JAZZY)
     topic_of = {

@@ -8,8 +8,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from space_robot_impedance.study.closed_loop import ClosedLoopResult
-from space_robot_impedance.study.verdict import VerdictBands, judge
+from space_robot_impedance.study.loop.closed_loop import ClosedLoopResult
+from space_robot_impedance.study.loop.verdict import VerdictBands, judge
 
 LIMIT = np.ones(7)
 
@@ -108,7 +108,11 @@ def test_lost_messages_counts_the_holes_of_a_bag():
     telemetry instant from the contact on; every missing one is counted, surplus ones are
     not (a re-offered state is recorded twice), and a repeated stamp stands in for none."""
     from space_robot_impedance import topics
-    from space_robot_impedance.study.bag_analysis import RunData, lost_messages, telemetry_count
+    from space_robot_impedance.study.runs.bag_analysis import (
+        RunData,
+        lost_messages,
+        telemetry_count,
+    )
 
     # 1 ms steps, contact at 0.2 s, telemetry every 10 ms: 0.2, 0.21, ..., 1.0 s
     telemetry = telemetry_count(1000, 1_000_000, 200_000_000, 10_000_000)

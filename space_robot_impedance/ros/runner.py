@@ -35,8 +35,10 @@ from .. import topics
 from ..params.resources import dds_environment, recorder_environment
 from ..params.scenarios import CASES, FAMILIES, parse_scenario
 from ..params.schema import load_parameter_files
-from ..study.animation import render_capture
-from ..study.bag_analysis import (
+from ..study.loop.closed_loop import configs_from_files
+from ..study.loop.verdict import run_events
+from ..study.pictures.animation import render_capture
+from ..study.runs.bag_analysis import (
     RunData,
     judge_run,
     lost_messages,
@@ -45,10 +47,8 @@ from ..study.bag_analysis import (
     summarize,
     telemetry_count,
 )
-from ..study.closed_loop import configs_from_files
-from ..study.progress import Progress
-from ..study.scenario_launch import RUN_CPU_DMA_LATENCY, scenario_launch
-from ..study.verdict import run_events
+from ..study.runs.progress import Progress
+from ..study.runs.scenario_launch import RUN_CPU_DMA_LATENCY, scenario_launch
 from ..topics import PLANT_COUNTERS
 from ..topics import SIM_COUNTERS as COUNTERS
 

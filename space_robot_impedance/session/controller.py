@@ -1,7 +1,7 @@
 """The controller's rules per answered state, without ROS.
 
 One :class:`ControllerSession` holds what the controller node and the in-process loop
-(:func:`space_robot_impedance.study.closed_loop.run_closed_loop`) both need between two
+(:func:`space_robot_impedance.study.loop.closed_loop.run_closed_loop`) both need between two
 states: where the plan's t = 0 is on the inputs' clock, the pre-contact tare and the tare
 on request, the restart when a stamp goes back, the torque the wrist reading was taken
 under, and the telemetry schedule. The node feeds it messages; the loop feeds it the

@@ -1,7 +1,7 @@
 """The simulator's rules per control period, without ROS.
 
 One :class:`SimulatorSession` holds what the simulator node and the in-process loop
-(:func:`space_robot_impedance.study.closed_loop.run_closed_loop`) both do once a period:
+(:func:`space_robot_impedance.study.loop.closed_loop.run_closed_loop`) both do once a period:
 hold the plant at the contact state through the pre-contact phase, read the sensors in
 one order (encoders, then the wrist wrench under the held torque), once per step, and
 step the plant under the torque that answers the state. Both therefore produce the same

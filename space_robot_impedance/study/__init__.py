@@ -1,2 +1,3 @@
-"""Plant and controller together, without ROS: the in-process closed loop, the stability
-report, reading recorded bags, and the paper's figures."""
+"""Plant and controller together, without ROS, one theme a folder: the in-process loop
+and its verdict (:mod:`.loop`), recorded runs (:mod:`.runs`), pictures
+(:mod:`.pictures`) and sweeps (:mod:`.sweep`)."""

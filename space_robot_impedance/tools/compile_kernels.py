@@ -16,7 +16,7 @@ import time
 
 from ..core.dynamics import forward_chain
 from ..params.scenarios import scenario_files
-from ..study.closed_loop import Scenario
+from ..study.loop.closed_loop import Scenario
 
 
 def compile_all() -> float:

@@ -17,7 +17,7 @@ import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
-from ..study.envelope import CASES, ENVELOPE, EnvelopeResult, run_row
+from ..study.loop.envelope import CASES, ENVELOPE, EnvelopeResult, run_row
 
 
 def _row(result: EnvelopeResult) -> str:

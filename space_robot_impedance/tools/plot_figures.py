@@ -23,9 +23,9 @@ from rosbags.rosbag2 import ReaderError
 from ..params.controller import PlanRefused
 from ..params.resources import config_path
 from ..params.schema import ParameterError, load_parameter_files
-from ..study.bag_analysis import RunData, judge_run, read_run
-from ..study.closed_loop import configs_from_files
-from ..study.figures import NominalNote, plot_figures
+from ..study.loop.closed_loop import configs_from_files
+from ..study.pictures.figures import NominalNote, plot_figures
+from ..study.runs.bag_analysis import RunData, judge_run, read_run
 from ..topics import SIM_NODE
 
 

@@ -19,8 +19,8 @@ from rosbags.rosbag2 import ReaderError
 
 from ..params.resources import config_path
 from ..params.schema import load_parameter_files
-from ..study.animation import render_capture
-from ..study.bag_analysis import read_description, read_run
+from ..study.pictures.animation import render_capture
+from ..study.runs.bag_analysis import read_description, read_run
 from ..topics import SIM_NODE
 
 

@@ -44,7 +44,7 @@ from ..ros.runner import (
     results_table,
     run_all,
 )
-from ..study.scenario_launch import FORCE_FEEDBACK_CHOICES, RUN_CPU_DMA_LATENCY
+from ..study.runs.scenario_launch import FORCE_FEEDBACK_CHOICES, RUN_CPU_DMA_LATENCY
 from .plot_figures import figures_of_runs
 
 

@@ -24,7 +24,7 @@ import yaml
 
 from ..params.scenarios import SENSOR_PROFILES, parse_scenario, scenario_files
 from ..params.schema import ParameterError
-from ..study.closed_loop import Scenario
+from ..study.loop.closed_loop import Scenario
 
 
 def _overrides(pairs: list[str]) -> dict:

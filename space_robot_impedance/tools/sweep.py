@@ -108,7 +108,7 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"\nsweep: interrupted; the finished points are in {results}: rerun with --resume")
         return 1
-    from ..study.sweep_plots import sweep_figures
+    from ..study.pictures.sweep_plots import sweep_figures
 
     rows = run.rows
     summary = summary_table(rows, spec)

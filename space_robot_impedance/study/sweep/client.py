@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..progress import Progress
+from ..runs.progress import Progress
 from .points import _failed_row, run_point
 from .results import ResultsFile
 from .spec import Factor, SweepPoint, SweepSpec

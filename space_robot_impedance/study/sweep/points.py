@@ -10,8 +10,8 @@ import numpy as np
 
 from ...params.controller import PlanCache, PlanRefused
 from ...topics import SIM_NODE
-from ..closed_loop import Scenario
-from ..verdict import judge
+from ..loop.closed_loop import Scenario
+from ..loop.verdict import judge
 from .spec import Factor, SweepPoint, _element
 
 #: the plans of this worker process: points that differ only in the plant share one

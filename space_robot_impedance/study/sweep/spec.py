@@ -21,7 +21,7 @@ from ...params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, scenario_files
 from ...params.schema import ParameterError, ParamSpec, load_parameter_files, validate
 from ...params.sim import SIM_PARAMETERS
 from ...topics import CONTROLLER_NODE, SIM_NODE
-from ..verdict import CRITERION_NAMES, VerdictBands
+from ..loop.verdict import CRITERION_NAMES, VerdictBands
 
 NODE_PARAMETERS: dict[str, tuple[ParamSpec, ...]] = {
     SIM_NODE: tuple(SIM_PARAMETERS),

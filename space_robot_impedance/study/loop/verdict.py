@@ -17,7 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..topics import PLANT_COUNTERS, RECORDING_COUNTERS, SIM_COUNTERS
+from ...topics import PLANT_COUNTERS, RECORDING_COUNTERS, SIM_COUNTERS
 from .closed_loop import ClosedLoopResult
 
 

@@ -18,16 +18,16 @@ import numpy as np
 import pinocchio as pin
 from rosbags.highlevel import AnyReader
 
-from .. import topics
-from ..core.control import pose_error
-from ..core.frames import rotate6
-from ..core.kinematics import relative_kinematics
-from ..core.model import Compound, RobotState, TargetParams
-from ..core.planner import task_pose_twist
-from ..protocol import templates
-from ..protocol.stamps import parse_command_tag
-from ..protocol.stamps import stamp_ns as _ns
-from .verdict import Verdict, VerdictBands, judge
+from ... import topics
+from ...core.control import pose_error
+from ...core.frames import rotate6
+from ...core.kinematics import relative_kinematics
+from ...core.model import Compound, RobotState, TargetParams
+from ...core.planner import task_pose_twist
+from ...protocol import templates
+from ...protocol.stamps import parse_command_tag
+from ...protocol.stamps import stamp_ns as _ns
+from ..loop.verdict import Verdict, VerdictBands, judge
 
 SERIES = {
     topics.JOINT_STATES.name: "joints",

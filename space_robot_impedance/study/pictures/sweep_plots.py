@@ -22,7 +22,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.colors import LogNorm  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
-from .sweep.spec import OUTCOMES, SweepSpec  # noqa: E402
+from ..sweep.spec import OUTCOMES, SweepSpec  # noqa: E402
 
 ERROR = "rms_twist_error_linear"
 ERROR_LABEL = "RMS relative linear twist error, last window [m/s]"

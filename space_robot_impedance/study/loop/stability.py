@@ -11,12 +11,12 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from ..core.control import ImpedanceController, TaskReference
-from ..core.kinematics import relative_kinematics
-from ..core.model import RobotState
-from ..core.planner import NominalPrediction, StabilizationPlan
-from ..core.plant import FreeFloatingPlant
-from ..core.sensor import SensorModel
+from ...core.control import ImpedanceController, TaskReference
+from ...core.kinematics import relative_kinematics
+from ...core.model import RobotState
+from ...core.planner import NominalPrediction, StabilizationPlan
+from ...core.plant import FreeFloatingPlant
+from ...core.sensor import SensorModel
 
 
 @dataclass

@@ -15,19 +15,19 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..core.control import ImpedanceController, TaskReference, pose_error
-from ..core.grasp import contact_state
-from ..core.kinematics import relative_kinematics
-from ..core.model import RobotState
-from ..core.planner import StabilizationPlan, predict_nominal, task_pose_twist
-from ..core.plant import FreeFloatingPlant, PlantDiverged
-from ..core.sensor import SensorModel
-from ..params.controller import CONTROLLER_PARAMETERS, ControllerConfig, PlanCache
-from ..params.schema import load_parameter_files, validate
-from ..params.sim import SIM_PARAMETERS, SimConfig
-from ..session.controller import ControllerSession
-from ..session.simulator import SimulatorSession
-from ..topics import CONTROLLER_NODE, SIM_NODE
+from ...core.control import ImpedanceController, TaskReference, pose_error
+from ...core.grasp import contact_state
+from ...core.kinematics import relative_kinematics
+from ...core.model import RobotState
+from ...core.planner import StabilizationPlan, predict_nominal, task_pose_twist
+from ...core.plant import FreeFloatingPlant, PlantDiverged
+from ...core.sensor import SensorModel
+from ...params.controller import CONTROLLER_PARAMETERS, ControllerConfig, PlanCache
+from ...params.schema import load_parameter_files, validate
+from ...params.sim import SIM_PARAMETERS, SimConfig
+from ...session.controller import ControllerSession
+from ...session.simulator import SimulatorSession
+from ...topics import CONTROLLER_NODE, SIM_NODE
 from .stability import PlanStability, StabilityReport, stability_along_plan, stability_report
 
 SENSORS = ("causal", "ideal")

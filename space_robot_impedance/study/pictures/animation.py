@@ -21,8 +21,8 @@ import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 from matplotlib.animation import FFMpegWriter, PillowWriter  # noqa: E402
 
-from ..core.visual import TARGET_LINK, equivalent_box, principal_frame  # noqa: E402
-from .bag_analysis import RunData  # noqa: E402
+from ...core.visual import TARGET_LINK, equivalent_box, principal_frame  # noqa: E402
+from ..runs.bag_analysis import RunData  # noqa: E402
 
 # the 12 edges of a unit cube's corners, indexed by their (x, y, z) sign bits
 _CORNERS = np.array([[(i >> k & 1) - 0.5 for k in range(3)] for i in range(8)])

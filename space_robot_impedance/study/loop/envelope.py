@@ -13,9 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..params.controller import PlanRefused
-from ..params.resources import default_urdf
-from ..params.scenarios import scenario_files
+from ...params.controller import PlanRefused
+from ...params.resources import default_urdf
+from ...params.scenarios import scenario_files
 from .closed_loop import Scenario
 from .verdict import Verdict, judge
 

@@ -31,8 +31,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from .bag_analysis import RunData, task_errors  # noqa: E402
-from .verdict import VerdictBands, run_events  # noqa: E402
+from ..loop.verdict import VerdictBands, run_events  # noqa: E402
+from ..runs.bag_analysis import RunData, task_errors  # noqa: E402
 
 #: one colour and line style per line kind, the same in every figure (the paper's: solid
 #: desired, dashed case 1, dotted case 2)

@@ -6,9 +6,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ..params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, scenario_files
-from ..params.schema import load_parameter_files
-from ..topics import CONTROLLER_NODE, RECORDED_TOPICS, SIM_NODE
+from ...params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, scenario_files
+from ...params.schema import load_parameter_files
+from ...topics import CONTROLLER_NODE, RECORDED_TOPICS, SIM_NODE
 
 
 @dataclass(frozen=True)
