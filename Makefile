@@ -26,21 +26,19 @@ run: setup
 test: setup
 	$(PY) -m pytest -q test $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist worksteal)
 
+# the goal benches (bench/*.py), each beside BASELINE, each writing bench/results/<name>.json;
+# then docs/performance.md from those files
+BASELINE ?= HEAD
 bench: setup
-	$(PY) bench/bench_dynamics.py
-	$(PY) bench/bench_plant.py
-	$(PY) bench/bench_controller.py
-	$(PY) bench/bench_dds.py
-	$(PY) bench/bench_dds.py --floor --work 0,100,200,300
-	$(PY) bench/bench_dds.py --recorder-transport
-	$(PY) bench/bench_dds.py --cpu-latency
-	$(PY) bench/bench_timeline.py
-	$(PY) bench/bench_node_answer.py
-	$(PY) bench/bench_messages.py
-	$(PY) bench/bench_pieces.py
+	$(PY) bench/bench_dynamics.py --baseline $(BASELINE)
+	$(PY) bench/bench_plant.py --baseline $(BASELINE)
+	$(PY) bench/bench_controller.py --baseline $(BASELINE)
+	$(PY) bench/bench_loop.py --baseline $(BASELINE)
+	$(PY) bench/bench_dds.py --baseline $(BASELINE)
+	$(PY) bench/bench_startup.py --baseline $(BASELINE)
 	$(PY) bench/bench_sweep.py
-	$(PY) bench/bench_startup.py
-	$(PY) bench/bench_cores.py
+	$(PY) bench/bench_main_job.py
+	$(PY) -m space_robot_impedance.tools.docs_pages
 
 clean:
 	rm -rf $(VENV) build install log *.egg-info

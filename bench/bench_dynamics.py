@@ -1,9 +1,9 @@
 """The paper's two operational-space formulations, side by side, and against the baseline.
 
-    python bench/bench_dynamics.py [--repeats 4000] [--baseline COMMIT]
+    python bench/bench_dynamics.py [--repeats 4000] [--baseline REV]
 
 Both routes are timed at the same 500 random states, in worker processes for this tree and
-the baseline commit, asked in turn (bench/side_by_side.py). Each route computes what its
+the baseline, asked in turn (:mod:`harness`). Each route computes what its
 equation for the end-effector acceleration needs ((4): H_e^-1, Hm_hat^-1, the generalized
 Jacobian, G, d; (11): H_b^-1, Hm_star^-1, J_m, Jm_star, Lambda^-1 + Lambda_b^-1, mu) and the
 rest of its quantities. Below the times: what each route calls, counted by wrapping the
@@ -24,7 +24,15 @@ from collections import Counter
 
 import numpy as np
 import pinocchio as pin
-from side_by_side import BASELINE, compare, table
+from harness import (
+    ROW_COLUMNS,
+    add_baseline_argument,
+    commit_of,
+    compare,
+    rows,
+    table,
+    write_result,
+)
 
 from space_robot_impedance.core import dynamics
 from space_robot_impedance.core.dynamics import forward_chain, inverted_chain
@@ -83,12 +91,12 @@ def operation_counts(route, robot: FreeFloatingRobot, state: RobotState) -> Coun
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=4000)
-    parser.add_argument("--baseline", default=BASELINE)
+    add_baseline_argument(parser)
     parser.add_argument("--count", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.count:
         return print_counts()
-    results = compare(list(ROUTES), args.repeats, baseline=args.baseline)
+    results = compare(list(ROUTES), args.repeats, args.baseline)
     print(f"operational-space dynamics, 7-joint chaser, {args.repeats} random states, µs per call")
     print(table(results))
     medians = {name: np.median(by_tree["new"]) for name, by_tree in results.items()}
@@ -104,6 +112,19 @@ def main() -> None:
     print("\n| route | library calls of one evaluation (this tree) |")
     print("|---|---|")
     print(counted.stdout, end="")
+    write_result(
+        "dynamics",
+        "Operational-space dynamics: inverted against forward chain",
+        "The paper's two formulations of the end-effector dynamics at 500 random states of the "
+        f"7-joint chaser, µs per call; the speed-up is against `{commit_of(args.baseline)}`. "
+        f"In this tree forward / inverted = {forward / inverted:.2f} (the paper claims the "
+        "inverted chain is cheaper; written lean, both cost about the same).",
+        f"python bench/bench_dynamics.py --repeats {args.repeats} --baseline {args.baseline}",
+        ROW_COLUMNS,
+        rows(results),
+        "What each route calls, one evaluation:\n\n| route | library calls |\n|---|---|\n"
+        + counted.stdout,
+    )
 
 
 def print_counts() -> None:

@@ -1,10 +1,10 @@
 """Real-time factor of the plant: the core alone (against the baseline commit), and the
 node in lock-step.
 
-    python bench/bench_plant.py [--seconds 5] [--repeats 5000] [--baseline COMMIT]
+    python bench/bench_plant.py [--seconds 5] [--repeats 5000] [--baseline REV]
 
 Core: RK4 steps of the 13-DOF compound (7 joints + free base) at 1 ms, in worker processes
-for this tree and the baseline, asked in turn (bench/side_by_side.py).
+for this tree and the baseline, asked in turn (:mod:`harness`).
 Node: free_floating_sim of this tree as its own process in lock-step against a minimal
 responder that answers every state with zero torque (this process), over DDS on localhost.
 """
@@ -18,7 +18,15 @@ import sys
 import time
 
 import numpy as np
-from side_by_side import BASELINE, compare, table
+from harness import (
+    ROW_COLUMNS,
+    add_baseline_argument,
+    commit_of,
+    compare,
+    rows,
+    table,
+    write_result,
+)
 
 
 def node_rate(seconds: float) -> float:
@@ -72,9 +80,9 @@ def main() -> None:
         "--seconds", type=float, default=5.0, help="simulated seconds of the node measurement"
     )
     parser.add_argument("--repeats", type=int, default=5000, help="core steps per tree")
-    parser.add_argument("--baseline", default=BASELINE)
+    add_baseline_argument(parser)
     args = parser.parse_args()
-    core = compare(["plant step"], args.repeats, baseline=args.baseline)
+    core = compare(["plant step"], args.repeats, args.baseline)
     print("plant core, 13-DOF compound, one RK4 step of 1 ms, µs")
     print(table(core))
     lockstep = node_rate(args.seconds)
@@ -85,6 +93,17 @@ def main() -> None:
     print(
         f"| node, lock-step vs zero-torque responder | {lockstep:.0f} | {lockstep / 1000:.2f} "
         f"| {1e6 / lockstep:.0f} |"
+    )
+    write_result(
+        "plant",
+        "Plant step",
+        "One RK4 step of 1 ms of the 13-DOF compound (7 joints and the free base), µs; the "
+        f"speed-up is against `{commit_of(args.baseline)}`. The simulator node of this tree in "
+        f"lock-step against a zero-torque responder ran at {lockstep / 1000:.2f}x real time.",
+        f"python bench/bench_plant.py --seconds {args.seconds:g} --repeats {args.repeats} "
+        f"--baseline {args.baseline}",
+        ROW_COLUMNS,
+        rows(core),
     )
 
 

@@ -1,6 +1,6 @@
-"""Start-up of each node process, against the baseline commit: from exec to idle.
+"""Start-up of each node process, this tree beside a baseline: from exec to idle.
 
-    python bench/bench_startup.py [--repeats 3] [--baseline COMMIT]
+    python bench/bench_startup.py [--repeats 3] [--baseline REV]
 
 Each node starts as ``python -m <module> --ros-args --params-file ...`` with its tree's own
 recommended/case1 files, alone in a ROS domain of its own, and is watched through /proc until
@@ -22,8 +22,8 @@ import time
 from pathlib import Path
 
 import numpy as np
-from side_by_side import BASELINE, REPO, baseline_tree
-from soak import process_sample
+from harness import REPO, add_baseline_argument, baseline_tree, commit_of, write_result
+from probes.soak import process_sample
 
 NODES = {
     "simulator": "sim_node.free_floating_sim",
@@ -99,7 +99,7 @@ def start_up(tree: Path, module: str, args: list[str], domain: int) -> tuple[flo
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--baseline", default=BASELINE)
+    add_baseline_argument(parser)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as folder:
         trees = {"baseline": baseline_tree(args.baseline, Path(folder)), "new": REPO}
@@ -117,9 +117,28 @@ def main() -> None:
     print(f"node start-up, exec to idle, median of {args.repeats} (recommended/case1 files)")
     print("| node | baseline CPU [s] | new CPU [s] | baseline wall [s] | new wall [s] |")
     print("|---|---:|---:|---:|---:|")
+    found = []
     for node, by_tree in samples.items():
         old, new = (np.median(np.array(by_tree[name]), axis=0) for name in ("baseline", "new"))
         print(f"| {node} | {old[0]:.2f} | {new[0]:.2f} | {old[1]:.2f} | {new[1]:.2f} |")
+        found.append(
+            {
+                "node": node,
+                "baseline CPU [s]": float(old[0]),
+                "new CPU [s]": float(new[0]),
+                "baseline wall [s]": float(old[1]),
+                "new wall [s]": float(new[1]),
+            }
+        )
+    write_result(
+        "startup",
+        "Node start-up",
+        "Each node process from exec to idle (waiting for a peer), with the recommended/case1 "
+        f"files, median of {args.repeats}; `baseline` is `{commit_of(args.baseline)}`.",
+        f"python bench/bench_startup.py --repeats {args.repeats} --baseline {args.baseline}",
+        list(found[0]),
+        found,
+    )
 
 
 if __name__ == "__main__":

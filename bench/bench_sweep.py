@@ -22,6 +22,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from harness import write_result
 
 from space_robot_impedance.study.sweep.client import run_sweep
 from space_robot_impedance.study.sweep.spec import load_sweep
@@ -75,12 +76,34 @@ def main() -> int:
     )
     print("| run | workers | wall [s] | median point [s] | points/min | vs serial |")
     print("|---|---:|---:|---:|---:|---:|")
+    found = []
     for name, workers, wall, median in results:
         rate = 60.0 * len(reference) / wall
         print(
             f"| {name} | {workers or 1} | {wall:.1f} | {median:.2f} | {rate:.1f} | "
             f"{rate / serial_rate:.2f}x |"
         )
+        found.append(
+            {
+                "run": name,
+                "workers": workers or 1,
+                "wall [s]": wall,
+                "median point [s]": median,
+                "points/min": rate,
+                "vs serial": rate / serial_rate,
+            }
+        )
+    write_result(
+        "sweep",
+        "Sweep throughput",
+        f"A sweep of {len(reference)} points of {args.duration:g} s (recommended/case1, "
+        "realistic, target mass 10-2000 kg), serial and on a Dask LocalCluster; the wall time "
+        "includes starting the cluster.",
+        f"python bench/bench_sweep.py --points {args.points} --duration {args.duration:g} "
+        f"--workers {' '.join(map(str, args.workers))}",
+        list(found[0]),
+        found,
+    )
     return 0
 
 

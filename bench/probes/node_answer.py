@@ -2,7 +2,7 @@
 simulator's bytes for each step (no DDS peer: publishing reaches no reader), beside the core
 controller's step on the same states, both timed in this process.
 
-    python bench/bench_node_answer.py [--steps 3000] [--repeats 5]
+    python bench/probes/node_answer.py [--steps 3000] [--repeats 5]
 
 What the node adds to a step beyond the control law: reading and checking the inputs, pairing
 them by stamp, the state, the plan's reference, the command's serialization and publication,

@@ -1,6 +1,6 @@
-"""The benchmark cases, run for :mod:`side_by_side` in the tree named on the command line.
+"""The benchmark cases, run for :mod:`harness` in the tree named on the command line.
 
-    python bench/bench_worker.py TREE   (then one JSON request per line on stdin)
+    python bench/worker.py TREE   (then one JSON request per line on stdin)
 
 Each request ``{"case": name, "repeats": n}`` is answered with ``{"seconds": [...]}``, the
 wall time of each repeat. Cases use only the public functions both trees have.
@@ -19,10 +19,13 @@ if __name__ == "__main__":
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 
-from space_robot_impedance.core.dynamics import forward_chain, inverted_chain  # noqa: E402
-from space_robot_impedance.core.model import RobotState  # noqa: E402
-from space_robot_impedance.params.scenarios import scenario_files  # noqa: E402
-from space_robot_impedance.study.loop.closed_loop import Scenario  # noqa: E402
+from space_robot_impedance import (  # noqa: E402 - the public names both trees have
+    RobotState,
+    Scenario,
+    forward_chain,
+    inverted_chain,
+    scenario_files,
+)
 
 #: law name -> (sensor profile, controller overrides) of recommended/case1
 LAWS = {

@@ -1,7 +1,7 @@
 """Where the test suite's time goes: CPU seconds per test and per module.
 
-    PYTHONPATH=bench python -m pytest -q test -n 3 --dist worksteal -p cpu_per_test
-    python bench/cpu_per_test.py            (the table of the last run)
+    PYTHONPATH=bench/probes python -m pytest -q test -n 3 --dist worksteal -p cpu_per_test
+    python bench/probes/cpu_per_test.py            (the table of the last run)
 
 As a pytest plugin (``-p cpu_per_test``, every xdist worker loads it) it records, around each
 test, ``os.times()`` of the test process itself and of the child processes it waited for (the

@@ -1,6 +1,6 @@
 """What one message costs over DDS on this machine: the floor under lock-step's speed.
 
-    python bench/bench_messages.py [--messages 3000]
+    python bench/probes/messages.py [--messages 3000]
 
 A publisher in this process sends a serialized JointState (the simulator's template, 7
 joints) at 1 kHz to 0, 1 and 2 subscriber processes; each subscriber is a node spun as the

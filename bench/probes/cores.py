@@ -1,6 +1,6 @@
 """What a busy neighbour costs a thread on this machine: are its two CPUs two cores' worth?
 
-    python bench/bench_cores.py [--repeats 5]
+    python bench/probes/cores.py [--repeats 5]
 
 Times two fixed workloads pinned to CPU 0 — the controller's kind (6x6 numpy solves) and plain
 Python — alone, beside a busy process pinned to the other CPU, and beside one pinned to the

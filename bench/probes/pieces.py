@@ -1,6 +1,6 @@
 """Where one period of the in-process loop goes, in this tree (timeit, one process).
 
-    python bench/bench_pieces.py [--number 2000]
+    python bench/probes/pieces.py [--number 2000]
 
 Each piece of a period of recommended/case1 with the realistic sensor, at its contact state:
 the plant's state and step, the reference, the wrist sensor's true wrench and readings, the

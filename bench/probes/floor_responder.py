@@ -2,7 +2,9 @@
 (joint state, base odometry and wrist wrench of one stamp, taken as bytes) with zero torque,
 at once — DDS, the executor and the simulator, without the controller's work.
 
-    python bench/floor_responder.py [--work US] --ros-args ...   (bench_dds.py --floor starts it)
+    python bench/probes/floor_responder.py [--work US] --ros-args ...
+
+(``dds_experiments.py --floor`` starts it.)
 
 ``--work US``: before each answer, US microseconds of this thread's CPU time in a busy loop:
 a controller whose own work per step (its callbacks' Python, the law, the serialization) took

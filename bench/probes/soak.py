@@ -1,6 +1,6 @@
 """Soak: lock-step with the recorder for a long simulated time, watching every process.
 
-    python bench/soak.py [--duration 600] [--scenario recommended/case1]
+    python bench/probes/soak.py [--duration 600] [--scenario recommended/case1]
 
 Runs the scenario as the main job does (sim, controller and recorder as processes), samples
 the resident memory and CPU time of each process every 10 s of wall time, and checks the

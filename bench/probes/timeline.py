@@ -1,7 +1,7 @@
 """Where a lock-step step goes: the chain from the simulator to the controller and back,
 timed inside a run.
 
-    python bench/bench_timeline.py [--seconds 8] [--warm]
+    python bench/probes/timeline.py [--seconds 8] [--warm]
 
 One lock-step run of recommended/case1 with the recorder (``run_scenarios``' machinery),
 the simulator and the controller started through this file (``--node NAME``), which times
@@ -197,7 +197,8 @@ def main() -> None:
     if args.node:
         traced_node(args.node, rest, os.environ["TIMELINE_OUT"] + f".{args.node}.json", args.warm)
         return
-    from bench_dds import alternated, nodes_started_as, own_domain
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # bench/: the harness
+    from lockstep import alternated, nodes_started_as, own_domain
 
     from space_robot_impedance import topics
 
