@@ -1,5 +1,6 @@
 # Two commands for a fresh machine:
-#   make run    set up .venv from PyPI and run the main job (ARGS="--scenarios ... --duration ...")
+#   make run    set up .venv from PyPI and run the main job into a new runs/study-<date>-<time>/
+#               (ARGS="--scenarios ... --duration ...")
 #   make test   set up .venv from PyPI and run the whole test suite
 PYTHON ?= python3
 VENV ?= .venv
@@ -21,7 +22,7 @@ $(STAMP): requirements.txt setup.py
 	touch $(STAMP)
 
 run: setup
-	$(VENV)/bin/run_scenarios --out runs/study --overwrite $(ARGS)
+	$(VENV)/bin/run_scenarios $(ARGS)
 
 test: setup
 	$(PY) -m pytest -q test $(if $(filter 1,$(TEST_WORKERS)),,-n $(TEST_WORKERS) --dist worksteal)

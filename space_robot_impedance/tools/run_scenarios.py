@@ -13,7 +13,7 @@ logs and ``capture.gif`` (rendered as the run ends, while the others go on). ``-
 scenarios run at once, each in its own ROS domain (``ROS_DOMAIN_ID``, the next, ...): a
 lock-step run waits on its messages' latency more than it computes, so two share two cores
 well, and lock-step makes each bag the same whatever the load. Then the figures of each family
-(``<out>/figures/<family>/``), ``summary.json`` and a results table.
+(``<out>/figures/<family>/``), ``summary.json`` and the results table (``results.md``).
 
 The paper's Figs. 4–7 were made without force measurement, so ``config/paper.yaml`` sets
 ``force_feedback: false`` and ``config/recommended.yaml`` ``true``; ``--force-feedback
@@ -31,6 +31,7 @@ import os
 import shutil
 import signal
 import sys
+import time
 
 from ..params.scenarios import FAMILIES, SENSOR_PROFILES, parse_scenario
 from ..ros.runner import (
@@ -55,7 +56,11 @@ def _raise_interrupt(signum, frame) -> None:
 def build_parser() -> argparse.ArgumentParser:
     """The command line (``launch/scenario.launch.py``'s arguments match it)."""
     parser = argparse.ArgumentParser(prog="run_scenarios", description=__doc__.splitlines()[0])
-    parser.add_argument("--out", default="runs/study", help="output folder")
+    parser.add_argument(
+        "--out",
+        default=None,
+        help="output folder (default: a new runs/study-<date>-<time>)",
+    )
     parser.add_argument(
         "--duration", type=float, default=60.0, help="simulation time per scenario [s]"
     )
@@ -129,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
     faulthandler.enable()  # a crash in an extension prints every thread's Python stack
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.out is None:
+        args.out = time.strftime("runs/study-%Y%m%d-%H%M%S")
     try:
         for name in args.scenarios:
             parse_scenario(name)
@@ -181,7 +188,10 @@ def main(argv: list[str] | None = None) -> int:
                 print(result["capture"])
     with open(os.path.join(args.out, "summary.json"), "w") as handle:
         json.dump(results, handle, indent=2)
-    print(results_table(results))
+    table = results_table(results)
+    with open(os.path.join(args.out, "results.md"), "w") as handle:
+        handle.write(table + "\n")
+    print(table)
     unclean = [r["scenario"] for r in results if any(r.get(name, 0) for name in UNCLEAN)]
     if unclean:
         print(
