@@ -309,7 +309,31 @@ def impedance_law(
     nullspace_damping: float = 0.0,
     singularity_threshold: float = 1e-3,
 ) -> ImpedanceLaw:
-    """Eqs (16)–(18) and (21)–(23) at ``state`` in affine form (see the module docstring)."""
+    """Eqs (16)–(18) and (21)–(23) at ``state``, in affine form (the module docstring).
+
+    Parameters
+    ----------
+    robot : FreeFloatingRobot
+        The control model: the chaser, no target.
+    state : RobotState
+        The measured state.
+    reference : TaskReference
+        Desired task pose, twist and acceleration at this instant.
+    gains : ImpedanceGains
+        Lambda_d, D_d, K_d (6 diagonal entries each).
+    task_frame : {"base", "inertial"}
+        The frame of the task: relative to the base (the paper's) or in ``world``.
+    nullspace_damping : float
+        [1/s]; 0 = none (the law as printed).
+    singularity_threshold : float
+        Below this ratio sigma_min / sigma_max the pseudo-inverse is damped.
+
+    Returns
+    -------
+    ImpedanceLaw
+        ``tau = tau0 + B F`` for any wrench F used (world axes about the ee origin), with the
+        pose error x_tilde, the twist, G and the singular-value ratio.
+    """
     if task_frame not in TASK_FRAMES:
         raise ValueError(f"task_frame = {task_frame!r}: must be one of {list(TASK_FRAMES)}")
     phi_dot = state.joint_velocities

@@ -294,9 +294,25 @@ class InvertedChain(_PackedTerms):
 def inverted_chain(
     robot: FreeFloatingRobot, state: RobotState, kin: RelativeKinematics | None = None
 ) -> InvertedChain:
-    """Eqs (1)–(4) at ``state``, from the Pinocchio model rooted at the end-effector; the
-    end-effector's placement and twist from one kinematics pass, or from ``kin``, the arm's
-    relative kinematics at ``state``, when the caller has it (the base-frame law)."""
+    """Eqs (1)–(4) at ``state``: the inverted chain, from the Pinocchio model rooted at the
+    end-effector.
+
+    Parameters
+    ----------
+    robot : FreeFloatingRobot
+        The chaser (no target inside).
+    state : RobotState
+        Base pose and twist (world), joint angles [rad] and rates [rad/s].
+    kin : RelativeKinematics, optional
+        The arm's relative kinematics at ``state`` when the caller has it (the base-frame
+        law); else one kinematics pass here gives the end-effector's placement and twist.
+
+    Returns
+    -------
+    InvertedChain
+        H_e, H_em, H_m, c_e, c_m, Hm_hat, cm_hat, Jm_hat, d; ``ee_acceleration`` is (4) and
+        ``joint_acceleration`` (2), world axes about the ee origin.
+    """
     model, data = robot.inverted_model, robot.inverted_data
     phi, phi_dot = state.joint_positions, state.joint_velocities
     if kin is None:
@@ -478,7 +494,21 @@ class ForwardChain(_PackedTerms):
 
 
 def forward_chain(robot: FreeFloatingRobot, state: RobotState) -> ForwardChain:
-    """Eqs (5)–(11) at ``state``, from the Pinocchio model rooted at the base."""
+    """Eqs (5)–(11) at ``state``: the forward chain, from the Pinocchio model rooted at the base.
+
+    Parameters
+    ----------
+    robot : FreeFloatingRobot
+        The chaser (no target inside).
+    state : RobotState
+        Base pose and twist (world), joint angles [rad] and rates [rad/s].
+
+    Returns
+    -------
+    ForwardChain
+        H_b, H_bm, H_m, c_b, c_m, the generalized Jacobian Jm_star, Lambda, Lambda_b, mu and
+        the end-effector acceleration of (11), world axes about the ee origin.
+    """
     model, data = robot.model, robot.data
     R_world_base = state.R_world_base
     q = robot.q_forward(state)

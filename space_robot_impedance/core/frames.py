@@ -20,7 +20,20 @@ from .kernels import kernel, matvec
 
 @kernel
 def rotate6(R_to_from: np.ndarray, vector: np.ndarray) -> np.ndarray:
-    """A twist or wrench (both 3-vector halves) re-expressed in other axes, same point."""
+    """A twist or wrench (both 3-vector halves) re-expressed in other axes, same point.
+
+    Parameters
+    ----------
+    R_to_from : ndarray, shape (3, 3)
+        The rotation from the vector's axes to the new ones.
+    vector : ndarray, shape (6,)
+        (linear, angular) or (force, torque).
+
+    Returns
+    -------
+    ndarray, shape (6,)
+        ``(R v[:3], R v[3:])``.
+    """
     out = np.empty(6)
     out[:3] = matvec(R_to_from, vector[:3])
     out[3:] = matvec(R_to_from, vector[3:])

@@ -58,10 +58,26 @@ def contact_state(
     """The chaser's state at contact: zero chaser momentum, no impact.
 
     The target tumbles at ``tumble_rate (+ tumble_rate_error)`` about ``tumble_axis`` with
-    its centre of mass at rest; the end-effector twist equals the grasp point's twist.
-    Joint rates are the minimum-norm solution through the generalized Jacobian, which is
-    formed here from Pinocchio's centroidal momentum matrix A_g: zero chaser momentum,
+    its centre of mass at rest; the end-effector twist equals the grasp point's twist. Joint
+    rates are the minimum-norm solution through the generalized Jacobian, formed from
+    Pinocchio's centroidal momentum matrix A_g: zero chaser momentum,
     ``A_base v_base + A_arm phi_dot = 0``, eliminates the base.
+
+    Parameters
+    ----------
+    robot : FreeFloatingRobot
+        The chaser.
+    target : TargetParams
+        The grasped body (mass [kg], principal inertia [kg m^2], pose in the ee frame).
+    grasp : GraspConditions
+        The base pose, joint angles [rad] and tumble (rate [rad/s], world axis) at contact.
+    rate_error : float, optional
+        Added to ``grasp.tumble_rate`` [rad/s]; None takes ``grasp.tumble_rate_error``.
+
+    Returns
+    -------
+    RobotState
+        Base pose and twist (world), joint angles and rates.
     """
     rate_error = grasp.tumble_rate_error if rate_error is None else rate_error
     model, data = robot.model, robot.data

@@ -40,7 +40,23 @@ class RelativeKinematics:
 def relative_kinematics(
     robot: FreeFloatingRobot, phi: np.ndarray, phi_dot: np.ndarray
 ) -> RelativeKinematics:
-    """One forward-kinematics pass of the arm with the base frame as the world."""
+    """One forward-kinematics pass of the arm with the base frame as the world.
+
+    Parameters
+    ----------
+    robot : FreeFloatingRobot
+        The chaser.
+    phi : ndarray, shape (n,)
+        Joint angles [rad].
+    phi_dot : ndarray, shape (n,)
+        Joint rates [rad/s].
+
+    Returns
+    -------
+    RelativeKinematics
+        The end-effector pose in the base frame, its Jacobian J (6, n) and the drift
+        ``J_dot phi_dot``, base axes.
+    """
     model, data = robot.model, robot.data
     q, v, a = robot.relative_coordinates
     q[7:], v[6:] = phi, phi_dot

@@ -97,6 +97,29 @@ def plan_stabilization(
     duration: float,
     task_frame: str = "base",
 ) -> StabilizationPlan:
+    """The stabilization plan from the contact state the planner expects.
+
+    The end-effector twist in the task frame decays to zero with a quintic time scaling over
+    ``duration``; the desired pose moves along the same screw.
+
+    Parameters
+    ----------
+    robot : FreeFloatingRobot
+        The chaser.
+    estimated_target : TargetParams
+        The target the planner assumes (Table II), never the true one.
+    grasp : GraspConditions
+        The contact conditions, with the expected tumble rate.
+    duration : float
+        [s], > 0.
+    task_frame : {"base", "inertial"}
+        The frame the plan is written in.
+
+    Returns
+    -------
+    StabilizationPlan
+        ``reference(t)`` gives the task pose, twist and acceleration at t [s] from contact.
+    """
     state = expected_contact_state(robot, estimated_target, grasp)
     pose, twist = task_pose_twist(robot, state, task_frame)
     return StabilizationPlan(
@@ -259,7 +282,36 @@ def predict_nominal(
     dt: float = 1e-2,
     nullspace_damping: float = 0.0,
 ) -> NominalPrediction:
-    """The :class:`NominalPredictor`'s prediction over the whole ``horizon``, every ``dt``."""
+    """The :class:`NominalPredictor`'s prediction over the whole ``horizon``.
+
+    Parameters
+    ----------
+    robot : FreeFloatingRobot
+        The chaser.
+    estimated_target : TargetParams
+        The target the planner assumes.
+    grasp : GraspConditions
+        The contact conditions.
+    plan : StabilizationPlan
+        The arm follows it exactly.
+    horizon : float
+        [s] from contact.
+    dt : float
+        Sample period [s].
+    nullspace_damping : float
+        [1/s], as the controller's.
+
+    Returns
+    -------
+    NominalPrediction
+        The base motion and the wrist wrench the estimated compound gives (Figs. 5, 6
+        "desired").
+
+    Raises
+    ------
+    ValueError
+        When the arm's dynamics turn singular along the plan, naming the time.
+    """
     return NominalPredictor(
         robot, estimated_target, grasp, plan, horizon, dt, nullspace_damping
     ).until(horizon)

@@ -19,8 +19,27 @@ SENSOR_PROFILES = ("ideal", "realistic")
 
 
 def scenario_files(family: str, case: str, sensor: str = "ideal") -> list[str]:
-    """The parameter files of ``family`` x ``case`` with a sensor profile, in the order
-    they are layered."""
+    """The parameter files of one scenario, in the order they are layered.
+
+    Parameters
+    ----------
+    family : {"paper", "recommended"}
+        The law: as printed, or with the remedies.
+    case : {"case1", "case2", "impact"}
+        Table III, Table IV, or case 1 with the target faster than planned (Fig. 7).
+    sensor : {"ideal", "realistic"}
+        The sensor profile, layered last.
+
+    Returns
+    -------
+    list of str
+        Paths: ``common.yaml``, the family, the case (and ``impact.yaml``), the profile.
+
+    Raises
+    ------
+    ValueError
+        For an unknown family, case or profile, naming the choices.
+    """
     if family not in FAMILIES:
         raise ValueError(f"family = {family!r}: must be one of {list(FAMILIES)}")
     if case not in CASES:

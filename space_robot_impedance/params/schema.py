@@ -166,8 +166,25 @@ def _flatten(tree: dict, prefix: str = "") -> dict[str, Any]:
 
 
 def load_parameter_files(paths: Sequence[str], node: str) -> dict[str, Any]:
-    """The parameters ``node`` gets from ROS parameter files, in order (later files win),
-    from the ``/**`` section and the node's own section, as ``--params-file`` gives them."""
+    """The parameters ``node`` gets from ROS parameter files, as ``--params-file`` gives them.
+
+    Parameters
+    ----------
+    paths : sequence of str
+        The files, layered in order (later files win).
+    node : str
+        The node's name: its own section and the ``/**`` section apply.
+
+    Returns
+    -------
+    dict
+        Parameter name (dotted) to value.
+
+    Raises
+    ------
+    ParameterError
+        A file that is missing, not YAML, or not a parameter file, named with the node.
+    """
     values: dict[str, Any] = {}
     for path in paths:
         with open(path) as handle:

@@ -116,19 +116,36 @@ def stability_report(
     sensor: SensorModel | None = None,
 ) -> StabilityReport:
     """Linearize plant + wrist sensor + controller over one control period (central
-    differences).
+    differences), and judge the sampled loop by its eigenvalues.
 
-    ``reference`` None: at the plant's configuration at rest with zero momentum, holding the
-    end-effector where it is. Given: at the plant's state as it is, with its momentum, the
-    controller tracking ``reference`` (frozen-time eigenvalues of a point of a run).
+    Noise, bias, drift, quantization and range are left out: they are inputs and a
+    nonlinearity, not dynamics; the tare is then zero. The inertia estimate, if any, is
+    frozen at its current value. Uses copies: neither the plant, the controller nor the
+    sensor is changed.
 
-    ``sensor``: the wrist sensor whose low-pass and delay line are states of the loop, as are
-    the controller's replica of them and its correction filter (None: the reading is the
-    wrench under the held torque, as the ideal profile's). Noise, bias, drift, quantization
-    and range are left out: they are inputs and a nonlinearity, not dynamics; the tare is
-    then zero. The inertia estimate, if any, is frozen at its current value.
+    Parameters
+    ----------
+    plant : FreeFloatingPlant
+        The plant at the configuration to linearize about.
+    controller : ImpedanceController
+        The controller, with its settings and estimate.
+    control_period : float
+        [s].
+    epsilon : float
+        The central differences' step.
+    reference : TaskReference, optional
+        None: at the plant's configuration at rest with zero momentum, holding the
+        end-effector where it is. Given: at the plant's state as it is, with its momentum,
+        the controller tracking ``reference`` (frozen-time eigenvalues of a point of a run).
+    sensor : SensorModel, optional
+        The wrist sensor whose low-pass and delay line are states of the loop, as are the
+        controller's replica of them and its correction filter; None: the reading is the
+        wrench under the held torque.
 
-    Uses copies: neither the plant, the controller nor the sensor is changed.
+    Returns
+    -------
+    StabilityReport
+        The one-period map's eigenvalues, spectral radius and verdict.
     """
     plant = copy.deepcopy(plant)
     controller = copy.deepcopy(controller)
