@@ -18,7 +18,7 @@ RUNNER_NODE = "run_scenarios"
 
 #: Depth of the reliable queues of every package topic: 10 s of a 1 kHz topic, so that a
 #: recorder that stalls for seconds (a loaded machine, a disk that blocks its writes) loses
-#: nothing; 1000 lost 370 messages of a main job's bag. Memory is taken only by the messages
+#: nothing (a depth of 1000 loses messages in such a stall). Memory is taken only by the messages
 #: a reader has not taken yet.
 QUEUE_DEPTH = 10000
 

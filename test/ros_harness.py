@@ -60,7 +60,7 @@ ROS_ENV = {
     PROFILES_VARIABLE: config_path(FASTDDS_PROFILE),
 }
 os.environ.update(ROS_ENV)
-# the nodes' logs of this session, removed when it ends
+# the nodes' logs of this pytest process, removed when it ends
 LOG_DIR = tempfile.mkdtemp(prefix="space_robot_impedance-test-logs-")
 atexit.register(shutil.rmtree, LOG_DIR, True)
 os.environ["ROS_LOG_DIR"] = LOG_DIR

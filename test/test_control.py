@@ -320,8 +320,8 @@ def test_the_nominal_prediction_grows_as_asked_and_is_the_whole_one_to_the_bit(c
 
 
 def test_a_nominal_prediction_that_meets_a_singularity_ends_at_the_sample_before():
-    """The 0.1 rad/s tumble's 20 s plan (README, envelope): the arm's dynamics are singular
-    after about 6.7 s; the prediction says so once and then ends there."""
+    """The 0.1 rad/s tumble's 20 s plan (docs/results.md, the envelope): the arm's dynamics
+    are singular after about 6.7 s; the prediction says so once and then ends there."""
     scenario = cached_scenario(
         scenario_files("recommended", "case1"),
         {"grasp.tumble_rate": 0.1, "planner.on_infeasible": "warn"},

@@ -1,7 +1,7 @@
-"""The robustness envelope (issue 13): one factor at a time around recommended/case1 with the
+"""The robustness envelope: one factor at a time around recommended/case1 with the
 realistic sensor, 35 s runs. Every row converges by the verdict or is refused by the planner
 before it runs; none runs away unflagged; the stability report agrees with every run. The
-README's envelope table is this one."""
+envelope table of docs/results.md is this one."""
 
 from __future__ import annotations
 

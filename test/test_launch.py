@@ -132,7 +132,7 @@ def test_the_launch_file_declares_every_argument_and_starts_the_four_processes()
     assert declared == [a.name for a in LAUNCH_ARGUMENTS]
 
 
-def test_the_readme_lists_every_launch_argument_with_its_default():
-    readme = (LAUNCH_FILE.parents[1] / "README.md").read_text()
+def test_the_ros_page_lists_every_launch_argument_with_its_default():
+    page = (LAUNCH_FILE.parents[1] / "docs" / "ros.md").read_text()
     for argument in LAUNCH_ARGUMENTS:
-        assert f"| `{argument.name}` | `{argument.default}` |" in readme, argument.name
+        assert f"| `{argument.name}` | `{argument.default}` |" in page, argument.name

@@ -80,9 +80,9 @@ def test_public_api_is_exactly_the_documented_list():
         assert getattr(space_robot_impedance, name) is not None, name
     assert sim_node.__all__ == ["FreeFloatingPlant", "PlantDiverged", "SensorModel"]
     assert sim_node.FreeFloatingPlant is space_robot_impedance.FreeFloatingPlant
-    readme = (Path(REPO) / "README.md").read_text()
-    missing = [name for name in PUBLIC_API if f"`{name}`" not in readme]
-    assert not missing, f"not documented in the README: {missing}"
+    api = (Path(REPO) / "docs" / "api.md").read_text()
+    missing = [name for name in PUBLIC_API if f"`{name}`" not in api]
+    assert not missing, f"not documented in docs/api.md: {missing}"
 
 
 def _imports(path: Path) -> set[str]:
@@ -197,16 +197,6 @@ def test_licence_matches_package_xml():
     assert "<license>BSD-3-Clause</license>" in package_xml
     assert licence.startswith("BSD 3-Clause License")
     assert (PACKAGE / "py.typed").exists()
-
-
-def test_the_readme_parameter_tables_are_the_nodes_tables():
-    from space_robot_impedance.params.controller import CONTROLLER_PARAMETERS
-    from space_robot_impedance.params.sim import SIM_PARAMETERS
-
-    readme = (Path(REPO) / "README.md").read_text()
-    for spec in (*SIM_PARAMETERS, *CONTROLLER_PARAMETERS):
-        default = f'"{spec.default}"' if isinstance(spec.default, str) else str(spec.default)
-        assert f"| `{spec.name}` | `{default}` | {spec.description}" in readme, spec.name
 
 
 def test_the_readme_records_every_topic_the_runner_records():

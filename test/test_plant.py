@@ -291,8 +291,8 @@ def test_the_sensor_memory_carries_a_run_on():
 
 
 def test_the_in_process_runner_reads_the_sensor_model():
-    """Round 1 accepted sensor.* and ignored it: torques must now depend on it, and repeat
-    for the same seed."""
+    """A runner that accepted sensor.* and ignored it would pass unseen: torques must depend
+    on it, and repeat for the same seed."""
     from space_robot_impedance.params.scenarios import scenario_files
 
     runs = {}

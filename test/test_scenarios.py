@@ -1,5 +1,6 @@
 """The paper's scenarios in-process over 60 s: what the `recommended` and `paper` parameter
-files do (docs/design.md, "Remedies"). The numbers pinned here are the ones the README reports."""
+files do (docs/design.md, "Remedies"). The numbers pinned here are the ones docs/results.md
+reports."""
 
 from __future__ import annotations
 
@@ -130,7 +131,7 @@ def test_paper_without_force_feedback_does_not_converge(case):
 
 
 def test_the_reading_fed_back_at_full_rate_fails_with_the_realistic_sensor():
-    """The remedy with the reading in the torque at full rate (round 1's, here with the tare,
+    """The remedy with the reading in the torque at full rate (with the tare,
     the delay and the filter compensated) against the realistic sensor: the reading's error
     acts as Lambda_d G delta and the verdict must say not converged, naming the twist."""
     scenario = cached_scenario(

@@ -67,7 +67,7 @@ def test_any_failed_criterion_means_not_converged(change, failed):
 
 
 def test_pose_counts_as_well_as_twist():
-    """Twist at rest but the pose 5 cm off: round 1 called this converged."""
+    """Twist at rest but the pose 5 cm off: a twist-only verdict would call this converged."""
     verdict = judge(
         _result(true_pose_error=np.tile([0.05, 0, 0, 0, 0, 0.0], (2000, 1))),
         LIMIT,

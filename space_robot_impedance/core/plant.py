@@ -126,7 +126,7 @@ class JointLimits:
 
     Attributes:
         stop_stiffness [N m/rad], stop_damping [N m s/rad^2], drive_damping [N m s/rad].
-        enabled: False = no limits (the round-1 plant, for the paper's idealization).
+        enabled: False = no limits (the paper's idealization).
     """
 
     stop_stiffness: float = 2000.0

@@ -122,7 +122,7 @@ class ControllerSession:
         """The torque the wrist reading was taken under, and whether ``efforts`` was used.
 
         The joint state's effort when it is there and plausible (finite, within twice the
-        URDF limits), else this session's last command.
+        URDF limits), else the last command of this run.
         """
         if efforts is None:
             return self.tau_prev, True

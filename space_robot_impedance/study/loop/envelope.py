@@ -94,7 +94,7 @@ ENVELOPE = (
 )
 
 
-# the paper's cases with each sensor profile (the README's results table)
+# the paper's cases with each sensor profile (the results table of docs/results.md)
 CASES = tuple(
     EnvelopeRow(f"{family}/{case}, {sensor} sensor", family=family, case=case, sensor=sensor)
     for family in ("recommended", "paper")
