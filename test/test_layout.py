@@ -144,6 +144,15 @@ def test_dependencies_run_one_way(path):
         assert not ros, f"{path.name} is ROS-free but imports {ros}"
 
 
+def _printed_by_a_fresh_interpreter(code: str) -> str:
+    """What ``code`` prints in a new Python process started in the repository."""
+    out = subprocess.run(
+        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
+    )
+    assert out.returncode == 0, out.stderr
+    return out.stdout.strip()
+
+
 def test_the_ros_free_layers_load_no_ros_module():
     modules = sorted(
         ".".join(p.relative_to(REPO).with_suffix("").parts).removesuffix(".__init__")
@@ -161,11 +170,8 @@ def test_the_ros_free_layers_load_no_ros_module():
         "print(' '.join(m for m in sys.modules if m.split('.')[0] in ('rclpy', 'rcl_interfaces')"
         " or m.split('.')[0].endswith(('_msgs', '_srvs'))))"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
-    )
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "", f"ROS modules loaded by the ROS-free layers: {out.stdout}"
+    loaded = _printed_by_a_fresh_interpreter(code)
+    assert loaded == "", f"ROS modules loaded by the ROS-free layers: {loaded}"
 
 
 def test_the_recorder_loads_no_physics():
@@ -176,11 +182,8 @@ def test_the_recorder_loads_no_physics():
         "import space_robot_impedance.ros.bag_recorder, space_robot_impedance.tools.bag_reindex\n"
         "print(' '.join(m for m in ('pinocchio', 'numba') if m in sys.modules))"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code], cwd=REPO, capture_output=True, text=True, timeout=120
-    )
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.strip() == "", f"the recorder loads {out.stdout.strip()}"
+    loaded = _printed_by_a_fresh_interpreter(code)
+    assert loaded == "", f"the recorder loads {loaded}"
 
 
 def test_ruff_finds_nothing():
