@@ -1,10 +1,11 @@
 """The main job (``make run``): six 60 s runs over DDS with bags, figures and captures.
 
-    python bench/bench_main_job.py [--duration 60] [--scenarios ...]
+    python bench/bench_main_job.py [--duration 60] [--scenarios ...] [--keep DIR]
 
 Runs this tree's ``run_scenarios`` as a whole process into a temporary folder and reports
 its wall time, the CPU of everything it started, its exit status and each run's real-time
-factor (from its ``summary.json``). One run takes minutes: it is not timed beside a baseline.
+factor (from its ``summary.json``); ``--keep DIR`` keeps the study there (bags, figures,
+``results.md``). One run takes minutes: it is not timed beside a baseline.
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, default=60.0)
     parser.add_argument("--scenarios", nargs="*", default=None, metavar="FAMILY/CASE")
+    parser.add_argument("--keep", metavar="DIR", help="keep the study in DIR (must not exist)")
     args = parser.parse_args()
     runner = shutil.which("run_scenarios") or str(Path(sys.executable).with_name("run_scenarios"))
     folder = Path(tempfile.mkdtemp(prefix="bench_main_job_"))
@@ -39,6 +41,8 @@ def main() -> int:
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
     summary = json.loads((folder / "study" / "summary.json").read_text()) if status == 0 else []
+    if args.keep:
+        shutil.move(str(folder / "study"), args.keep)
     shutil.rmtree(folder)
     rtfs = " / ".join(f"{run['real_time_factor']:.2f}" for run in summary)
     row = {
