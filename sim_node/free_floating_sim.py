@@ -261,8 +261,8 @@ class FreeFloatingSimNode(Node):
             return
         if not self.pairing.first_command_seen:  # nothing is overdue before it
             offered_before = self.pairing.offered
-            # the graph is queried only until then: at 100 Hz all run long it took ~4 % of
-            # the simulator's busy time (py-spy)
+            # the graph is queried only until then: at 100 Hz all run long it takes ~4 % of
+            # the simulator's busy time
             if self.pairing.should_offer_first_state(
                 self._state_pub.get_subscription_count(), self._subscribers_ready()
             ):
@@ -367,15 +367,15 @@ class FreeFloatingSimNode(Node):
         """The serialized controller inputs of the state at ``ns`` (:mod:`.templates`:
         joints, wrench, base odometry) as the sensors read them, and the base's true pose and
         twist."""
-        state, measured = reading.state, reading.measured
+        state = reading.state
         base = pin.XYZQUATToSE3(np.concatenate([state.base_position, state.base_orientation]))
         base_pose, base_twist = conv.odometry_fields(base, state.base_twist)
         t = self._templates
         return (
             t["joints"].serialize(
                 ns,
-                position=measured.joint_positions,
-                velocity=measured.joint_velocities,
+                position=reading.joint_positions,
+                velocity=reading.joint_velocities,
                 effort=self.session.held_tau,
             ),
             t["wrench"].serialize(ns, wrench=reading.wrench),

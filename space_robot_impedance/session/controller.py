@@ -11,7 +11,7 @@ simulator session's readings. Both therefore answer a state by the same code.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -32,8 +32,7 @@ def _ignore(level: str, message: str) -> None:
     """The default sink: the in-process loop has no log."""
 
 
-@dataclass(frozen=True)
-class SessionStep:
+class SessionStep(NamedTuple):
     """What the session answers to one state.
 
     Attributes

@@ -10,8 +10,6 @@ noise sequence and the same states.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from ..core.grasp import pre_contact_steps
@@ -20,7 +18,6 @@ from ..core.plant import FreeFloatingPlant
 from ..core.sensor import SensorModel
 
 
-@dataclass(frozen=True)
 class Measurement:
     """What the sensors read at one step.
 
@@ -30,18 +27,46 @@ class Measurement:
         The step index (0 at the start of the pre-contact phase).
     state : RobotState
         The plant's true state.
-    measured : RobotState
-        The state as the encoders read it (the base state as it is); ``state`` itself
-        when there is no sensor model.
+    joint_positions, joint_velocities : ndarray, shape (n,)
+        The encoders' readings [rad, rad/s].
     wrench : ndarray, shape (6,)
         The wrist reading, sensor frame (force [N], torque about its origin [N m]), taken
         under :attr:`SimulatorSession.held_tau`.
     """
 
-    step: int
-    state: RobotState
-    measured: RobotState
-    wrench: np.ndarray
+    __slots__ = ("step", "state", "joint_positions", "joint_velocities", "wrench", "_measured")
+
+    def __init__(
+        self,
+        step: int,
+        state: RobotState,
+        joint_positions: np.ndarray,
+        joint_velocities: np.ndarray,
+        wrench: np.ndarray,
+    ) -> None:
+        self.step, self.state, self.wrench = step, state, wrench
+        self.joint_positions, self.joint_velocities = joint_positions, joint_velocities
+        self._measured: RobotState | None = None
+
+    @property
+    def measured(self) -> RobotState:
+        """The state as the encoders read it (the base state as it is); ``state`` itself
+        when the readings are the plant's own arrays (no sensor model). Built on first use:
+        the node publishes the readings without it."""
+        if self._measured is None:
+            state = self.state
+            self._measured = (
+                state
+                if self.joint_positions is state.joint_positions
+                else RobotState.of_fresh_arrays(
+                    state.base_position,
+                    state.base_orientation,
+                    state.base_twist,
+                    self.joint_positions,
+                    self.joint_velocities,
+                )
+            )
+        return self._measured
 
 
 class SimulatorSession:
@@ -122,20 +147,17 @@ class SimulatorSession:
             else np.zeros(6)
         )
         if self.sensor is None:
-            measured, wrench = state, true_wrench
+            positions, velocities, wrench = (
+                state.joint_positions,
+                state.joint_velocities,
+                true_wrench,
+            )
         else:
             positions, velocities = self.sensor.joints(
                 state.joint_positions, state.joint_velocities
             )
-            measured = RobotState.of_fresh_arrays(
-                state.base_position,
-                state.base_orientation,
-                state.base_twist,
-                positions,
-                velocities,
-            )
             wrench = self.sensor.wrench(true_wrench, self.control_period)
-        self._measurement = Measurement(self.step_index, state, measured, wrench)
+        self._measurement = Measurement(self.step_index, state, positions, velocities, wrench)
         return self._measurement, True
 
     def advance(self, tau: np.ndarray) -> None:
