@@ -49,8 +49,8 @@ PROFILE_DRAIN_TIME = 0.5
 #: process stops for more than a second (its SHM ``healthy_check_timeout_ms``) for a dead one,
 #: removes its port and never sends to it again, so a recorder stopped for 4 s lost the rest of
 #: its run; over UDP what it missed is resent (reliable) once it runs again. A longer health
-#: timeout instead broke a restarted recorder (its successor got nothing). Measured cost:
-#: lock-step with the recorder ~7 % slower (``bench_dds --recorder-transport``).
+#: timeout instead breaks a restarted recorder (its successor gets nothing). The cost:
+#: lock-step with the recorder about 7 % slower.
 RECORDER_TRANSPORT = {"FASTDDS_BUILTIN_TRANSPORTS": "UDPv4"}
 
 

@@ -18,7 +18,7 @@ consecutive doubles, is refused at construction.
 The same offsets read a received message (``read``, or ``read_all`` for many) when its bytes
 are the template's outside the stamp and the blocks (same frame ids, joint names and order,
 array lengths, padding): taking a message as bytes costs the subscriber about two thirds of
-taking it as an object (``bench/bench_messages.py``), and no Python object is built. Any
+taking it as an object (``bench/probes/messages.py``), and no Python object is built. Any
 other layout is the caller's to deserialize.
 """
 

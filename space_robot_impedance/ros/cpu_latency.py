@@ -5,7 +5,7 @@ Between two lock-step steps each node waits: the simulator for the command, the 
 for the next state. An idle CPU then enters an idle state, and the next step pays for it.
 On a virtual machine a halted vCPU lets the host run other work on the core, and the step
 comes back to cold caches. On this package's 2-vCPU KVM guest, the controller's step took
-48 µs back to back and 93–232 µs after a 0.5 ms sleep (``bench/bench_cores.py``). A request
+48 µs back to back and 93–232 µs after a 0.5 ms sleep (``bench/probes/cores.py``). A request
 of 0 µs keeps idle CPUs in the kernel's polling idle state. That state ends as soon as a
 thread is woken and gives way to any runnable thread, so this machine's own work loses
 nothing. What it costs is power, and on a shared host the CPU time other guests could have

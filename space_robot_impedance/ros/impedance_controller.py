@@ -86,7 +86,7 @@ class ImpedanceControllerNode(Node):
                 f"infeasible plan (planner.on_infeasible: warn): {violation}"
             )
         # all of it before the first answer: extended in the run instead (one step every 20
-        # ms), it cost lock-step ~12 % of its real-time factor (bench_dds, side by side)
+        # ms), it costs lock-step ~12 % of its real-time factor
         horizon = self.values["nominal_horizon"]
         predictor = NominalPredictor(
             self.robot,

@@ -24,8 +24,8 @@ class LaunchArgument:
 
 FORCE_FEEDBACK_CHOICES = ("family", "on", "off")
 #: the runner's and the launch file's ``cpu_dma_latency`` for both nodes: idle CPUs poll
-#: between lock-step steps (lock-step with the recorder from 0.80 to 1.04x real time over 8 s
-#: runs, 0.74 to 1.00x over 20 s, on this package's 2-vCPU machine: ``bench_dds --cpu-latency``)
+#: between lock-step steps, which takes lock-step with the recorder from about 0.75x to about
+#: 1x real time on a 2-vCPU machine (``bench/probes/dds_experiments.py --cpu-latency``)
 RUN_CPU_DMA_LATENCY = 0
 
 LAUNCH_ARGUMENTS = (
