@@ -30,8 +30,23 @@ import numpy as np
 BENCH = Path(__file__).resolve().parent
 REPO = BENCH.parent
 RESULTS = BENCH / "results"
-#: above this 1-minute load average a bench's absolute numbers are not written
+#: above this 1-minute load average before a bench starts, its numbers are not written
 MAX_LOAD = 1.0
+
+
+def settled_load(wait: float = 120.0) -> float:
+    """The 1-minute load average once it has fallen below :data:`MAX_LOAD` (the bench before
+    this one still counts in it for a minute), or after ``wait`` seconds."""
+    import time
+
+    deadline = time.monotonic() + wait
+    while os.getloadavg()[0] > MAX_LOAD and time.monotonic() < deadline:
+        time.sleep(5.0)
+    return os.getloadavg()[0]
+
+
+#: the load before this bench's own work, which the bench itself then adds to
+START_LOAD = settled_load()
 
 
 def add_baseline_argument(parser: argparse.ArgumentParser) -> None:
@@ -79,12 +94,13 @@ def write_result(
     notes: str = "",
 ) -> Path:
     """Write ``bench/results/<name>.json`` for ``docs/performance.md``, with the commit, the
-    machine and its 1-minute load. Above :data:`MAX_LOAD` the absolute numbers are not
-    trustworthy: the file is not written (the ratios printed stay valid)."""
-    load = os.getloadavg()[0]
-    print(f"\n1-minute load average: {load:.2f}")
+    machine and its 1-minute load before the bench. Above :data:`MAX_LOAD` other work was
+    running: the absolute numbers are not trustworthy and the file is not written (the
+    ratios printed stay valid)."""
+    load = START_LOAD
+    print(f"\n1-minute load average before the bench: {load:.2f}")
     if load > MAX_LOAD:
-        print(f"{name}: the load is above {MAX_LOAD:g}: bench/results/{name}.json not written")
+        print(f"{name}: the load was above {MAX_LOAD:g}: bench/results/{name}.json not written")
         return RESULTS / f"{name}.json"
     RESULTS.mkdir(exist_ok=True)
     result = {

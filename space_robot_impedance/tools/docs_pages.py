@@ -101,7 +101,7 @@ def performance_page(results: Path) -> str:
         lines = [f"## {result['title']}", "", result["goal"], ""]
         lines += [
             f"`{result['command']}` at `{result['commit']}`, {result['machine']}, "
-            f"1-minute load {result['load']:.2f}.",
+            f"1-minute load {result['load']:.2f} before the bench.",
             "",
         ]
         columns = result["columns"]
