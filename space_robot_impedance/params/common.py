@@ -4,10 +4,11 @@ the controller (expected grasp) read one set of numbers."""
 
 from __future__ import annotations
 
+import atexit
 import hashlib
 import os
+import shutil
 import tempfile
-from pathlib import Path
 from typing import Any
 
 from ..core.grasp import GraspConditions
@@ -137,10 +138,29 @@ def target_parameters(
     )
 
 
+#: the robot_description texts of this process, each in a private folder of its own
+_DESCRIPTION_FILES: dict[str, str] = {}
+
+
+def _description_file(text: str) -> str:
+    """A file holding ``text`` that no other user can have written: created exclusively,
+    mode 0600, in a folder made for it by ``tempfile.mkdtemp`` (mode 0700), removed at exit.
+    A name in the shared temporary directory could be planted by another local user."""
+    digest = hashlib.sha256(text.encode()).hexdigest()
+    if digest not in _DESCRIPTION_FILES:
+        folder = tempfile.mkdtemp(prefix="space_robot_impedance-")
+        atexit.register(shutil.rmtree, folder, True)
+        path = os.path.join(folder, "robot_description.urdf")
+        with os.fdopen(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600), "w") as out:
+            out.write(text)
+        _DESCRIPTION_FILES[digest] = path
+    return _DESCRIPTION_FILES[digest]
+
+
 def urdf_file(values: dict[str, Any]) -> str:
     """The URDF file ``urdf_path`` names (a package config file, or the chaser by default),
-    or a file holding the ``robot_description`` text (one per content, in the temporary
-    directory). Raises ParameterError when both are given."""
+    or a private file holding the ``robot_description`` text. Raises ParameterError when
+    both are given."""
     text = values.get("robot_description", "")
     if not text:
         return config_path(values["urdf_path"]) if values["urdf_path"] else default_urdf()
@@ -149,16 +169,7 @@ def urdf_file(values: dict[str, Any]) -> str:
             f"parameters 'urdf_path' = {values['urdf_path']!r} and 'robot_description' (a URDF "
             "text) are both set: give one"
         )
-    digest = hashlib.sha1(text.encode()).hexdigest()[:16]
-    path = (
-        Path(tempfile.gettempdir()) / "space_robot_impedance" / f"robot_description_{digest}.urdf"
-    )
-    if not path.exists():
-        path.parent.mkdir(parents=True, exist_ok=True)
-        partial = path.with_suffix(f".{os.getpid()}.partial")
-        partial.write_text(text)
-        partial.replace(path)  # whole or not at all, for the other node reading it too
-    return str(path)
+    return _description_file(text)
 
 
 def robot_from_params(values: dict[str, Any]) -> FreeFloatingRobot:
