@@ -857,13 +857,14 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def _tool(name: str, *args: str) -> subprocess.CompletedProcess:
+def _tool(name: str, *args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
     """A command-line tool of the package, run as a process."""
     return subprocess.run(
         [sys.executable, "-m", f"space_robot_impedance.tools.{name}", *args],
         capture_output=True,
         text=True,
         timeout=60,
+        cwd=cwd,
     )
 
 
@@ -888,6 +889,36 @@ def test_the_runner_refuses_a_used_output_folder(tmp_path):
     (tmp_path / "out" / "summary.json").write_text("[]")
     out = _tool("run_scenarios", "--out", str(tmp_path / "out"))
     assert out.returncode == 2 and "exists and is not empty" in out.stderr, out.stderr
+
+
+def test_overwrite_removes_only_a_folder_the_runner_made(tmp_path):
+    """--overwrite never removes what the runner did not make: the working directory, a
+    folder above it, or a folder without its mark; a file given as --out is refused too. All
+    exit 2 with the reason, and everything is still there."""
+    from space_robot_impedance.tools.run_scenarios import STUDY_MARK, refusal_to_remove
+
+    theirs = tmp_path / "theirs"
+    theirs.mkdir()
+    (theirs / "thesis.tex").write_text("years of work")
+    cases = {
+        str(theirs): "run_scenarios did not make it",
+        ".": "the working directory or a folder above it",
+        str(tmp_path): "the working directory or a folder above it",
+    }
+    for given, why in cases.items():
+        out = _tool("run_scenarios", "--out", given, "--overwrite", cwd=tmp_path)
+        assert out.returncode == 2 and why in out.stderr and "Traceback" not in out.stderr, (
+            given,
+            out.stderr,
+        )
+    assert (theirs / "thesis.tex").read_text() == "years of work"
+    out = _tool("run_scenarios", "--out", str(theirs / "thesis.tex"))
+    assert out.returncode == 2 and "is a file" in out.stderr, out.stderr
+    ours = tmp_path / "ours"
+    ours.mkdir()
+    (ours / STUDY_MARK).write_text("")
+    assert refusal_to_remove(str(ours)) is None
+    assert "home directory" in refusal_to_remove(str(Path.home()))
 
 
 @pytest.mark.parametrize("which", ["missing", "run_folder", "crashed"])

@@ -32,6 +32,7 @@ import shutil
 import signal
 import sys
 import time
+from pathlib import Path
 
 from ..params.scenarios import FAMILIES, SENSOR_PROFILES, parse_scenario
 from ..ros.runner import (
@@ -48,9 +49,27 @@ from ..ros.runner import (
 from ..study.runs.scenario_launch import FORCE_FEEDBACK_CHOICES, RUN_CPU_DMA_LATENCY
 from .plot_figures import figures_of_runs
 
+#: the file run_scenarios leaves in every --out folder it makes: --overwrite removes only those
+STUDY_MARK = ".run_scenarios-study"
+
 
 def _raise_interrupt(signum, frame) -> None:
     raise KeyboardInterrupt
+
+
+def refusal_to_remove(out: str) -> str | None:
+    """Why ``--overwrite`` must not remove the folder ``out``, or None when it may: it is the
+    working directory, a parent of it or the home directory, or run_scenarios did not make
+    it (it has no :data:`STUDY_MARK`)."""
+    path = Path(out).resolve()
+    here = Path.cwd().resolve()
+    if path == here or path in here.parents:
+        return "it is the working directory or a folder above it"
+    if path == Path.home().resolve():
+        return "it is the home directory"
+    if not (path / STUDY_MARK).is_file():
+        return f"run_scenarios did not make it (it has no {STUDY_MARK})"
+    return None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -94,7 +113,9 @@ def build_parser() -> argparse.ArgumentParser:
         "paper's assumption",
     )
     parser.add_argument(
-        "--overwrite", action="store_true", help="remove an existing --out folder first"
+        "--overwrite",
+        action="store_true",
+        help="remove an existing --out folder first, if run_scenarios made it",
     )
     parser.add_argument(
         "--cpu-dma-latency",
@@ -153,14 +174,20 @@ def main(argv: list[str] | None = None) -> int:
             f"ROS_DOMAIN_ID={first!r} with --jobs {args.jobs}: the runs need domains "
             f"{first} to {first}+{args.jobs - 1}, at most {MAX_DOMAIN_ID}"
         )
+    if os.path.exists(args.out) and not os.path.isdir(args.out):
+        parser.error(f"--out {args.out} is a file, not a folder")
     if os.path.isdir(args.out) and os.listdir(args.out):
         if not args.overwrite:
             parser.error(
                 f"--out {args.out} exists and is not empty: its bags and figures would mix "
                 "with this run's (give --overwrite to replace it, or another folder)"
             )
+        why = refusal_to_remove(args.out)
+        if why is not None:
+            parser.error(f"--overwrite will not remove --out {args.out}: {why}")
         shutil.rmtree(args.out)
     os.makedirs(args.out, exist_ok=True)
+    Path(args.out, STUDY_MARK).write_text("made by run_scenarios: --overwrite may remove it\n")
     # SIGTERM takes the SIGINT path: children stopped, bags closed, exit 130
     signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
