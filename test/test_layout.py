@@ -215,3 +215,37 @@ def test_the_readme_records_every_topic_the_runner_records():
     (command,) = [line for line in readme.splitlines() if line.startswith(start)]
     listed = [word for word in command.split() if word.startswith("/")]
     assert sorted(listed) == sorted(topic.name for topic in RECORDED_TOPICS)
+
+
+def test_every_tool_shows_its_defaults_in_its_help(monkeypatch):
+    """Each tool's parser is the shared one, whose help adds every option's default (unless
+    the help already speaks of it, or there is none to show)."""
+    import argparse
+    import importlib
+
+    from space_robot_impedance.tools.cli import DefaultsHelpFormatter
+
+    parsers = []
+
+    def caught(self, args=None, namespace=None):
+        parsers.append(self)
+        raise SystemExit(0)
+
+    monkeypatch.setattr(argparse.ArgumentParser, "parse_args", caught)
+    tools = sorted(
+        p.stem for p in (PACKAGE / "tools").glob("*.py") if p.stem not in ("__init__", "cli")
+    )
+    for name in tools:
+        module = importlib.import_module(f"space_robot_impedance.tools.{name}")
+        with pytest.raises(SystemExit):
+            module.main([]) if "argv" in module.main.__code__.co_varnames else module.main()
+        assert parsers and parsers[-1].prog == name, name
+        assert parsers[-1].formatter_class is DefaultsHelpFormatter, name
+        parsers.clear()
+    parser = argparse.ArgumentParser(formatter_class=DefaultsHelpFormatter)
+    parser.add_argument("--rate", type=float, default=2.5, help="the rate [Hz]")
+    parser.add_argument("--name", default="", help="a name")
+    parser.add_argument("--jobs", type=int, default=2, help="jobs (default: the cores)")
+    text = parser.format_help()
+    assert "the rate [Hz] (default: 2.5)" in text
+    assert "a name\n" in text and "(default: the cores)" in text and "(default: 2)" not in text

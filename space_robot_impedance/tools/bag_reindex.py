@@ -14,7 +14,6 @@ readable afterwards, 1 otherwise.
 
 from __future__ import annotations
 
-import argparse
 import struct
 import sys
 import tempfile
@@ -30,6 +29,7 @@ from rosbags.rosbag2.metadata import parse_qos
 from rosbags.typesys import Stores, get_typestore
 
 from ..protocol.bags import ROS_DISTRO
+from .cli import tool_parser
 
 
 @dataclass(frozen=True)
@@ -108,7 +108,7 @@ def reindex(bag: str | Path) -> Reindexed:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="bag_reindex", description=__doc__.splitlines()[0])
+    parser = tool_parser("bag_reindex", __doc__)
     parser.add_argument("bags", nargs="+", help="rosbag2 directories")
     args = parser.parse_args(argv)
     status = 0

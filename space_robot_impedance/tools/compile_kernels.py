@@ -11,12 +11,12 @@ argument layout they see at run time is in the cache. See
 
 from __future__ import annotations
 
-import argparse
 import time
 
 from ..core.dynamics import forward_chain
 from ..params.scenarios import scenario_files
 from ..study.loop.closed_loop import Scenario
+from .cli import tool_parser
 
 
 def compile_all() -> float:
@@ -33,7 +33,7 @@ def compile_all() -> float:
 
 
 def main() -> None:
-    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
+    tool_parser("compile_kernels", __doc__).parse_args()
     print(f"kernels compiled or loaded in {compile_all():.1f} s")
 
 

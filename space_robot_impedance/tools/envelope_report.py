@@ -12,12 +12,12 @@ status 0 when every row converged or was refused, 1 when one ran and did not con
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from concurrent.futures import ProcessPoolExecutor
 
 from ..study.loop.envelope import CASES, ENVELOPE, EnvelopeResult, run_row
+from .cli import tool_parser
 
 
 def _row(result: EnvelopeResult) -> str:
@@ -35,7 +35,7 @@ def _row(result: EnvelopeResult) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="envelope_report", description=__doc__.splitlines()[0])
+    parser = tool_parser("envelope_report", __doc__)
     parser.add_argument("--table", choices=("envelope", "cases"), default="envelope")
     parser.add_argument("--duration", type=float, default=35.0, help="seconds per run")
     parser.add_argument("--jobs", type=int, default=2, help="runs in parallel")

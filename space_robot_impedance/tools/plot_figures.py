@@ -13,7 +13,6 @@ verdict written under its figures.
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -27,6 +26,7 @@ from ..study.loop.closed_loop import configs_from_files
 from ..study.pictures.figures import NominalNote, plot_figures
 from ..study.runs.bag_analysis import RunData, judge_run, read_run
 from ..topics import SIM_NODE
+from .cli import tool_parser
 
 
 def figures_of_runs(
@@ -64,7 +64,7 @@ def figures_of_runs(
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="plot_figures", description=__doc__.splitlines()[0])
+    parser = tool_parser("plot_figures", __doc__)
     for case in ("case1", "case2", "impact"):
         parser.add_argument(f"--{case}", help=f"rosbag2 directory of the {case} run")
     parser.add_argument("--out", required=True, help="folder for the PNG files")

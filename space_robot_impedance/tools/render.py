@@ -10,7 +10,6 @@ to the base (the controller's task twist) overlaid; from the bag alone (its
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -22,10 +21,11 @@ from ..params.schema import load_parameter_files
 from ..study.pictures.animation import render_capture
 from ..study.runs.bag_analysis import read_description, read_run
 from ..topics import SIM_NODE
+from .cli import tool_parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="render", description=__doc__.splitlines()[0])
+    parser = tool_parser("render", __doc__)
     parser.add_argument("bag", help="rosbag2 directory (with /robot_description recorded)")
     parser.add_argument("--out", default="capture.gif", help="output file: .gif or .mp4")
     parser.add_argument("--fps", type=int, default=10, help="frames per second")

@@ -47,6 +47,7 @@ from ..ros.runner import (
     run_all,
 )
 from ..study.runs.scenario_launch import FORCE_FEEDBACK_CHOICES, RUN_CPU_DMA_LATENCY
+from .cli import tool_parser
 from .plot_figures import figures_of_runs
 
 #: the file run_scenarios leaves in every --out folder it makes: --overwrite removes only those
@@ -74,7 +75,7 @@ def refusal_to_remove(out: str) -> str | None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The command line (``launch/scenario.launch.py``'s arguments match it)."""
-    parser = argparse.ArgumentParser(prog="run_scenarios", description=__doc__.splitlines()[0])
+    parser = tool_parser("run_scenarios", __doc__)
     parser.add_argument(
         "--out",
         default=None,
@@ -88,7 +89,7 @@ def build_parser() -> argparse.ArgumentParser:
         nargs="+",
         default=ALL_SCENARIOS,
         metavar="FAMILY/CASE",
-        help=f"subset of {ALL_SCENARIOS}",
+        help="the scenarios to run",
     )
     parser.add_argument(
         "--force-feedback",

@@ -16,7 +16,6 @@ time-varying loop are conservative, see docs/design.md; the exit status stays th
 
 from __future__ import annotations
 
-import argparse
 import sys
 
 import numpy as np
@@ -25,6 +24,7 @@ import yaml
 from ..params.scenarios import SENSOR_PROFILES, parse_scenario, scenario_files
 from ..params.schema import ParameterError
 from ..study.loop.closed_loop import Scenario
+from .cli import tool_parser
 
 
 def _overrides(pairs: list[str]) -> dict:
@@ -38,7 +38,7 @@ def _overrides(pairs: list[str]) -> dict:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="stability_report", description=__doc__.splitlines()[0])
+    parser = tool_parser("stability_report", __doc__)
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--scenario", help="family/case, e.g. recommended/case1")
     source.add_argument("--params-file", nargs="+", help="ROS parameter files, layered in order")

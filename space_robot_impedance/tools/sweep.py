@@ -27,10 +27,11 @@ from pathlib import Path
 from ..study.sweep.client import run_sweep
 from ..study.sweep.results import summary_table
 from ..study.sweep.spec import SweepError, load_sweep
+from .cli import tool_parser
 
 
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="sweep", description=__doc__.splitlines()[0])
+    parser = tool_parser("sweep", __doc__)
     parser.add_argument("sweep_file", help="the sweep file (YAML), e.g. config/sweeps/*.yaml")
     parser.add_argument("--out", help="output directory (default runs/sweeps/<sweep name>)")
     where = parser.add_mutually_exclusive_group()
