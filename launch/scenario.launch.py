@@ -3,7 +3,8 @@ controller, robot_state_publisher and ``ros2 bag record``, with the same paramet
 start-up matching (``space_robot_impedance.study.runs.scenario_launch``).
 
     ros2 launch space_robot_impedance scenario.launch.py family:=recommended case:=case1 \
-        sensor:=realistic force_feedback:=family duration:=60.0 record:=true bag:=case1
+        sensor:=realistic force_feedback:=family duration:=60.0 record:=true bag:=case1 \
+        params_file:=my_arm.yaml
 
 The arguments are ``LAUNCH_ARGUMENTS`` (``ros2 launch ... --show-args`` lists them); the
 runner's options match them (``test/test_launch.py``). The simulator stops at the end of the
@@ -48,6 +49,7 @@ def _processes(context):
         given["force_feedback"],
         record,
         int(given["cpu_dma_latency"]),
+        [given["params_file"]] if given["params_file"] else [],
     )
     overrides = os.path.join(tempfile.mkdtemp(prefix="scenario_launch_"), "overrides.yaml")
     with open(overrides, "w") as handle:

@@ -891,6 +891,30 @@ def test_the_runner_refuses_a_used_output_folder(tmp_path):
     assert out.returncode == 2 and "exists and is not empty" in out.stderr, out.stderr
 
 
+def test_a_parameter_file_of_the_users_is_layered_checked_and_kept(node, tmp_path):
+    """--params-file: the user's file comes after the scenario's (its target mass is the one
+    simulated), is copied into the run's folder beside the package's files under a name of its
+    own, and a bad one stops the runner at once with exit 2 naming it."""
+    mine = tmp_path / "case1.yaml"  # the name of a package file: both are kept
+    mine.write_text("free_floating_sim:\n  ros__parameters:\n    target:\n      mass: 90.0\n")
+    result, _ = run_one(
+        "recommended/case1", str(tmp_path / "out"), 0.2, None, True, node, params_files=[mine]
+    )
+    copies = [Path(p) for p in result["parameter_files"]]
+    names = [p.name for p in copies][-3:]
+    assert names == ["sensor_ideal.yaml", "4_case1.yaml", "overrides.yaml"]
+    assert copies[-2].read_text() == mine.read_text()
+    layered = load_parameter_files([str(p) for p in copies], "free_floating_sim")
+    assert layered["target.mass"] == 90.0
+    assert "target 90 kg" in (tmp_path / "out" / "recommended_case1" / "sim.log").read_text()
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("free_floating_sim:\n  ros__parameters:\n    target:\n      mas: 90.0\n")
+    out = _tool("run_scenarios", "--out", str(tmp_path / "x"), "--params-file", str(bad))
+    assert out.returncode == 2 and "'target.mas'" in out.stderr, out.stderr
+    assert "Traceback" not in out.stderr
+    assert not (tmp_path / "x").exists()
+
+
 def test_overwrite_removes_only_a_folder_the_runner_made(tmp_path):
     """--overwrite never removes what the runner did not make: the working directory, a
     folder above it, or a folder without its mark; a file given as --out is refused too. All

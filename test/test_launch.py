@@ -38,6 +38,7 @@ def test_the_launch_arguments_are_the_runners_options():
         "record",
         "bag",
         "cpu_dma_latency",
+        "params_file",
     }
     # --scenarios FAMILY/CASE: the launch's family x case, with the runner's choices
     assert ARGUMENTS["family"].choices == FAMILIES and ARGUMENTS["case"].choices == tuple(CASES)
@@ -51,6 +52,8 @@ def test_the_launch_arguments_are_the_runners_options():
     assert float(ARGUMENTS["duration"].default) == options["duration"].default
     assert ARGUMENTS["record"].default == "true" and options["no_record"].default is False
     assert int(ARGUMENTS["cpu_dma_latency"].default) == options["cpu_dma_latency"].default == 0
+    # one file of the user's in the launch, any number (repeated) in the runner
+    assert ARGUMENTS["params_file"].default == "" and options["params_files"].default == []
 
 
 def test_the_launch_plan_is_the_runners():

@@ -21,6 +21,7 @@ import subprocess
 import sys
 import threading
 import time
+from collections.abc import Sequence
 from concurrent.futures import FIRST_EXCEPTION, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 
@@ -144,17 +145,21 @@ def run_one(
     capture_frames: int = 0,
     judge: bool = True,
     cpu_dma_latency: int = RUN_CPU_DMA_LATENCY,
+    params_files: Sequence[str] = (),
 ) -> tuple[dict, RunData | None]:
     """One scenario: its three nodes started in ``status_node``'s ROS domain (the children
     inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped, judged, and its
     capture rendered (``capture_frames`` frames, 0 = none) while the other runs go on.
     ``stop``, when set, ends the run as an interrupt does (another run of the same job
-    failed). ``judge=False``: the bag is recorded but not read (a benchmark of the run)."""
+    failed). ``judge=False``: the bag is recorded but not read (a benchmark of the run).
+    ``params_files`` are the user's, layered after the scenario's."""
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
     switch = "family" if force_feedback is None else ("on" if force_feedback else "off")
-    plan = scenario_launch(family, case, sensor, duration, switch, record, cpu_dma_latency)
+    plan = scenario_launch(
+        family, case, sensor, duration, switch, record, cpu_dma_latency, params_files
+    )
     files = list(plan.files)
     # the run lasts `duration` from the contact: the pre-contact phase comes first
     contact_time = load_parameter_files(files, topics.SIM_NODE).get("grasp.contact_time", 0.0)
@@ -165,8 +170,9 @@ def run_one(
     with IN_PROCESS_WORK:
         sim, config = configs_from_files([*files, overrides])
     controller_values = config.values
-    for path in files:
-        shutil.copy(path, folder)
+    copies = run_folder_copies(files, folder)
+    for path, copy in zip(files, copies, strict=True):
+        shutil.copy(path, copy)
     params = [arg for path in [*files, overrides] for arg in ("--params-file", path)]
     bag = os.path.join(folder, "bag")
     if os.path.exists(bag):
@@ -260,8 +266,7 @@ def run_one(
         **{name: status.get(name, 0) for name in (*COUNTERS, *PLANT_COUNTERS)},
         "folder": folder,
         "contact_time": contact_time,
-        "parameter_files": [os.path.join(folder, os.path.basename(p)) for p in files]
-        + [overrides],
+        "parameter_files": [*copies, overrides],
     }
     if record and judge:
         if stop is not None and stop.is_set():  # the job ends: no judging, no capture
@@ -337,12 +342,27 @@ def results_table(results: list[dict]) -> str:
     return "\n".join(lines)
 
 
+def run_folder_copies(files: Sequence[str], folder: str) -> list[str]:
+    """Where each parameter file is copied in a run's folder: its own name, or with its
+    place in the layering before it when an earlier file has that name already (a user's
+    ``case1.yaml`` beside the package's)."""
+    copies, taken = [], set()
+    for index, path in enumerate(files):
+        name = os.path.basename(path)
+        if name in taken:
+            name = f"{index}_{name}"
+        taken.add(name)
+        copies.append(os.path.join(folder, name))
+    return copies
+
+
 @dataclass(frozen=True)
 class StudyRequest:
     """What :func:`run_all` runs: the scenarios (``FAMILY/CASE``), where it writes, and how.
 
     ``force_feedback`` None keeps the family file's; ``cpu_dma_latency`` [µs] is the CPUs'
-    wake-up latency both nodes hold (-1 leaves the system alone)."""
+    wake-up latency both nodes hold (-1 leaves the system alone); ``params_files`` are the
+    user's, layered after each scenario's files."""
 
     scenarios: tuple[str, ...]
     out: str
@@ -353,6 +373,7 @@ class StudyRequest:
     capture_frames: int = 100
     cpu_dma_latency: int = RUN_CPU_DMA_LATENCY
     jobs: int = DEFAULT_JOBS
+    params_files: tuple[str, ...] = ()
 
 
 class Domain:
@@ -401,6 +422,7 @@ def run_all(request: StudyRequest) -> tuple[list[dict], dict]:
                 progress_position=slot,
                 capture_frames=request.capture_frames,
                 cpu_dma_latency=request.cpu_dma_latency,
+                params_files=request.params_files,
             )
         finally:
             with lock:

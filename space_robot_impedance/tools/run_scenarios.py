@@ -34,7 +34,8 @@ import sys
 import time
 from pathlib import Path
 
-from ..params.scenarios import FAMILIES, SENSOR_PROFILES, parse_scenario
+from ..params.scenarios import FAMILIES, SENSOR_PROFILES, parse_scenario, scenario_files
+from ..params.schema import ParameterError
 from ..ros.runner import (
     ALL_SCENARIOS,
     DEFAULT_JOBS,
@@ -46,6 +47,7 @@ from ..ros.runner import (
     results_table,
     run_all,
 )
+from ..study.loop.closed_loop import configs_from_files
 from ..study.runs.scenario_launch import FORCE_FEEDBACK_CHOICES, RUN_CPU_DMA_LATENCY
 from .cli import tool_parser
 from .plot_figures import figures_of_runs
@@ -114,6 +116,15 @@ def build_parser() -> argparse.ArgumentParser:
         "paper's assumption",
     )
     parser.add_argument(
+        "--params-file",
+        dest="params_files",
+        action="append",
+        default=[],
+        metavar="FILE",
+        help="a parameter file of yours (your arm, your target), layered after each "
+        "scenario's files; repeatable, in order",
+    )
+    parser.add_argument(
         "--overwrite",
         action="store_true",
         help="remove an existing --out folder first, if run_scenarios made it",
@@ -149,6 +160,7 @@ def request_from_args(args: argparse.Namespace) -> StudyRequest:
         capture_frames=args.capture_frames,
         cpu_dma_latency=args.cpu_dma_latency,
         jobs=args.jobs,
+        params_files=tuple(args.params_files),
     )
 
 
@@ -160,8 +172,11 @@ def main(argv: list[str] | None = None) -> int:
         args.out = time.strftime("runs/study-%Y%m%d-%H%M%S")
     try:
         for name in args.scenarios:
-            parse_scenario(name)
-    except ValueError as error:
+            family, case = parse_scenario(name)
+            if args.params_files:  # checked as the nodes will check them, before anything runs
+                files = [*scenario_files(family, case, args.sensor), *args.params_files]
+                configs_from_files(files)
+    except (ParameterError, ValueError, OSError) as error:
         parser.error(str(error))
     if not (math.isfinite(args.duration) and args.duration > 0):
         parser.error(f"--duration {args.duration:g}: must be a positive number of seconds")

@@ -39,9 +39,16 @@ def _overrides(pairs: list[str]) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = tool_parser("stability_report", __doc__)
-    source = parser.add_mutually_exclusive_group(required=True)
-    source.add_argument("--scenario", help="family/case, e.g. recommended/case1")
-    source.add_argument("--params-file", nargs="+", help="ROS parameter files, layered in order")
+    parser.add_argument("--scenario", help="family/case, e.g. recommended/case1")
+    parser.add_argument(
+        "--params-file",
+        dest="params_files",
+        action="extend",
+        nargs="+",
+        default=[],
+        metavar="FILE",
+        help="ROS parameter files, layered in order (after the scenario's, with --scenario)",
+    )
     parser.add_argument(
         "-p",
         dest="overrides",
@@ -66,12 +73,17 @@ def main(argv: list[str] | None = None) -> int:
         "--along-plan", action="store_true", help="also the frozen-time margins along the plan"
     )
     args = parser.parse_args(argv)
+    if not (args.scenario or args.params_files):
+        parser.error("give --scenario, --params-file, or both")
     try:
-        files = (
-            scenario_files(*parse_scenario(args.scenario), args.sensor)
-            if args.scenario
-            else args.params_file
-        )
+        files = [
+            *(
+                scenario_files(*parse_scenario(args.scenario), args.sensor)
+                if args.scenario
+                else []
+            ),
+            *args.params_files,
+        ]
         scenario = Scenario.from_files(
             files, _overrides(args.overrides), _overrides(args.sim_overrides)
         )

@@ -4,6 +4,8 @@ launches, from one plan (:func:`scenario_launch`), and the launch file's argumen
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ...params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, scenario_files
@@ -41,6 +43,11 @@ LAUNCH_ARGUMENTS = (
     LaunchArgument("duration", "60.0", "simulation time from the contact [s]"),
     LaunchArgument("record", "true", "record a bag with ros2 bag record", ("true", "false")),
     LaunchArgument("bag", "", "bag folder ('' = <family>_<case>)"),
+    LaunchArgument(
+        "params_file",
+        "",
+        "a parameter file of yours (your arm, your target), layered after the scenario's",
+    ),
     LaunchArgument(
         "cpu_dma_latency",
         str(RUN_CPU_DMA_LATENCY),
@@ -103,16 +110,19 @@ def scenario_launch(
     force_feedback: str = "family",
     record: bool = True,
     cpu_dma_latency: int = RUN_CPU_DMA_LATENCY,
+    params_files: Sequence[str] = (),
 ) -> ScenarioLaunch:
     """What ``run_scenarios`` starts for one scenario and ``scenario.launch.py`` launches;
-    ``duration`` counts from the contact (the pre-contact phase comes first)."""
+    ``duration`` counts from the contact (the pre-contact phase comes first);
+    ``params_files`` (the user's: an arm, a target) are layered after the scenario's files
+    and before the run's overrides."""
     if force_feedback not in FORCE_FEEDBACK_CHOICES:
         raise ValueError(
             f"force_feedback = {force_feedback!r}: must be one of {list(FORCE_FEEDBACK_CHOICES)}"
         )
     if not (math.isfinite(duration) and duration > 0):
         raise ValueError(f"duration = {duration!r}: must be a positive number of seconds")
-    files = scenario_files(family, case, sensor)
+    files = [*scenario_files(family, case, sensor), *map(os.path.abspath, params_files)]
     contact_time = load_parameter_files(files, SIM_NODE).get("grasp.contact_time", 0.0)
     switch = None if force_feedback == "family" else force_feedback == "on"
     return ScenarioLaunch(
