@@ -1038,5 +1038,15 @@ def test_render_animates_the_recorded_capture(node, tmp_path_factory, tmp_path):
     assert done.returncode == 0, done.stderr
     with Image.open(out) as gif:
         assert gif.n_frames == 6 and gif.size[0] > 300
+    again = _tool("render", bag, "--out", str(out), "--frames", "3")
+    assert again.returncode == 2 and "exists: give --overwrite" in again.stderr, again.stderr
+    replaced = _tool("render", bag, "--out", str(out), "--frames", "3", "--overwrite")
+    assert replaced.returncode == 0, replaced.stderr
+    with Image.open(out) as gif:
+        assert gif.n_frames == 3
+    beside = Path(bag).parent / "capture.gif"  # the default: in the run's folder
+    beside.unlink(missing_ok=True)
+    done = _tool("render", bag, "--frames", "2")
+    assert done.returncode == 0 and beside.is_file(), done.stderr
     bad = _tool("render", str(tmp_path), "--out", str(tmp_path / "x.gif"))
     assert bad.returncode == 2 and "not a rosbag2 directory" in bad.stderr

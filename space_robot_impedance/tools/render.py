@@ -1,6 +1,10 @@
 """``render``: a recorded bag -> an animation of the capture (GIF, or MP4 with ffmpeg).
 
-    render BAG [--out capture.gif] [--fps 10] [--frames 120] [--title TEXT] [--contact-time S]
+    render BAG [--out FILE] [--overwrite] [--fps 10] [--frames 120] [--title TEXT]
+        [--contact-time S]
+
+By default it writes ``capture.gif`` beside the bag (in the run's folder, as ``run_scenarios``
+does) and never replaces a file without ``--overwrite``.
 
 The chaser's base and the target as boxes of their mass and inertia, the arm through its
 joints, in ``world``, with the time from the contact and the end-effector's speed relative
@@ -27,7 +31,10 @@ from .cli import tool_parser
 def main(argv: list[str] | None = None) -> int:
     parser = tool_parser("render", __doc__)
     parser.add_argument("bag", help="rosbag2 directory (with /robot_description recorded)")
-    parser.add_argument("--out", default="capture.gif", help="output file: .gif or .mp4")
+    parser.add_argument(
+        "--out", help="output file, .gif or .mp4 (default: capture.gif beside the bag)"
+    )
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing --out")
     parser.add_argument("--fps", type=int, default=10, help="frames per second")
     parser.add_argument("--frames", type=int, default=120, help="frames over the whole run")
     parser.add_argument("--title", default="", help="title (default: the bag's name)")
@@ -38,10 +45,14 @@ def main(argv: list[str] | None = None) -> int:
         help="sim time of the grasp [s] (default: the package's common.yaml)",
     )
     args = parser.parse_args(argv)
+    if args.out is None:
+        args.out = str(Path(args.bag).resolve().parent / "capture.gif")
     if args.fps < 1 or args.frames < 2:
         parser.error(f"--fps {args.fps} --frames {args.frames}: need fps >= 1, frames >= 2")
     if Path(args.out).suffix not in (".gif", ".mp4"):
         parser.error(f"--out {args.out}: must end in .gif or .mp4")
+    if Path(args.out).exists() and not args.overwrite:
+        parser.error(f"--out {args.out} exists: give --overwrite to replace it, or another --out")
     folder = Path(args.bag)
     if not (folder / "metadata.yaml").is_file():
         parser.error(f"{args.bag}: not a rosbag2 directory (no metadata.yaml)")
