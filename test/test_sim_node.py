@@ -557,7 +557,10 @@ def test_parameter_file_with_a_wrong_key(tmp_path):
     ) as sim:
         sim.process.wait(30)
         assert sim.process.returncode == 2
-        assert "unknown parameter 'target.mas'" in sim.output()
+        (line,) = [x for x in sim.output().splitlines() if "unknown parameter" in x]
+        named = f"parameter file {bad}, node 'free_floating_sim': unknown parameter 'target.mas'"
+        assert named in line
+        assert "did you mean 'target.mass'?" in line and len(line) < 300, line
 
 
 def test_robot_description_text_instead_of_urdf_path(controller, tmp_path):

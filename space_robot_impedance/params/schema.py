@@ -9,6 +9,7 @@ validation (an error that names the parameter and its value), the check of a liv
 
 from __future__ import annotations
 
+import difflib
 import math
 import os
 from collections.abc import Callable, Iterable, Sequence
@@ -110,6 +111,12 @@ def _same_type(spec: ParamSpec, value: Any) -> bool:
     return type(value) is type(default)
 
 
+def did_you_mean(name: str, known: Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` with the nearest of ``known`` to ``name``, or ``""``."""
+    close = difflib.get_close_matches(name, sorted(known), n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
 def validate(
     specs: Iterable[ParamSpec],
     values: dict[str, Any],
@@ -127,8 +134,8 @@ def validate(
     unknown = sorted(set(values) - known - {"use_sim_time"} - set(foreign))
     if unknown:
         raise ParameterError(
-            f"unknown parameter '{unknown[0]}'{f' for node {node!r}' if node else ''} "
-            f"(known: {', '.join(sorted(known))})"
+            f"unknown parameter '{unknown[0]}'{f' for node {node!r}' if node else ''}"
+            f"{did_you_mean(unknown[0], known)}"
         )
     result = {}
     for spec in specs:
@@ -165,7 +172,9 @@ def _flatten(tree: dict, prefix: str = "") -> dict[str, Any]:
     return flat
 
 
-def load_parameter_files(paths: Sequence[str], node: str) -> dict[str, Any]:
+def load_parameter_files(
+    paths: Sequence[str], node: str, shared: bool = True
+) -> dict[str, Any]:
     """The parameters ``node`` gets from ROS parameter files, as ``--params-file`` gives them.
 
     Parameters
@@ -174,6 +183,8 @@ def load_parameter_files(paths: Sequence[str], node: str) -> dict[str, Any]:
         The files, layered in order (later files win).
     node : str
         The node's name: its own section and the ``/**`` section apply.
+    shared : bool
+        False reads the node's own section only, without ``/**``.
 
     Returns
     -------
@@ -191,7 +202,7 @@ def load_parameter_files(paths: Sequence[str], node: str) -> dict[str, Any]:
             document = yaml.safe_load(handle) or {}
         if not isinstance(document, dict):
             raise ParameterError(f"parameter file {path}: not a mapping of node names")
-        for section in ("/**", node, f"/{node}"):
+        for section in ("/**", node, f"/{node}") if shared else (node, f"/{node}"):
             body = document.get(section)
             if body is None:
                 continue
@@ -229,6 +240,12 @@ def check_parameter_files(paths: Sequence[str], node: str, specs: Iterable[Param
             values = load_parameter_files([path], node)
         except yaml.YAMLError as error:
             raise ParameterError(f"parameter file {path}: not YAML: {error}") from None
+        own = set(load_parameter_files([path], node, shared=False))
+        for name in sorted(own - set(table) - {"use_sim_time"}):
+            raise ParameterError(
+                f"parameter file {path}, node {node!r}: unknown parameter '{name}'"
+                f"{did_you_mean(name, table)}"
+            )
         for name, value in values.items():
             spec = table.get(name)
             if spec is not None and not _same_type(spec, value):

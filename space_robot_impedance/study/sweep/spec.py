@@ -3,7 +3,6 @@ each checked as its nodes would check it (the format is in :mod:`.` ``__init__``
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import itertools
 import json
@@ -18,7 +17,13 @@ import yaml
 
 from ...params.controller import CONTROLLER_PARAMETERS
 from ...params.scenarios import CASES, FAMILIES, SENSOR_PROFILES, scenario_files
-from ...params.schema import ParameterError, ParamSpec, load_parameter_files, validate
+from ...params.schema import (
+    ParameterError,
+    ParamSpec,
+    did_you_mean,
+    load_parameter_files,
+    validate,
+)
 from ...params.sim import SIM_PARAMETERS
 from ...topics import CONTROLLER_NODE, SIM_NODE
 from ..loop.verdict import CRITERION_NAMES, VerdictBands
@@ -144,9 +149,8 @@ def _route(name: str, where: str) -> tuple[str, int | None, tuple[str, ...]]:
         )
     nodes = tuple(n for n in ([node] if node else NODE_PARAMETERS) if _spec(n, parameter))
     if not nodes:
-        known = sorted({s.name for specs in NODE_PARAMETERS.values() for s in specs})
-        close = difflib.get_close_matches(parameter, known + list(SCENARIO_FACTORS), n=3)
-        hint = f"; did you mean {' or '.join(repr(c) for c in close)}?" if close else ""
+        known = {s.name for specs in NODE_PARAMETERS.values() for s in specs}
+        hint = did_you_mean(parameter, known | set(SCENARIO_FACTORS))
         raise SweepError(
             f"{where}: unknown parameter '{parameter}'"
             f"{f' for node {node!r}' if node else ' (in no node table, nor family/case/sensor)'}"
