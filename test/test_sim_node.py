@@ -34,6 +34,7 @@ from space_robot_impedance.ros.cpu_latency import DEVICE
 pytestmark = pytest.mark.ros
 
 SIM = "sim_node.free_floating_sim"
+RECORDER = "space_robot_impedance.ros.bag_recorder"
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -547,6 +548,28 @@ def test_cpu_dma_latency_is_held_while_the_node_runs_and_only_when_asked(control
         assert ctl.spin_until(lambda: started in default.output(), 30.0), default.output()
         assert not _holds_the_device(default.process.pid)
         assert "wake-up latency" not in default.output()
+
+
+@pytest.mark.parametrize(
+    "module, args, shown",
+    [
+        (SIM, ["--params-file", "BINARY"], "not a text file"),
+        (RECORDER, ["-p", "output:="], "the ROS arguments are refused"),
+        (RECORDER, ["-p", "topics:=[]", "-p", "output:=OUT"], "an empty list has none"),
+        (SIM, ["-p", "grasp.contact_time:=1e300"], "grasp.contact_time"),
+    ],
+    ids=["binary parameter file", "empty value", "empty list", "contact never happens"],
+)
+def test_a_command_line_the_node_cannot_use_exits_2_in_one_line(tmp_path, module, args, shown):
+    binary = tmp_path / "binary.yaml"
+    binary.write_bytes(bytes(range(256)) * 2)
+    given = [a.replace("BINARY", str(binary)).replace("OUT", str(tmp_path / "bag")) for a in args]
+    with node_process(module, *given) as node:
+        assert node.process.wait(60) == 2, node.output()
+        output = node.output()
+    assert "Traceback" not in output and shown in output, output
+    (line,) = [x for x in output.splitlines() if shown in x]
+    assert len(line) < 400, line
 
 
 def test_parameter_file_with_a_wrong_key(tmp_path):

@@ -87,8 +87,10 @@ COMMON_PARAMETERS = (
         0.0,
         "sim time of the grasp [s]: before it the wrist sensor carries nothing (the plant is "
         "held at the contact state) and the controller tares the sensor; 0 = no pre-contact "
-        "phase",
+        "phase; range [0, 60]",
         (finite, non_negative),
+        low=0.0,
+        high=60.0,
     ),
     ParamSpec(
         "control_period",

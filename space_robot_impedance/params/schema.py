@@ -194,12 +194,17 @@ def load_parameter_files(
     Raises
     ------
     ParameterError
-        A file that is missing, not YAML, or not a parameter file, named with the node.
+        A file that is not text, not YAML, or not a parameter file, named with the node.
     """
     values: dict[str, Any] = {}
     for path in paths:
-        with open(path) as handle:
-            document = yaml.safe_load(handle) or {}
+        try:
+            with open(path, encoding="utf-8") as handle:
+                document = yaml.safe_load(handle) or {}
+        except UnicodeDecodeError:
+            raise ParameterError(f"parameter file {path}: not a text file (YAML)") from None
+        except yaml.YAMLError as error:
+            raise ParameterError(f"parameter file {path}: not YAML: {error}") from None
         if not isinstance(document, dict):
             raise ParameterError(f"parameter file {path}: not a mapping of node names")
         for section in ("/**", node, f"/{node}") if shared else (node, f"/{node}"):
@@ -236,10 +241,7 @@ def check_parameter_files(paths: Sequence[str], node: str, specs: Iterable[Param
     for path in paths:
         if not os.path.isfile(path):
             raise ParameterError(f"--params-file {path}: no such file")
-        try:
-            values = load_parameter_files([path], node)
-        except yaml.YAMLError as error:
-            raise ParameterError(f"parameter file {path}: not YAML: {error}") from None
+        values = load_parameter_files([path], node)
         own = set(load_parameter_files([path], node, shared=False))
         for name in sorted(own - set(table) - {"use_sim_time"}):
             raise ParameterError(

@@ -10,6 +10,7 @@ from collections.abc import Callable
 from typing import Protocol
 
 import rclpy
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.executors import ExternalShutdownException
 from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
@@ -162,12 +163,16 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
         print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
         return 2
     node = None
-    if not drains:
-        rclpy.init(args=[sys.argv[0], *argv])  # rclpy's handlers shut the context down
-        stop = _never
-    else:  # installed before the node is made: a stop request during start-up is kept
-        rclpy.init(args=[sys.argv[0], *argv], signal_handler_options=SignalHandlerOptions.NO)
-        stop = _drained_stop(lambda: node)
+    try:
+        if not drains:
+            rclpy.init(args=[sys.argv[0], *argv])  # rclpy's handlers shut the context down
+            stop = _never
+        else:  # installed before the node is made: a stop request during start-up is kept
+            rclpy.init(args=[sys.argv[0], *argv], signal_handler_options=SignalHandlerOptions.NO)
+            stop = _drained_stop(lambda: node)
+    except RCLError as error:  # rcl refused the command line (e.g. `-p name:=` with no value)
+        print(f"[{node_class.NODE_NAME}] the ROS arguments are refused: {error}", file=sys.stderr)
+        return 2
     latency = None
     try:
         node = node_class()

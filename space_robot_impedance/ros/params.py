@@ -7,7 +7,11 @@ from collections.abc import Callable, Iterable
 from typing import Any
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor, SetParametersResult
-from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
+from rclpy.exceptions import (
+    InvalidParameterTypeException,
+    InvalidParameterValueException,
+    ParameterUninitializedException,
+)
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
@@ -57,7 +61,14 @@ def declare_and_read(
                 f"like {spec.default!r} (write floats as 1.0), got "
                 f"{_plain(given.value) if given is not None else '?'!r}"
             ) from None
-        values[spec.name] = _plain(node.get_parameter(spec.name).value)
+        try:
+            values[spec.name] = _plain(node.get_parameter(spec.name).value)
+        except ParameterUninitializedException:  # e.g. `-p name:=[]`: an empty list has no type
+            example = spec.default[:2] if isinstance(spec.default, list) else spec.default
+            raise ParameterError(
+                f"parameter '{spec.name}' was given no value of a type (an empty list has none "
+                f"in ROS): give a value like {example!r}, or leave it out"
+            ) from None
     # what the parameter files set, declared or not (rclpy keeps undeclared ones aside)
     overrides = {
         name: _plain(p.value)
