@@ -420,6 +420,25 @@ def _recorder(*ros_args: str):
     )
 
 
+def test_a_recorder_started_without_its_transport_says_how_to_get_it(tmp_path):
+    """Started by hand over shared memory, the recorder warns that a stall would lose the
+    rest of the bag, and names the variable; started as the package starts it, it does not."""
+    warning = "FASTDDS_BUILTIN_TRANSPORTS is not UDPv4"
+    for env, warned in (({"FASTDDS_BUILTIN_TRANSPORTS": "DEFAULT"}, True), (None, False)):
+        bag = tmp_path / f"bag_{warned}"
+        started = (
+            node_process("space_robot_impedance.ros.bag_recorder", "-p", f"output:={bag}", env=env)
+            if warned
+            else _recorder("-p", f"output:={bag}")
+        )
+        with started as recorder:
+            deadline = time.monotonic() + 30.0
+            while "recording" not in recorder.output() and time.monotonic() < deadline:
+                time.sleep(0.1)
+            assert "recording" in recorder.output(), recorder.output()
+            assert (warning in recorder.output()) is warned, recorder.output()
+
+
 @contextmanager
 def _sim_and_controller(node, *extra: str, scenario=("recommended", "case1"), controller_args=()):
     """The sim, then -- once this test's readers have matched it, so that they see every

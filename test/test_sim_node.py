@@ -548,6 +548,10 @@ def test_cpu_dma_latency_is_held_while_the_node_runs_and_only_when_asked(control
         assert ctl.spin_until(lambda: started in default.output(), 30.0), default.output()
         assert not _holds_the_device(default.process.pid)
         assert "wake-up latency" not in default.output()
+        hint = "cpu_dma_latency is -1: idle CPUs may sleep between lock-step steps"
+        assert ctl.spin_until(lambda: hint in default.output(), 10.0), default.output()
+        assert "set cpu_dma_latency: 0" in default.output()
+    assert hint not in asked.output()
 
 
 @pytest.mark.parametrize(
@@ -671,6 +675,7 @@ def test_help_prints_the_usage_and_the_parameters(module, node):
     )
     assert out.returncode == 0, out.stderr
     assert f"usage: ros2 run space_robot_impedance {node}" in out.stdout
+    assert f"   or: .venv/bin/{node} [--ros-args" in out.stdout
     assert (
         "parameters (name = default: description):" in out.stdout and "Traceback" not in out.stderr
     )

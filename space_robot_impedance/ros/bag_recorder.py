@@ -44,6 +44,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from .. import topics
 from ..params.recorder import RECORDER_PARAMETERS as PARAMETERS
+from ..params.resources import RECORDER_TRANSPORT
 from ..params.schema import ParameterError
 from ..protocol.bags import mark_jazzy
 from ..topics import QUEUE_DEPTH
@@ -117,6 +118,14 @@ class BagRecorderNode(Node):
         self.create_timer(0.05, self._discover, clock=steady)
         self.create_timer(values["flush_period"], self._flush, clock=steady)
         self.get_logger().info(f"recording {len(self.topics)} topics to {self.output}")
+        ((variable, transport),) = RECORDER_TRANSPORT.items()
+        if os.environ.get(variable) != transport:
+            self.get_logger().warning(
+                f"{variable} is not {transport}: over shared memory Fast DDS drops a reader "
+                "that stalls for over a second and this bag would lose the rest of the run; "
+                f"start the recorder with {variable}={transport} (run_scenarios and the launch "
+                "file do)"
+            )
 
     def _discover(self) -> None:
         """Subscribe to each other topic once it has a publisher, with that publisher's QoS."""

@@ -43,9 +43,14 @@ class CpuLatencyRequest:
 
 
 def hold_cpu_latency(logger, microseconds: int, device: str = DEVICE) -> CpuLatencyRequest | None:
-    """The node's ``cpu_dma_latency`` request, said in its log; None for -1, or with a
-    warning when the device cannot be written."""
+    """The node's ``cpu_dma_latency`` request, said in its log; None, with a warning that
+    says how to get it, for -1 or when the device cannot be written."""
     if microseconds == NOT_REQUESTED:
+        logger.warning(
+            "cpu_dma_latency is -1: idle CPUs may sleep between lock-step steps, which slows "
+            "lock-step (run_scenarios and the launch file ask for 0); set cpu_dma_latency: 0 "
+            f"where {device} is writable (root, or a udev rule)"
+        )
         return None
     try:
         request = CpuLatencyRequest(microseconds, device)
