@@ -7,15 +7,24 @@ start-up matching (``space_robot_impedance.study.runs.scenario_launch``).
         params_file:=my_arm.yaml
 
 The arguments are ``LAUNCH_ARGUMENTS`` (``ros2 launch ... --show-args`` lists them); the
-runner's options match them (``test/test_launch.py``). The simulator stops at the end of the
-run; stop the launch with Ctrl-C (the recorder closes its bag).
+runner's options match them (``test/test_launch.py``). The simulator exits at the end of the
+run and the launch ends with it: the other processes are stopped, the recorder closes its
+bag. Ctrl-C ends it earlier the same way.
 """
 
 import os
 import tempfile
 
 import yaml
-from launch.actions import DeclareLaunchArgument, ExecuteProcess, OpaqueFunction
+from launch.actions import (
+    DeclareLaunchArgument,
+    EmitEvent,
+    ExecuteProcess,
+    OpaqueFunction,
+    RegisterEventHandler,
+)
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -50,6 +59,7 @@ def _processes(context):
         record,
         int(given["cpu_dma_latency"]),
         [given["params_file"]] if given["params_file"] else [],
+        exit_at_end=True,
     )
     overrides = os.path.join(tempfile.mkdtemp(prefix="scenario_launch_"), "overrides.yaml")
     with open(overrides, "w") as handle:
@@ -60,13 +70,22 @@ def _processes(context):
     )
     # the package's Fast DDS profile (config/fastdds.xml) unless the user names one
     dds = {PROFILES_VARIABLE: profiles_file(os.environ)}
+    simulator = Node(
+        package=PACKAGE,
+        executable=SIM_NODE,
+        parameters=files,
+        additional_env=dds,
+        output="screen",
+    )
     actions = [
-        Node(
-            package=PACKAGE,
-            executable=SIM_NODE,
-            parameters=files,
-            additional_env=dds,
-            output="screen",
+        simulator,
+        # the simulator exits at the run's end (exit_at_end): the launch ends with it, and
+        # every other process is stopped (the recorder closes its bag)
+        RegisterEventHandler(
+            OnProcessExit(
+                target_action=simulator,
+                on_exit=[EmitEvent(event=Shutdown(reason="the run is over"))],
+            )
         ),
         Node(
             package=PACKAGE,

@@ -53,6 +53,7 @@ import numpy as np
 import pinocchio as pin
 from rclpy.clock import Clock as RclpyClock
 from rclpy.clock import ClockType
+from rclpy.duration import Duration
 from rclpy.node import Node
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -89,6 +90,10 @@ DIAGNOSTIC_WARNINGS = (
     )
     + topics.PLANT_COUNTERS
 )
+
+
+#: exit_at_end: the longest wait for the readers to acknowledge the last messages [s]
+EXIT_ACK_TIMEOUT = 5.0
 
 
 def _on_grid(ns: int, period_ns: int) -> bool:
@@ -137,6 +142,7 @@ class FreeFloatingSimNode(Node):
         self.create_service(Trigger, "~/pause", lambda req, res: self._set_paused(True, res))
         self.create_service(Trigger, "~/resume", lambda req, res: self._set_paused(False, res))
         self.paused = False
+        self.done = False  # run_node ends the process once it is set
         self._reset(offer=False)  # state 0 is offered once a controller is there
         # wall-clock timers: this node is the source of simulation time (use_sim_time would
         # make its timers wait on a /clock that only it publishes)
@@ -239,6 +245,15 @@ class FreeFloatingSimNode(Node):
             self._finished_at = time.monotonic()
             self.get_logger().info(f"reached max_sim_time at step {self.session.step_index}")
             self._publish_status()
+            if self.config.values["exit_at_end"]:
+                self._exit_when_delivered()
+
+    def _exit_when_delivered(self) -> None:
+        """End the process (``done``) once every reader has the run's last messages."""
+        for pub in (self._state_pub, self._wrench_pub, self._base_pub, self._status_pub):
+            pub.wait_for_all_acked(Duration(seconds=EXIT_ACK_TIMEOUT))
+        self.get_logger().info("exit_at_end: the run is over, exiting")
+        self.done = True
 
     def _on_command(self, raw: bytes) -> None:
         tau, answers_ns = self._commands.read(raw)

@@ -119,6 +119,18 @@ def test_the_launch_file_declares_every_argument_and_starts_the_four_processes()
         if kw.arg == "executable"
     }
     assert executables == {"SIM_NODE", "CONTROLLER_NODE", "robot_state_publisher"}
+    # the launch ends with the simulator, which exits at the run's end (exit_at_end)
+    calls = {getattr(n.func, "id", "") for n in ast.walk(tree) if isinstance(n, ast.Call)}
+    assert {"RegisterEventHandler", "OnProcessExit", "EmitEvent", "Shutdown"} <= calls
+    handler = next(
+        n
+        for n in ast.walk(tree)
+        if isinstance(n, ast.Call) and getattr(n.func, "id", "") == "OnProcessExit"
+    )
+    target = {kw.arg: kw.value for kw in handler.keywords}["target_action"]
+    assert isinstance(target, ast.Name) and target.id == "simulator"
+    plan = scenario_launch("recommended", "case1", "ideal", 1.0, exit_at_end=True)
+    assert plan.overrides[SIM_NODE]["ros__parameters"]["exit_at_end"] is True
     if (
         importlib.util.find_spec("launch") is None
         or importlib.util.find_spec("launch_ros") is None

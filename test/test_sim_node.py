@@ -576,6 +576,24 @@ def test_a_command_line_the_node_cannot_use_exits_2_in_one_line(tmp_path, module
     assert len(line) < 400, line
 
 
+def test_exit_at_end_ends_the_process_once_the_last_state_is_delivered(controller):
+    """exit_at_end: at max_sim_time the simulator exits with status 0 (what a launch file ends
+    with), after its readers have the last state; without it, it stays up, stepping stopped."""
+    ctl = controller(lambda k, m: np.zeros(7))
+    with node_process(SIM, *params(max_sim_time=0.05, exit_at_end=True)) as sim:
+        assert ctl.spin_until(lambda: sim.process.poll() is not None, 60.0), sim.output()
+        assert sim.process.returncode == 0, sim.output()
+        output = sim.output()
+    assert "exit_at_end: the run is over, exiting" in output and "Traceback" not in output
+    stamps = [conv.nanoseconds(m.header.stamp) for m in ctl.msgs["joints"]]
+    assert max(stamps) == 50_000_000, stamps[-3:]
+    ctl.status = {}
+    with node_process(SIM, *params(max_sim_time=0.02)) as stays:
+        assert ctl.spin_until(lambda: ctl.status.get("finished"), 60.0), stays.output()
+        ctl.spin_until(lambda: False, 1.0)
+        assert stays.alive(), stays.output()
+
+
 def test_parameter_file_with_a_wrong_key(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("free_floating_sim:\n  ros__parameters:\n    target:\n      mas: 140.0\n")

@@ -100,6 +100,12 @@ SIM_PARAMETERS = (
             (finite, non_negative),
         ),
         ParamSpec(
+            "exit_at_end",
+            False,
+            "exit (status 0) once max_sim_time is reached and every reader has acknowledged "
+            "the last state, 5 s at most: a launch file then shuts the other nodes down",
+        ),
+        ParamSpec(
             "ground_truth_period",
             0.01,
             "sim-time period of ~/ground_truth/joint_states (the plant's exact joint state, "

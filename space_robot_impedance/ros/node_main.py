@@ -144,7 +144,7 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
     concerns, and the process exits with status 2.
 
     A node with a ``cpu_dma_latency`` parameter holds that CPU wake-up latency while it spins
-    (:mod:`.cpu_latency`).
+    (:mod:`.cpu_latency`). A node that sets ``done`` ends the process cleanly (status 0).
 
     ``drains``: the node is :class:`Draining`; on SIGINT/SIGTERM it goes on taking what its
     publishers still hold for it until its count of messages stands still
@@ -181,7 +181,7 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
             latency = hold_cpu_latency(
                 node.get_logger(), node.get_parameter("cpu_dma_latency").value
             )
-        spin(node, stop)
+        spin(node, lambda: stop() or getattr(node, "done", False))
     except ParameterError as error:
         print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
         return 2

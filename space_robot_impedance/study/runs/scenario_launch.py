@@ -63,6 +63,7 @@ def runner_overrides(
     force_feedback: bool | None,
     record: bool,
     cpu_dma_latency: int,
+    exit_at_end: bool = False,
 ) -> dict:
     """The parameter file layered last by the runner and the launch file: run length (the
     pre-contact phase, then ``duration``; the controller's nominal prediction as long as the
@@ -78,6 +79,8 @@ def runner_overrides(
         "clock_period": 0.01,
         "cpu_dma_latency": int(cpu_dma_latency),
     }
+    if exit_at_end:  # the launch file ends with the simulator; the runner stops its children
+        sim["exit_at_end"] = True
     controller: dict = {
         "wait_for_subscribers": 1 if record else 0,
         "nominal_horizon": float(duration),
@@ -111,11 +114,13 @@ def scenario_launch(
     record: bool = True,
     cpu_dma_latency: int = RUN_CPU_DMA_LATENCY,
     params_files: Sequence[str] = (),
+    exit_at_end: bool = False,
 ) -> ScenarioLaunch:
     """What ``run_scenarios`` starts for one scenario and ``scenario.launch.py`` launches;
     ``duration`` counts from the contact (the pre-contact phase comes first);
     ``params_files`` (the user's: an arm, a target) are layered after the scenario's files
-    and before the run's overrides."""
+    and before the run's overrides; ``exit_at_end``: the simulator exits at the run's end (the
+    launch file's, which then shuts the rest down)."""
     if force_feedback not in FORCE_FEEDBACK_CHOICES:
         raise ValueError(
             f"force_feedback = {force_feedback!r}: must be one of {list(FORCE_FEEDBACK_CHOICES)}"
@@ -127,7 +132,9 @@ def scenario_launch(
     switch = None if force_feedback == "family" else force_feedback == "on"
     return ScenarioLaunch(
         files=tuple(files),
-        overrides=runner_overrides(contact_time, duration, switch, record, cpu_dma_latency),
+        overrides=runner_overrides(
+            contact_time, duration, switch, record, cpu_dma_latency, exit_at_end
+        ),
         record=record,
         topics=tuple(topic.name for topic in RECORDED_TOPICS),
     )
