@@ -128,6 +128,7 @@ class CommandPairing:
         self.published_at = self.clock()
         self.published_to, self.joined_at = readers, None
         self.warnings_sent = 0
+        self._last_check: float | None = None  # the last overdue() check of this wait
 
     def should_publish_again(self, readers: int) -> bool:
         """A reader matched after the state awaiting an answer was published (a controller
@@ -153,9 +154,16 @@ class CommandPairing:
         seen, one period with zero torque (``timeouts``). Before the first command the sim
         waits for a controller to appear. ``controller_matched`` (a graph query) is asked
         only once an answer is ``command_timeout`` late: asked on every tick of a run, such
-        queries slowed lock-step.
+        queries slowed lock-step. The time in which this process itself did not run (a gap of
+        more than half ``command_timeout`` between two checks: SIGSTOP) is nobody's lateness.
         """
-        waited = self.clock() - self.published_at
+        now = self.clock()
+        last, self._last_check = self._last_check, now
+        if last is not None and now - last > self.command_timeout / 2:
+            # this process did not run meanwhile (SIGSTOP, a suspended machine): no one was
+            # late in that time, and the answer may be queued behind this tick
+            self.published_at += now - last
+        waited = now - self.published_at
         if not self.first_command_seen or waited < self.command_timeout:
             return Overdue.WAIT
         if not controller_matched():

@@ -119,6 +119,23 @@ def test_lockstep_waits_for_a_matched_controller_and_steps_without_one_only(pair
     assert pairing.overdue(controller_matched=_died) is Overdue.WAIT  # the deadline moved on
 
 
+def test_a_simulator_that_did_not_run_counts_no_late_answer(pairing, clock):
+    """SIGSTOP of the simulator for 5 s: its watchdog does not tick meanwhile, and on SIGCONT
+    the answer may still be queued behind the first tick. That time is nobody's lateness:
+    no warning, no zero-torque step; a controller that is late after it still is."""
+    pairing.on_command(np.zeros(3), 0, 0)
+    pairing.state_published()
+    clock.now += 0.01
+    assert pairing.overdue(controller_matched=_not_asked) is Overdue.WAIT
+    clock.now += 5.0  # stopped
+    assert pairing.overdue(controller_matched=_died) is Overdue.WAIT
+    assert pairing.counters["late_answers"] == pairing.counters["timeouts"] == 0
+    for _ in range(60):  # running again, and the answer does not come
+        clock.now += 0.01
+        action = pairing.overdue(controller_matched=_matched)
+    assert action is Overdue.WAIT and pairing.counters["late_answers"] == 1
+
+
 def test_state_zero_is_offered_once_and_again_only_while_unanswered(pairing, clock):
     assert not pairing.should_offer_first_state(readers=1, everyone_ready=False)
     assert not pairing.should_offer_first_state(readers=1, everyone_ready=True)  # settling
