@@ -131,4 +131,8 @@ def test_an_unwritable_latency_device_is_warned_about_naming_the_parameter(tmp_p
     assert hold_cpu_latency(logger, 0, str(tmp_path)) is None  # a folder: cannot be written
     ((level, text),) = logger.lines
     assert level == "warning" and "cpu_dma_latency = 0" in text and str(tmp_path) in text
-    assert hold_cpu_latency(logger, -1, "/nonexistent") is None and len(logger.lines) == 1
+    # -1 asks for nothing and touches no device, but says once how to get lock-step fast
+    assert hold_cpu_latency(logger, -1, "/nonexistent") is None and len(logger.lines) == 2
+    level, text = logger.lines[1]
+    assert level == "warning" and "cpu_dma_latency is -1" in text
+    assert "set cpu_dma_latency: 0" in text
