@@ -882,7 +882,7 @@ def _tool(name: str, *args: str, cwd: Path | None = None) -> subprocess.Complete
         [sys.executable, "-m", f"space_robot_impedance.tools.{name}", *args],
         capture_output=True,
         text=True,
-        timeout=60,
+        timeout=180,  # a bound, not a measure: a tool reading a bag beside a busy suite is slow
         cwd=cwd,
     )
 

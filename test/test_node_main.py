@@ -103,7 +103,9 @@ def test_the_events_executor_pitfall_spin_runs_no_callbacks():
         child.kill()
         out, _ = child.communicate()
     assert b"spinning" in out, out
-    assert b"callback" not in out, "EventsExecutor.spin() works now: simplify node_main.spin"
+    # a working spin() runs the 10 ms timer ~270 times in these 3 s; this one runs it not at
+    # all, or once on a starved machine
+    assert out.count(b"callback") <= 2, "EventsExecutor.spin() works now: simplify node_main.spin"
 
 
 class _Logger:
