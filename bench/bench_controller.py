@@ -14,15 +14,7 @@ from __future__ import annotations
 
 import argparse
 
-from harness import (
-    ROW_COLUMNS,
-    add_baseline_argument,
-    commit_of,
-    compare,
-    rows,
-    table,
-    write_result,
-)
+from harness import add_baseline_argument, commit_of, compare, table, write_comparison
 from worker import LAWS
 
 
@@ -35,14 +27,13 @@ def main() -> None:
     results = compare(steps, args.repeats, args.baseline)
     print(f"controller step (state in, torque out), {args.repeats} calls each, µs")
     print(table(results))
-    write_result(
+    write_comparison(
         "controller_step",
         "Controller step",
         "One controller step (state in, torque out) per law and task frame, µs; the speed-up "
         f"is against `{commit_of(args.baseline)}`.",
         f"python bench/bench_controller.py --repeats {args.repeats} --baseline {args.baseline}",
-        ROW_COLUMNS,
-        rows(results),
+        results,
     )
 
 

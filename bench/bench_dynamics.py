@@ -24,15 +24,7 @@ from collections import Counter
 
 import numpy as np
 import pinocchio as pin
-from harness import (
-    ROW_COLUMNS,
-    add_baseline_argument,
-    commit_of,
-    compare,
-    rows,
-    table,
-    write_result,
-)
+from harness import add_baseline_argument, commit_of, compare, table, write_comparison
 
 from space_robot_impedance.core import dynamics
 from space_robot_impedance.core.dynamics import forward_chain, inverted_chain
@@ -112,7 +104,7 @@ def main() -> None:
     print("\n| route | library calls of one evaluation (this tree) |")
     print("|---|---|")
     print(counted.stdout, end="")
-    write_result(
+    write_comparison(
         "dynamics",
         "Operational-space dynamics: inverted against forward chain",
         "The paper's two formulations of the end-effector dynamics at 500 random states of the "
@@ -120,8 +112,7 @@ def main() -> None:
         f"In this tree forward / inverted = {forward / inverted:.2f} (the paper claims the "
         "inverted chain is cheaper; written lean, both cost about the same).",
         f"python bench/bench_dynamics.py --repeats {args.repeats} --baseline {args.baseline}",
-        ROW_COLUMNS,
-        rows(results),
+        results,
         "What each route calls, one evaluation:\n\n| route | library calls |\n|---|---|\n"
         + counted.stdout,
     )

@@ -18,15 +18,7 @@ import sys
 import time
 
 import numpy as np
-from harness import (
-    ROW_COLUMNS,
-    add_baseline_argument,
-    commit_of,
-    compare,
-    rows,
-    table,
-    write_result,
-)
+from harness import add_baseline_argument, commit_of, compare, table, write_comparison
 
 
 def node_rate(seconds: float) -> float:
@@ -94,7 +86,7 @@ def main() -> None:
         f"| node, lock-step vs zero-torque responder | {lockstep:.0f} | {lockstep / 1000:.2f} "
         f"| {1e6 / lockstep:.0f} |"
     )
-    write_result(
+    write_comparison(
         "plant",
         "Plant step",
         "One RK4 step of 1 ms of the 13-DOF compound (7 joints and the free base), µs; the "
@@ -102,8 +94,7 @@ def main() -> None:
         f"lock-step against a zero-torque responder ran at {lockstep / 1000:.2f}x real time.",
         f"python bench/bench_plant.py --seconds {args.seconds:g} --repeats {args.repeats} "
         f"--baseline {args.baseline}",
-        ROW_COLUMNS,
-        rows(core),
+        core,
     )
 
 

@@ -206,6 +206,18 @@ def rows(results: dict[str, dict[str, np.ndarray]], unit: float = 1e6) -> list[d
 ROW_COLUMNS = ["case", "baseline median", "baseline p99", "new median", "new p99", "speed-up"]
 
 
+def write_comparison(
+    name: str,
+    title: str,
+    goal: str,
+    command: str,
+    results: dict[str, dict[str, np.ndarray]],
+    notes: str = "",
+) -> Path:
+    """:func:`write_result` of a :func:`compare`: a row per case (:func:`rows`)."""
+    return write_result(name, title, goal, command, ROW_COLUMNS, rows(results), notes)
+
+
 def table(results: dict[str, dict[str, np.ndarray]], unit: float = 1e6) -> str:
     """Markdown: median and p99 of both trees (µs by default) and the ratio of medians."""
     lines = [
