@@ -162,67 +162,6 @@ def test_predicted_wrench_with_the_true_inertia_is_exact(case1):
     assert_rel_close(W_hat, W, 1e-9, "dF/dtau")
 
 
-def _estimator_run(case, estimator, seconds, noise_std=0.0, seed=3):
-    """Smooth torques on the plant; the estimator fed the body twist and the reading under
-    the torque held over the period that ended at this state, as the simulator reads it."""
-    robot, plant = case.sim.robot, case.plant
-    rng = np.random.default_rng(seed)
-    phases = rng.uniform(0, 2 * np.pi, 7)
-    dt = plant.dt
-    held = np.zeros(7)
-    for k in range(int(round(seconds / dt))):
-        state = plant.state()
-        pose, twist = robot.ee_pose_twist(state)
-        reading = plant.internal_wrench(held, frame="ee") + noise_std * rng.normal(size=6)
-        body_twist = np.r_[pose.rotation.T @ twist[:3], pose.rotation.T @ twist[3:]]
-        estimator.update(body_twist, reading, dt)
-        assert estimator.physical
-        held = 3.0 * np.sin(2 * np.pi * 0.7 * k * dt + phases)
-        plant.step(held)
-
-
-def test_estimator_identifies_the_target_from_the_encoders():
-    """Exact readings of a smooth, well-excited motion: the estimate moves from the prior
-    (50 kg) to the true target (140 kg), the acceleration from the velocity alone."""
-    case = cached_scenario(scenario_files("recommended", "case1"))
-    estimator = GraspedInertiaEstimator(
-        case.controller_config.estimated_target.inertia_in_ee(),
-        bandwidth=50.0,
-        update_period=0.02,
-        acceleration_std=(1e-5, 1e-5),
-        wrench_std=(1e-3, 1e-4),
-    )
-    _estimator_run(case, estimator, 4.0)
-    assert estimator.updates > 50
-    assert estimator.mass == pytest.approx(140.0, rel=0.1)
-    com = estimator.parameters[1:4] / estimator.mass
-    assert np.allclose(com, [0.0, 0.0, 0.5], atol=0.02)
-
-
-def test_estimator_is_not_pulled_negative_by_sensor_noise():
-    """Errors-in-variables: with 1 N of noise on every reading (ten times the realistic
-    profile) the estimate stays physical and within its prior bound, and no sample that
-    the motion does not excite moves it."""
-    case = cached_scenario(scenario_files("recommended", "case1"))
-    prior = case.controller_config.estimated_target.inertia_in_ee()
-    estimator = GraspedInertiaEstimator(prior, excitation=1e9)  # nothing is excitation
-    _estimator_run(case, estimator, 1.0, noise_std=1.0)
-    assert estimator.updates == 0 and estimator.mass == pytest.approx(50.0, rel=1e-12)
-    estimator = GraspedInertiaEstimator(prior)
-    _estimator_run(case, estimator, 3.0, noise_std=1.0)
-    bound = estimator.prior_bound * estimator.prior_std
-    assert np.all(np.abs(estimator.theta - estimator.theta_prior) <= bound + 1e-12)
-    assert 50.0 * np.exp(-2 * bound) <= estimator.mass <= 50.0 * np.exp(2 * bound)
-
-
-def test_estimator_refuses_a_non_finite_sample(case1):
-    estimator = GraspedInertiaEstimator(case1.sim.target.inertia_in_ee())
-    before = estimator.parameters.copy()
-    with pytest.raises(ValueError, match="non-finite"):
-        estimator.update(np.zeros(6), np.r_[np.nan, np.zeros(5)], 1e-3)
-    assert estimator.samples == 0 and np.array_equal(estimator.parameters, before)
-
-
 def test_warm_up_leaves_the_controller_as_it_was():
     """The controller node warms its controller up before its first state (the first step
     loads the compiled kernels): nothing in the controller changes — tare, estimate, filters,

@@ -474,13 +474,12 @@ def _remedy_inputs(
     terms: np.ndarray,
     n: int,
     tau_held: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """What the remedy needs at this state, in one compiled call: (F_hat0, W_hat) of
-    :func:`_predicted_wrench`; F_hat(tau_held) = F_hat0 + W_hat tau_held in the sensor frame
-    (the prediction the reading is compared with); the ee twist in its own axes (the
-    estimator's sample)."""
+    :func:`_predicted_wrench` and F_hat(tau_held) = F_hat0 + W_hat tau_held in the sensor
+    frame (the prediction the reading is compared with)."""
     F0, W = _predicted_wrench(I_ee, R, x_e_dot, terms, n)
-    return F0, W, rotate6(R.T, F0 + matvec(W, tau_held)), rotate6(R.T, x_e_dot)
+    return F0, W, rotate6(R.T, F0 + matvec(W, tau_held))
 
 
 @dataclass
@@ -579,7 +578,7 @@ class ImpedanceController:
             raise ValueError(f"non-finite held torque {tau_held.tolist()}")
         inv = law.inverted
         R = inv.R_world_ee
-        F0, W, held, ee_twist_local = _remedy_inputs(
+        F0, W, held = _remedy_inputs(
             self.estimator.inertia_matrix, R, inv.x_e_dot, inv.terms, len(inv.phi_dot), tau_held
         )
         before = self.predictor.memory
@@ -590,7 +589,9 @@ class ImpedanceController:
             self.predictor.set_memory(before)
             raise ValueError("non-finite torque: the sample is refused, the estimate kept")
         if adapt:
-            self.estimator.update(ee_twist_local, reading, period)
+            self.estimator.update(
+                R, inv.x_e_dot, inv.momentum, inv.ee_placement[:3, 3], reading, period
+            )
         return tau, F_used
 
     def step(

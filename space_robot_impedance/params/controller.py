@@ -127,47 +127,49 @@ CONTROLLER_PARAMETERS = (
         ),
         ParamSpec(
             "estimator.prior_std",
+            1.0,
+            "standard deviation of estimated_target as the prior of the identification, in "
+            "log-Cholesky parameters (1: mass within a factor e^2 at 1 sigma, centre of mass "
+            "within 1 m); the data outweigh it as their covariance says",
+            (finite, positive),
+        ),
+        ParamSpec(
+            "estimator.window",
             0.5,
-            "standard deviation of estimated_target as the prior of the online inertia "
-            "estimate, in log-Cholesky parameters (0.5: mass within a factor e at 2 sigma)",
+            "the identification's windows: samples are averaged over this long, and the "
+            "estimate updates at the end of each [s]",
             (finite, positive),
         ),
         ParamSpec(
-            "estimator.prior_bound",
-            3.0,
-            "the estimate stays within this many prior_std of the prior",
-            (finite, positive),
+            "estimator.min_windows",
+            6,
+            "windows before the identified body enters the estimate",
+            low=4,
         ),
         ParamSpec(
-            "estimator.wrench_std",
-            [0.1, 0.005],
-            "standard deviation of a filtered wrist sample for the estimator [N, N m]",
+            "estimator.momentum_std",
+            [0.01, 0.01],
+            "starting noise of a window's mean momentum [N s, N m s]; the weights then come "
+            "from the residuals",
             (length(2), finite, _positive_each),
         ),
         ParamSpec(
-            "estimator.excitation",
-            3.0,
-            "a window updates the estimate only when the ee acceleration exceeds this many "
-            "acceleration_std",
-            (finite, non_negative),
-        ),
-        ParamSpec(
-            "estimator.bandwidth",
-            0.5,
-            "low-pass of the estimator's velocity and wrench [Hz]",
-            (finite, positive),
-        ),
-        ParamSpec(
-            "estimator.update_period",
-            0.5,
-            "time between estimator updates, the window of the velocity's rate [s]",
-            (finite, positive),
-        ),
-        ParamSpec(
-            "estimator.acceleration_std",
-            [3e-4, 3e-4],
-            "noise of the encoders' windowed ee acceleration [m/s^2, rad/s^2]",
+            "estimator.impulse_std",
+            [0.01, 0.01],
+            "starting noise of a window pair's wrist impulse [N s, N m s]; the weights then "
+            "come from the residuals",
             (length(2), finite, _positive_each),
+        ),
+        ParamSpec(
+            "estimator.wrist_impulse",
+            True,
+            "identify from the wrist impulse as well as from momentum conservation (false: "
+            "the encoders and the base's navigation only)",
+        ),
+        ParamSpec(
+            "estimator.frozen",
+            False,
+            "the estimate stays estimated_target, never updated (a control for studies)",
         ),
         ParamSpec(
             "planner.duration",
@@ -348,14 +350,12 @@ class ControllerConfig:
         estimator = GraspedInertiaEstimator(
             self.estimated_target.inertia_in_ee(),
             prior_std=v["estimator.prior_std"],
-            prior_bound=v["estimator.prior_bound"],
-            wrench_std=tuple(v["estimator.wrench_std"]),
-            excitation=v["estimator.excitation"],
-            bandwidth=v["estimator.bandwidth"],
-            update_period=v["estimator.update_period"],
-            acceleration_std=tuple(v["estimator.acceleration_std"]),
-            sensor_bandwidth=bandwidth,
-            sensor_delay_periods=delay,
+            window=v["estimator.window"],
+            momentum_std=tuple(v["estimator.momentum_std"]),
+            impulse_std=tuple(v["estimator.impulse_std"]),
+            wrist_impulse=v["estimator.wrist_impulse"],
+            min_windows=v["estimator.min_windows"],
+            frozen=v["estimator.frozen"],
         )
         predictor = WrenchPredictor(bandwidth, delay, v["wrench_correction_bandwidth"])
         return ImpedanceController(self.robot, self.settings, estimator, predictor)
