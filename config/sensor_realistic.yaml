@@ -1,5 +1,5 @@
 # A realistic wrist force/torque sensor and joint encoders (layer it after the case file).
-# The values and their sources are in the README ("Sensor profiles"): a 6-axis wrist
+# The values and their sources are in docs/results.md ("Sensor profiles"): a 6-axis wrist
 # sensor of the ATI Mini45 / Gamma class (about ±290 N, ±10 N m) read at 1 kHz, and
 # 17-bit absolute joint encoders.
 free_floating_sim:
@@ -20,6 +20,13 @@ free_floating_sim:
       joint_position_resolution: 4.8e-05  # rad: 17 bits per turn
       joint_velocity_noise_std: 0.001     # rad/s, the drive's filtered rate estimate
       joint_velocity_resolution: 0.0
+      # the base's navigation (docs/design.md, "Sensor model"): a star tracker's attitude,
+      # a gyro's rate with its bias, relative navigation's position and velocity
+      base_attitude_noise_std: 1.0e-4     # rad (about 20 arcsec)
+      base_rate_noise_std: 1.0e-5         # rad/s
+      base_rate_bias: [1.0e-5, -1.0e-5, 0.5e-5]   # rad/s
+      base_position_noise_std: 1.0e-3     # m
+      base_velocity_noise_std: 1.0e-3     # m/s
       seed: 1
 
 impedance_controller:

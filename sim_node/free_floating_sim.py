@@ -59,6 +59,7 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 
 from space_robot_impedance import topics
+from space_robot_impedance.core.frames import twist_to_child
 from space_robot_impedance.core.plant import PlantDiverged
 from space_robot_impedance.core.visual import CaptureShapes
 from space_robot_impedance.params.common import urdf_file
@@ -132,10 +133,13 @@ class FreeFloatingSimNode(Node):
         )
         description = publisher(self, topics.ROBOT_DESCRIPTION, LATCHED_QOS)
         description.publish(String(data=self.description))
-        self._true_state_pub = (
-            None
+        self._true_state_pub, self._true_base_pub = (
+            (None, None)
             if self.sensor.ideal
-            else publisher(self, topics.TRUE_JOINT_STATES, name="~/ground_truth/joint_states")
+            else (
+                publisher(self, topics.TRUE_JOINT_STATES, name="~/ground_truth/joint_states"),
+                publisher(self, topics.TRUE_BASE_ODOM, name="~/ground_truth/base/odom"),
+            )
         )
         subscription(self, topics.COMMANDS, self._on_command, raw=True)
         self.create_service(Trigger, "~/reset", self._on_reset)
@@ -344,7 +348,7 @@ class FreeFloatingSimNode(Node):
             self._published = self._serialize(ns, reading)
         else:  # the same stamp twice: a bag's reader tells repeats from losses by it
             self.counters["repeated_states"] += 1
-        joints, wrench, base, base_pose = self._published
+        joints, wrench, base, true_base = self._published
         state, held_tau = reading.state, self.session.held_tau
         self._state_pub.publish(joints)
         self._wrench_pub.publish(wrench)
@@ -361,6 +365,7 @@ class FreeFloatingSimNode(Node):
                     effort=held_tau,
                 )
             )
+            self._true_base_pub.publish(true_base)
         if _on_grid(ns, self.target_odom_ns):
             target_pose, target_twist = conv.odometry_fields(*self.plant.target_pose_twist())
             self._target_pub.publish(
@@ -371,8 +376,12 @@ class FreeFloatingSimNode(Node):
             shapes = self.shapes.shapes(self.plant.q)
             self._markers_pub.publish(conv.marker_array_message(ns, self.world_frame, shapes))
             if self._tf_pub is not None:  # the target's frame comes from the description
-                odometry = conv.odometry_message(
-                    ns, self.world_frame, self.robot.base_link, *base_pose
+                odometry = conv.odometry_message(  # the true base: what RViz shows is the plant
+                    ns,
+                    self.world_frame,
+                    self.robot.base_link,
+                    pin.XYZQUATToSE3(np.r_[state.base_position, state.base_orientation]),
+                    state.base_twist,
                 )
                 self._tf_pub.publish(
                     TFMessage(transforms=[conv.transform_from_odometry(odometry)])
@@ -380,12 +389,17 @@ class FreeFloatingSimNode(Node):
 
     def _serialize(self, ns: int, reading: Measurement) -> tuple:
         """The serialized controller inputs of the state at ``ns`` (:mod:`.templates`:
-        joints, wrench, base odometry) as the sensors read them, and the base's true pose and
-        twist."""
-        state = reading.state
-        base = pin.XYZQUATToSE3(np.concatenate([state.base_position, state.base_orientation]))
-        base_pose, base_twist = conv.odometry_fields(base, state.base_twist)
-        t = self._templates
+        joints, wrench, base odometry) as the sensors read them, and the base's true
+        odometry where it is published (the sensor model has errors)."""
+        t, state = self._templates, reading.state
+        position, orientation, twist_child = reading.base
+        true_base = None
+        if self._true_base_pub is not None:
+            true_base = t["base"].serialize(
+                ns,
+                pose=np.concatenate([state.base_position, state.base_orientation]),
+                twist=twist_to_child(state.base_orientation, state.base_twist),
+            )
         return (
             t["joints"].serialize(
                 ns,
@@ -394,8 +408,10 @@ class FreeFloatingSimNode(Node):
                 effort=self.session.held_tau,
             ),
             t["wrench"].serialize(ns, wrench=reading.wrench),
-            t["base"].serialize(ns, pose=base_pose, twist=base_twist),
-            (base, state.base_twist),
+            t["base"].serialize(
+                ns, pose=np.concatenate([position, orientation]), twist=twist_child
+            ),
+            true_base,
         )
 
     @property

@@ -179,7 +179,7 @@ def test_the_simulator_holds_the_plant_through_the_pre_contact_phase(scenario):
     assert np.abs(plant.q - start).max() > 0
 
 
-def test_the_sensors_are_read_once_per_step_encoders_first(scenario):
+def test_the_sensors_are_read_once_per_step_encoders_navigation_wrist(scenario):
     plant = scenario.plant
     simulator = SimulatorSession(plant, PERIOD, CONTACT, _sensor())
     twin = _sensor()
@@ -190,11 +190,12 @@ def test_the_sensors_are_read_once_per_step_encoders_first(scenario):
         assert fresh and not fresh_again and again is reading
         state = plant.state()
         positions, velocities = twin.joints(state.joint_positions, state.joint_velocities)
-        true = (
-            plant.internal_wrench(simulator.held_tau, frame="ee") if step >= 5 else np.zeros(6)
-        )
+        base = twin.base(state.base_position, state.base_orientation, state.base_twist)
+        true = plant.internal_wrench(simulator.held_tau, frame="ee") if step >= 5 else np.zeros(6)
         np.testing.assert_array_equal(reading.measured.joint_positions, positions)
         np.testing.assert_array_equal(reading.measured.joint_velocities, velocities)
+        for measured, expected in zip(reading.base, base, strict=True):
+            np.testing.assert_array_equal(measured, expected)
         np.testing.assert_array_equal(reading.wrench, twin.wrench(true, PERIOD))
         simulator.advance(tau)
 
@@ -219,3 +220,78 @@ def test_a_reset_gives_the_same_run_again(scenario):
 def test_a_period_that_is_no_multiple_of_the_plant_step_is_refused(scenario):
     with pytest.raises(ValueError, match="control_period"):
         SimulatorSession(scenario.plant, scenario.plant.dt * 2.5)
+
+
+def _navigation() -> SensorModel:
+    return SensorModel(
+        base_attitude_noise_std=1e-4,
+        base_rate_noise_std=1e-5,
+        base_rate_bias=(1e-5, -1e-5, 5e-6),
+        base_position_noise_std=1e-3,
+        base_velocity_noise_std=2e-3,
+        seed=4,
+    )
+
+
+def test_the_navigation_errors_have_the_statistics_of_their_parameters():
+    """Attitude noise as a rotation in base axes, gyro noise and bias in base axes, position
+    and velocity noise in world: each error's sample mean and standard deviation, over 4000
+    periods at a tilted, moving base, are the parameters' (to 10 %, the mean to 4 sigma)."""
+    import pinocchio as pin
+
+    from space_robot_impedance.core.frames import twist_from_child
+
+    sensor, n = _navigation(), 4000
+    orientation = pin.Quaternion(pin.exp3(np.array([0.3, -0.5, 1.1]))).coeffs()
+    R = pin.Quaternion(orientation).toRotationMatrix()
+    position, twist = np.array([1.0, 2.0, -0.5]), np.array([0.01, -0.02, 0.03, 0.05, 0.0, -0.04])
+    errors = []
+    for _ in range(n):
+        p, q, child = sensor.base(position, orientation, twist)
+        measured = twist_from_child(q, child)
+        attitude = pin.log3(R.T @ pin.Quaternion(q).toRotationMatrix())
+        errors.append(
+            np.r_[
+                attitude, R.T @ (measured[3:] - twist[3:]), p - position, measured[:3] - twist[:3]
+            ]
+        )
+    errors = np.array(errors)
+    expected_std = np.repeat([1e-4, 1e-5, 1e-3, 2e-3], 3)
+    expected_mean = np.r_[np.zeros(3), 1e-5, -1e-5, 5e-6, np.zeros(6)]
+    np.testing.assert_allclose(errors.std(axis=0), expected_std, rtol=0.1)
+    assert np.all(np.abs(errors.mean(axis=0) - expected_mean) < 4 * expected_std / np.sqrt(n))
+
+
+def test_exact_navigation_is_the_state_and_a_dead_wrist_reads_its_bias():
+    """Without navigation errors the base reads as it is (the twist through the odometry's
+    base axes and back, to round-off); a dead wrist reads its bias whatever the load, and
+    draws its noise all the same, so that every other reading equals a live sensor's."""
+    from space_robot_impedance.core.frames import twist_from_child
+
+    live = SensorModel(
+        force_noise_std=0.1,
+        joint_velocity_noise_std=1e-3,
+        wrench_bias=(1, 2, 3, 0.1, 0.2, 0.3),
+        seed=2,
+    )
+    dead = SensorModel(
+        force_noise_std=0.1,
+        joint_velocity_noise_std=1e-3,
+        wrench_bias=(1, 2, 3, 0.1, 0.2, 0.3),
+        dead=True,
+        seed=2,
+    )
+    assert not dead.ideal
+    orientation = np.array([0.1, -0.2, 0.3, 0.9]) / np.linalg.norm([0.1, -0.2, 0.3, 0.9])
+    twist = np.array([0.01, -0.02, 0.03, 0.05, 0.0, -0.04])
+    for _ in range(5):
+        for sensor in (live, dead):
+            p, q, child = sensor.base(np.zeros(3), orientation, twist)
+            assert q is orientation
+            np.testing.assert_allclose(twist_from_child(q, child), twist, rtol=0, atol=1e-17)
+        np.testing.assert_array_equal(
+            live.joints(np.zeros(7), np.ones(7)), dead.joints(np.zeros(7), np.ones(7))
+        )
+        load = np.array([40.0, -20.0, 10.0, 2.0, -1.0, 0.5])
+        assert np.array_equal(dead.wrench(load, PERIOD), [1, 2, 3, 0.1, 0.2, 0.3])
+        assert np.abs(live.wrench(load, PERIOD) - load).max() > 0.5

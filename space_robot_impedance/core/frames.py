@@ -65,6 +65,22 @@ def block_rotation(R_to_from: np.ndarray) -> np.ndarray:
     return R6
 
 
+@kernel
+def twist_to_child(quaternion: np.ndarray, twist_world: np.ndarray) -> np.ndarray:
+    """A body's twist in ``world`` axes re-expressed in its own (the child frame of an
+    odometry, REP 105), at its orientation ``quaternion`` (x, y, z, w), normalized."""
+    q = quaternion / np.sqrt(np.sum(quaternion * quaternion))
+    return rotate6(rotation_matrix(q).T, twist_world)
+
+
+@kernel
+def twist_from_child(quaternion: np.ndarray, twist_child: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`twist_to_child`: what a reader of an odometry computes, and
+    the in-process loop from the navigation's solution, so that both get the same bits."""
+    q = quaternion / np.sqrt(np.sum(quaternion * quaternion))
+    return rotate6(rotation_matrix(q), twist_child)
+
+
 def root_velocity_to_pinocchio(
     R_world_root: np.ndarray, twist_world: np.ndarray, joint_velocities: np.ndarray
 ) -> np.ndarray:

@@ -23,7 +23,9 @@ from collections import deque
 from dataclasses import dataclass, fields
 
 import numpy as np
+import pinocchio as pin
 
+from .frames import twist_to_child
 from .kernels import kernel
 
 
@@ -162,6 +164,15 @@ class SensorModel:
         force_range, torque_range: saturation [N, N m]; 0 = none.
         joint_position_noise_std, joint_velocity_noise_std: [rad, rad/s].
         joint_position_resolution, joint_velocity_resolution: [rad, rad/s]; 0 = none.
+        base_attitude_noise_std: white noise of the base attitude per axis, a rotation in
+            base axes (star tracker class) [rad].
+        base_rate_noise_std, base_rate_bias: white noise per axis and (3,) constant bias of
+            the base's angular velocity, base axes (gyro class) [rad/s].
+        base_position_noise_std, base_velocity_noise_std: white noise per axis of the base
+            origin's position and velocity, world axes (relative navigation) [m, m/s].
+        dead: the wrist reads its bias and nothing else, its tare value: no load reaches the
+            controller (a control for studies; the noise is drawn all the same, so the
+            other sensors read as in a live run).
         seed: seed of the generator, for reproducible runs.
     """
 
@@ -180,17 +191,27 @@ class SensorModel:
     joint_velocity_noise_std: float = 0.0
     joint_position_resolution: float = 0.0
     joint_velocity_resolution: float = 0.0
+    base_attitude_noise_std: float = 0.0
+    base_rate_noise_std: float = 0.0
+    base_rate_bias: tuple[float, ...] = (0.0,) * 3
+    base_position_noise_std: float = 0.0
+    base_velocity_noise_std: float = 0.0
+    dead: bool = False
     seed: int = 0
 
     def __post_init__(self) -> None:
         for name, value in vars(self).items():
-            if name in ("wrench_bias", "seed", "delay_periods"):
+            if name in ("wrench_bias", "base_rate_bias", "seed", "delay_periods", "dead"):
                 continue
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"SensorModel.{name} must be finite and >= 0, got {value!r}")
         if len(self.wrench_bias) != 6 or not np.all(np.isfinite(self.wrench_bias)):
             raise ValueError(
                 f"SensorModel.wrench_bias must be 6 finite values, got {self.wrench_bias!r}"
+            )
+        if len(self.base_rate_bias) != 3 or not np.all(np.isfinite(self.base_rate_bias)):
+            raise ValueError(
+                f"SensorModel.base_rate_bias must be 3 finite values, got {self.base_rate_bias!r}"
             )
         if int(self.delay_periods) != self.delay_periods or self.delay_periods < 0:
             raise ValueError(
@@ -232,6 +253,17 @@ class SensorModel:
                 (self.joint_velocity_noise_std, self.joint_velocity_resolution),
             )
         )
+        self._navigation = np.repeat(
+            [
+                self.base_attitude_noise_std,
+                self.base_rate_noise_std,
+                self.base_position_noise_std,
+                self.base_velocity_noise_std,
+            ],
+            3,
+        ).astype(float)
+        self._rate_bias = np.asarray(self.base_rate_bias, dtype=float)
+        self._navigates = bool(self._navigation.any() or self._rate_bias.any())
 
     def wrench(self, true_wrench: np.ndarray, period: float = 0.0) -> np.ndarray:
         """The reading for this control period of length ``period`` [s] from the true
@@ -244,6 +276,8 @@ class SensorModel:
             )
         # the noise is drawn even when it is zero, so the encoders' draws keep their place
         normals = self._rng.standard_normal(6)
+        if self.dead:
+            return self._bias.copy()
         return self._line(
             _wrench_reading(
                 filtered,
@@ -285,3 +319,21 @@ class SensorModel:
                 velocity_step,
             ),
         )
+
+    def base(
+        self, position: np.ndarray, orientation: np.ndarray, twist: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The base's navigation solution from the true state (position and quaternion
+        (x, y, z, w) in ``world``, twist in ``world``): position, quaternion and the twist
+        in the base's own axes (as an odometry carries it, REP 105). Its twelve normals are
+        drawn every period, zero or not, so that the wrist's keep their place."""
+        normals = self._rng.standard_normal(12) * self._navigation
+        if not self._navigates:
+            return position, orientation, twist_to_child(orientation, twist)
+        attitude, rate, offset, velocity = normals.reshape(4, 3)
+        true = pin.Quaternion(np.asarray(orientation, dtype=float))
+        measured = (true * pin.Quaternion(pin.exp3(attitude))).normalized().coeffs().copy()
+        measured_twist = np.concatenate(
+            [twist[:3] + velocity, twist[3:] + true.toRotationMatrix() @ (self._rate_bias + rate)]
+        )
+        return position + offset, measured, twist_to_child(measured, measured_twist)

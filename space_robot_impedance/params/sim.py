@@ -53,6 +53,22 @@ SENSOR_PARAMETERS = (
     _sensor_row("joint_velocity_noise_std", "rad/s", "joint rate white noise"),
     _sensor_row("joint_position_resolution", "rad", "joint angle quantization (encoder)"),
     _sensor_row("joint_velocity_resolution", "rad/s", "joint rate quantization"),
+    _sensor_row("base_attitude_noise_std", "rad", "base attitude white noise, base axes"),
+    _sensor_row("base_rate_noise_std", "rad/s", "base angular velocity white noise, base axes"),
+    ParamSpec(
+        "sensor.base_rate_bias",
+        [0.0] * 3,
+        "base angular velocity constant bias, base axes (a gyro's) [rad/s]",
+        (length(3), finite),
+    ),
+    _sensor_row("base_position_noise_std", "m", "base position white noise, world axes"),
+    _sensor_row("base_velocity_noise_std", "m/s", "base velocity white noise, world axes"),
+    ParamSpec(
+        "sensor.dead",
+        False,
+        "the wrist reads its bias only (its tare value): no load reaches the controller, a "
+        "control for studies",
+    ),
 )
 
 SIM_PARAMETERS = (
@@ -177,6 +193,7 @@ class SimConfig:
             )
         fields = {spec.name.split(".", 1)[1]: values[spec.name] for spec in SENSOR_PARAMETERS}
         fields["wrench_bias"] = tuple(fields["wrench_bias"])
+        fields["base_rate_bias"] = tuple(fields["base_rate_bias"])
         sensor = SensorModel(**fields, seed=values["sensor.seed"])
         return cls(
             values=values,

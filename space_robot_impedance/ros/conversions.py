@@ -16,6 +16,7 @@ import numpy as np
 import pinocchio as pin
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import (
+    InertiaStamped,
     Pose,
     PoseStamped,
     TransformStamped,
@@ -29,10 +30,16 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA, Float64MultiArray, MultiArrayDimension
 from visualization_msgs.msg import Marker, MarkerArray
 
-from ..core.frames import rotate6, rotation_matrix
+from ..core.frames import rotate6, twist_from_child
 from ..core.model import RobotState
 from ..core.visual import BodyShape
-from ..protocol.stamps import command_label, parse_command_tag, split_ns, stamp_ns
+from ..protocol.stamps import (
+    command_label,
+    parse_command_tag,
+    split_ns,
+    stamp_label,
+    stamp_ns,
+)
 
 
 class MessageError(ValueError):
@@ -65,6 +72,36 @@ def parse_command(msg: Float64MultiArray) -> tuple[np.ndarray, int | None]:
     return np.asarray(msg.data, dtype=float), parse_command_tag(
         dim.label for dim in msg.layout.dim
     )
+
+
+# --- the identified body ---------------------------------------------------------
+
+#: the order of the covariance's rows and columns: Pinocchio's dynamic parameters
+DYNAMIC_PARAMETERS = "m,mcx,mcy,mcz,Ixx,Ixy,Iyy,Ixz,Iyz,Izz"
+
+
+def inertia_stamped_message(ns: int, frame: str, inertia: pin.Inertia) -> InertiaStamped:
+    """geometry_msgs/InertiaStamped of a body in ``frame``: mass, centre of mass, and the
+    inertia about the centre of mass in ``frame``'s axes (the URDF's convention)."""
+    msg = _header(InertiaStamped(), ns, frame)
+    body = msg.inertia
+    body.m = float(inertia.mass)
+    body.com.x, body.com.y, body.com.z = (float(x) for x in inertia.lever)
+    about_com = inertia.inertia
+    body.ixx, body.ixy, body.ixz = (float(x) for x in about_com[0])
+    body.iyy, body.iyz, body.izz = (float(x) for x in about_com[1:, 1:][np.triu_indices(2)])
+    return msg
+
+
+def covariance_message(ns: int, covariance: np.ndarray) -> Float64MultiArray:
+    """The estimate's (10, 10) covariance, row-major, stamped in its first layout label."""
+    msg = Float64MultiArray()
+    msg.data = [float(x) for x in np.asarray(covariance).ravel()]
+    msg.layout.dim = [
+        MultiArrayDimension(label=stamp_label(ns), size=10, stride=100),
+        MultiArrayDimension(label=DYNAMIC_PARAMETERS, size=10, stride=10),
+    ]
+    return msg
 
 
 # --- poses, twists, wrenches -------------------------------------------------------
@@ -258,7 +295,7 @@ def robot_state(
     return RobotState(
         base_position,
         base_orientation,
-        rotate6(rotation_matrix(base_orientation / norm), base_twist_child),
+        twist_from_child(base_orientation, base_twist_child),
         positions,
         velocities,
     )

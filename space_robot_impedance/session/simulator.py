@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..core.frames import twist_from_child, twist_to_child
 from ..core.grasp import pre_contact_steps
 from ..core.model import RobotState
 from ..core.plant import FreeFloatingPlant
@@ -29,12 +30,23 @@ class Measurement:
         The plant's true state.
     joint_positions, joint_velocities : ndarray, shape (n,)
         The encoders' readings [rad, rad/s].
+    base : tuple of ndarray
+        The base's navigation: position (3,) and quaternion (x, y, z, w) in ``world``, and
+        its twist (6,) in the base's own axes, as ``/base/odom`` carries them.
     wrench : ndarray, shape (6,)
         The wrist reading, sensor frame (force [N], torque about its origin [N m]), taken
         under :attr:`SimulatorSession.held_tau`.
     """
 
-    __slots__ = ("step", "state", "joint_positions", "joint_velocities", "wrench", "_measured")
+    __slots__ = (
+        "step",
+        "state",
+        "joint_positions",
+        "joint_velocities",
+        "base",
+        "wrench",
+        "_measured",
+    )
 
     def __init__(
         self,
@@ -42,29 +54,28 @@ class Measurement:
         state: RobotState,
         joint_positions: np.ndarray,
         joint_velocities: np.ndarray,
+        base: tuple[np.ndarray, np.ndarray, np.ndarray],
         wrench: np.ndarray,
     ) -> None:
         self.step, self.state, self.wrench = step, state, wrench
         self.joint_positions, self.joint_velocities = joint_positions, joint_velocities
+        self.base = base
         self._measured: RobotState | None = None
 
     @property
     def measured(self) -> RobotState:
-        """The state as the encoders read it (the base state as it is); ``state`` itself
-        when the readings are the plant's own arrays (no sensor model). Built on first use:
+        """The state as the encoders and the base's navigation read it, the base's twist
+        back in ``world`` axes from the navigation's (base axes) as the controller node
+        computes it from the odometry, so that both have the same bits. Built on first use:
         the node publishes the readings without it."""
         if self._measured is None:
-            state = self.state
-            self._measured = (
-                state
-                if self.joint_positions is state.joint_positions
-                else RobotState.of_fresh_arrays(
-                    state.base_position,
-                    state.base_orientation,
-                    state.base_twist,
-                    self.joint_positions,
-                    self.joint_velocities,
-                )
+            position, orientation, twist_child = self.base
+            self._measured = RobotState.of_fresh_arrays(
+                position,
+                orientation,
+                twist_from_child(orientation, twist_child),
+                self.joint_positions,
+                self.joint_velocities,
             )
         return self._measured
 
@@ -133,9 +144,9 @@ class SimulatorSession:
     def measure(self) -> tuple[Measurement, bool]:
         """The sensors' readings at this step, and whether they were read just now.
 
-        The sensors are read once per step (encoders first, then the wrist): a state
-        offered again carries the same readings, so the noise sequence does not depend on
-        how often a state is published.
+        The sensors are read once per step (encoders, the base's navigation, then the
+        wrist): a state offered again carries the same readings, so the noise sequence does
+        not depend on how often a state is published.
         """
         cached = self._measurement
         if cached is not None and cached.step == self.step_index:
@@ -146,18 +157,23 @@ class SimulatorSession:
             if self.in_contact
             else np.zeros(6)
         )
+        base = state.base_position, state.base_orientation, state.base_twist
         if self.sensor is None:
             positions, velocities, wrench = (
                 state.joint_positions,
                 state.joint_velocities,
                 true_wrench,
             )
+            base = (*base[:2], twist_to_child(state.base_orientation, state.base_twist))
         else:
             positions, velocities = self.sensor.joints(
                 state.joint_positions, state.joint_velocities
             )
+            base = self.sensor.base(*base)
             wrench = self.sensor.wrench(true_wrench, self.control_period)
-        self._measurement = Measurement(self.step_index, state, positions, velocities, wrench)
+        self._measurement = Measurement(
+            self.step_index, state, positions, velocities, base, wrench
+        )
         return self._measurement, True
 
     def advance(self, tau: np.ndarray) -> None:
