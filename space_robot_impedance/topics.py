@@ -48,6 +48,9 @@ SIM_STATUS = Topic(f"/{SIM_NODE}/status", "std_msgs/msg/String")
 #: The plant's exact joint state, beside the encoders' on JOINT_STATES, when the sensor model
 #: has errors: what a run is judged by (a real robot has no such topic).
 TRUE_JOINT_STATES = Topic(f"/{SIM_NODE}/ground_truth/joint_states", "sensor_msgs/msg/JointState")
+#: The base's exact odometry beside the navigation's on BASE_ODOM, on the same grid as
+#: TRUE_JOINT_STATES, when the sensor model has errors.
+TRUE_BASE_ODOM = Topic(f"/{SIM_NODE}/ground_truth/base/odom", "nav_msgs/msg/Odometry")
 #: The URDF the simulator simulates, with the grasped target as a link (transient local:
 #: robot_state_publisher, RViz and Foxglove get it whenever they join).
 ROBOT_DESCRIPTION = Topic("/robot_description", "std_msgs/msg/String")
@@ -65,6 +68,14 @@ TWIST_DESIRED = Topic("/impedance/twist_desired", "geometry_msgs/msg/TwistStampe
 WRENCH_USED = Topic("/impedance/wrench_used", "geometry_msgs/msg/WrenchStamped")
 NOMINAL_WRENCH = Topic("/impedance/nominal_wrench", "geometry_msgs/msg/WrenchStamped")
 BASE_POSE_NOMINAL = Topic("/impedance/base_pose_nominal", "geometry_msgs/msg/PoseStamped")
+#: The identified grasped body (frame ``ee``; inertia about its centre of mass), on every
+#: update of the estimate and at the contact (the prior).
+ESTIMATED_INERTIA = Topic("/impedance/estimated_inertia", "geometry_msgs/msg/InertiaStamped")
+#: Its 10 x 10 covariance, row-major, of Pinocchio's dynamic parameters about the ee origin
+#: (m, m c, Ixx, Ixy, Iyy, Ixz, Iyz, Izz); the first layout label is ``stamp_ns=<stamp>``.
+ESTIMATED_INERTIA_COVARIANCE = Topic(
+    "/impedance/estimated_inertia_covariance", "std_msgs/msg/Float64MultiArray"
+)
 
 #: The counters in the simulator's status (JSON on SIM_STATUS), what each one counts.
 SIM_COUNTERS = (
@@ -111,10 +122,13 @@ TELEMETRY_TOPICS = (
 PACKAGE_TOPICS = (
     *SIM_STATE_TOPICS,
     TRUE_JOINT_STATES,
+    TRUE_BASE_ODOM,
     MARKERS,
     COMMANDS,
     SIM_STATUS,
     *TELEMETRY_TOPICS,
+    ESTIMATED_INERTIA,
+    ESTIMATED_INERTIA_COVARIANCE,
 )
 
 

@@ -156,9 +156,7 @@ def test_the_code_comments_describe_the_software_not_its_history():
         for p in (ROOT / folder).rglob("*.py")
         if p.name != "test_docs.py"
     ]
-    found = {
-        str(p.relative_to(ROOT)): hits for p in sources if (hits := _diary(p.read_text()))
-    }
+    found = {str(p.relative_to(ROOT)): hits for p in sources if (hits := _diary(p.read_text()))}
     assert not found, f"development-diary wording: {found}"
 
 

@@ -19,7 +19,7 @@ import pinocchio as pin
 import pytest
 import rclpy
 import yaml
-from helpers import cached_scenario
+from helpers import assert_rel_close, cached_scenario
 from ros_harness import READER_QOS as QOS
 from ros_harness import node_process, spin_until
 from rosbags.highlevel import AnyReader
@@ -235,9 +235,7 @@ def test_plot_figures_draws_a_recorded_run_with_the_status_it_recorded(
 def test_dds_run_equals_the_in_process_closed_loop(node, tmp_path_factory):
     """Same files, same law: the ROS plumbing loses, reorders and distorts nothing."""
     _, run = recorded(node, tmp_path_factory, "recommended/case1", True)
-    scenario = cached_scenario(
-        scenario_files("recommended", "case1"), {"force_feedback": True}
-    )
+    scenario = cached_scenario(scenario_files("recommended", "case1"), {"force_feedback": True})
     result = scenario.run(DURATION + 1e-3, record_every=1)
     n = scenario.sim.robot.n_joints
     joints = run.data["joints"]
@@ -984,9 +982,10 @@ def test_plot_figures_explains_a_bad_bag(tmp_path, which):
 
 def test_dds_run_equals_the_in_process_loop_with_a_realistic_sensor(node, tmp_path):
     """One measurement path: the simulator node and the in-process runner read the same
-    sensor model in the same order, so with noise, bias, drift, filter, delay and encoder
-    quantization on, the commands over DDS are the in-process ones."""
-    duration = 1.2
+    sensor model in the same order, so with noise, bias, drift, filter, delay, encoder
+    quantization and navigation errors on, the commands over DDS are the in-process ones,
+    and so is the identified body the controller publishes."""
+    duration = 3.6
     result, run = run_one(
         "recommended/case1", str(tmp_path), duration, None, True, node, sensor="realistic"
     )
@@ -1034,6 +1033,28 @@ def test_dds_run_equals_the_in_process_loop_with_a_realistic_sensor(node, tmp_pa
     assert len(k) >= duration / 0.01 - 1
     np.testing.assert_allclose(twist_error, expected.true_twist_error[k], rtol=0, atol=1e-9)
     np.testing.assert_allclose(pose_error, expected.true_pose_error[k], rtol=0, atol=1e-9)
+    # the base's navigation is noisy on /base/odom, exact on the ground truth's topic
+    true_base = run.data["true_base"]
+    np.testing.assert_allclose(true_base[:, :3], expected.base_position[steps], rtol=0, atol=1e-12)
+    assert 1e-5 < np.max(np.abs(run.data["base"][steps, :3] - true_base[:, :3])) < 1e-2
+    # the estimate: the prior at the contact, then one message a window once identified
+    estimator = scenario.controller.estimator
+    assert estimator.updates >= 1
+    assert (
+        len(run.data["estimate"]) == len(run.data["estimate_covariance"]) == estimator.updates + 1
+    )
+    np.testing.assert_allclose(run.time["estimate"], run.time["estimate_covariance"], rtol=0)
+    np.testing.assert_allclose(
+        run.data["estimate"][0],
+        scenario.controller_config.estimated_target.inertia_in_ee().toDynamicParameters(),
+        rtol=1e-12,
+        atol=1e-12,
+    )
+    assert_rel_close(run.data["estimate"][-1], estimator.parameters, 1e-10, "estimate")
+    assert_rel_close(
+        run.data["estimate_covariance"][-1].reshape(10, 10), estimator.covariance, 1e-10
+    )
+    assert_rel_close(expected.estimate[-1], estimator.parameters, 1e-15, "in-process rows")
 
 
 def test_render_animates_the_recorded_capture(node, tmp_path_factory, tmp_path):

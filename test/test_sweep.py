@@ -191,13 +191,11 @@ def test_a_serial_sweep_writes_one_complete_row_per_point(small):
     assert [r["point"] for r in rows] == list(range(6))
     assert rows == read_results(directory / "results.csv")  # the file holds exactly these
     for row in rows:
-        assert row["outcome"] in OUTCOMES and row["outcome"] != "error", row["why"]
+        # 1 s of a 20 s plan: every criterion is measured, and none makes it converged
+        assert row["outcome"] == "too short" and not row["converged"], row["why"]
         assert all(isinstance(row[name], float) for name in CRITERION_NAMES)
-        assert row["converged"] == all(row[f"{name}_ok"] for name in CRITERION_NAMES)
-        assert row["wall_time"] > 0 and row["plan_duration"] > 0
-        failed = [name for name in CRITERION_NAMES if not row[f"{name}_ok"]]
-        assert row["why"] == (", ".join(failed) or None)  # a verdict says what failed
-    assert {r["outcome"] for r in rows} <= {"converged", "not converged"}
+        assert row["wall_time"] > 0 and row["plan_duration"] == 20.0
+        assert row["why"] == "1 s run < the plan's 20 s + the 0.5 s window"
     # a row is the verdict of the same scenario built and judged by hand
     row = rows[4]
     sim = {
@@ -207,7 +205,13 @@ def test_a_serial_sweep_writes_one_complete_row_per_point(small):
         "sensor.seed": row["seed"],
     }
     scenario = cached_scenario(scenario_files("recommended", "case1", "realistic"), {}, sim)
-    verdict = judge(scenario.run(1.0), scenario.sim.robot.velocity_limit, 1.0, spec.bands)
+    verdict = judge(
+        scenario.run(1.0),
+        scenario.sim.robot.velocity_limit,
+        1.0,
+        spec.bands,
+        scenario.plan.duration,
+    )
     assert (row["target.mass"], row["target.grasp_offset[2]"]) == (1000.0, 0.3)
     assert {c.name: c.value for c in verdict.criteria} == {n: row[n] for n in CRITERION_NAMES}
     assert row["converged"] == verdict.converged
@@ -294,7 +298,7 @@ def test_a_failing_point_is_recorded_and_the_sweep_goes_on(tmp_path):
     )
     run = run_sweep(spec, tmp_path / "results.csv", serial=True, progress=False)
     good, bad = run.rows
-    assert good["outcome"] in ("converged", "not converged")
+    assert good["outcome"] in ("converged", "not converged", "too short")
     assert bad["outcome"] == "error" and "/nonexistent/chaser.urdf" in bad["why"]
     assert read_results(tmp_path / "results.csv")[1]["why"] == bad["why"]
 
@@ -360,6 +364,6 @@ def test_the_summary_counts_outcomes_per_value_of_each_categorical_factor(tmp_pa
     ]
     assert "target.inertia scale" in rows[0] and "grasp.tumble_axis[2]" in rows[0]
     table = summary_table(rows, spec)
-    assert "| all (4) | 2 | 1 | 0 | 1 | 0 | 2.5 |" in table
-    assert "| family = paper (2) | 1 | 0 | 0 | 1 | 0 | 2.0 |" in table
-    assert "| family = recommended (2) | 1 | 1 | 0 | 0 | 0 | 3.0 |" in table
+    assert "| all (4) | 2 | 1 | 0 | 0 | 1 | 0 | 2.5 |" in table
+    assert "| family = paper (2) | 1 | 0 | 0 | 0 | 1 | 0 | 2.0 |" in table
+    assert "| family = recommended (2) | 1 | 1 | 0 | 0 | 0 | 0 | 3.0 |" in table

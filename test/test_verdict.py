@@ -17,7 +17,11 @@ LIMIT = np.ones(7)
 def _result(steps: int = 2000, **changes) -> ClosedLoopResult:
     """A synthetic run of ``steps`` ms that converged, with ``changes`` applied."""
     zeros6, zeros7 = np.zeros((steps, 6)), np.zeros((steps, 7))
-    fields = {f.name: None for f in dataclasses.fields(ClosedLoopResult) if f.name != "diverged"}
+    fields = {
+        f.name: None
+        for f in dataclasses.fields(ClosedLoopResult)
+        if f.name not in ("diverged", "estimate_covariance")
+    }
     base = {
         **{name: zeros6 for name in fields},
         "time": 1e-3 * np.arange(steps),
@@ -27,7 +31,8 @@ def _result(steps: int = 2000, **changes) -> ClosedLoopResult:
         "base_orientation": np.tile([0.0, 0.0, 0.0, 1.0], (steps, 1)),
         "damped": np.zeros(steps, bool),
         "saturated": np.zeros(steps, bool),
-        "estimated_mass": np.full(steps, 50.0),
+        "estimate": np.tile([50.0, 0, 0, 25.0, 22.5, 0, 22.5, 0, 0, 10.0], (steps, 1)),
+        "estimate_std": np.ones((steps, 10)),
         "sigma_ratio": np.full(steps, 0.05),
         "stop_contacts": np.zeros(steps, int),
         "speed_limit_events": np.zeros(steps, int),
@@ -40,6 +45,17 @@ def test_a_clean_run_converges():
     verdict = judge(_result(), LIMIT, 2.0, VerdictBands(window=1.0))
     assert verdict.converged and not verdict.diverged and verdict.failed == []
     assert "CONVERGED" in verdict.table() and verdict.as_dict()["stop_contacts_ok"]
+
+
+def test_a_run_shorter_than_the_plan_and_the_window_is_too_short():
+    """2 s of a 1.5 s plan judged over a 1 s window would judge the plan's transient: too
+    short, never converged, whatever its criteria; 2 s of a 1 s plan is judged."""
+    verdict = judge(_result(), LIMIT, 2.0, VerdictBands(window=1.0), plan_duration=1.5)
+    assert all(c.ok for c in verdict.criteria) and not verdict.diverged
+    assert not verdict.converged and verdict.outcome == "too short"
+    assert verdict.as_dict()["too_short"] == "2 s run < the plan's 1.5 s + the 1 s window"
+    assert "TOO SHORT" in verdict.table()
+    assert judge(_result(), LIMIT, 2.0, VerdictBands(window=1.0), plan_duration=1.0).converged
 
 
 @pytest.mark.parametrize(
@@ -57,6 +73,7 @@ def test_a_clean_run_converges():
         ({"stop_contacts": np.r_[np.zeros(1000, int), np.ones(1000, int)]}, "stop_contacts"),
         ({"speed_limit_events": np.r_[np.zeros(1999, int), 3]}, "speed_limit_events"),
         ({"damped": np.r_[np.zeros(1999, bool), True]}, "damped_steps"),
+        ({"saturated": np.r_[np.zeros(1999, bool), True]}, "saturated_steps"),
         ({"sigma_ratio": np.r_[np.full(1000, 0.05), np.full(1000, 0.01)]}, "min_sigma_ratio"),
     ],
 )

@@ -172,9 +172,7 @@ def _flatten(tree: dict, prefix: str = "") -> dict[str, Any]:
     return flat
 
 
-def load_parameter_files(
-    paths: Sequence[str], node: str, shared: bool = True
-) -> dict[str, Any]:
+def load_parameter_files(paths: Sequence[str], node: str, shared: bool = True) -> dict[str, Any]:
     """The parameters ``node`` gets from ROS parameter files, as ``--params-file`` gives them.
 
     Parameters

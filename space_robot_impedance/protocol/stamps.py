@@ -14,6 +14,8 @@ from collections.abc import Iterable
 from typing import Any
 
 COMMAND_TAG = "answers_ns="
+#: the same for an array that is not a command (the estimate's covariance): its own stamp
+STAMP_TAG = "stamp_ns="
 NS_PER_S = 1_000_000_000
 
 
@@ -37,12 +39,17 @@ def command_label(answers_ns: int) -> str:
     return f"{COMMAND_TAG}{int(answers_ns):0{TAG_DIGITS}d}"
 
 
-def parse_command_tag(labels: Iterable[str]) -> int | None:
-    """The stamp a command answers, from its layout labels; None when untagged or malformed."""
+def stamp_label(ns: int) -> str:
+    return f"{STAMP_TAG}{int(ns):0{TAG_DIGITS}d}"
+
+
+def parse_command_tag(labels: Iterable[str], tag: str = COMMAND_TAG) -> int | None:
+    """The stamp a command answers (or with ``tag=STAMP_TAG``, an array's stamp), from its
+    layout labels; None when untagged or malformed."""
     for label in labels:
-        if label.startswith(COMMAND_TAG):
+        if label.startswith(tag):
             try:
-                return int(label[len(COMMAND_TAG) :])
+                return int(label[len(tag) :])
             except ValueError:
                 return None
     return None

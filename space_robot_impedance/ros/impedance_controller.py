@@ -14,6 +14,10 @@ stamped with the state's time, every ``telemetry_period`` of simulation time:
   ``/impedance/base_pose_nominal`` (PoseStamped, ``world``): the planner's prediction from
   the estimated target, the "desired" lines of Figs. 5 and 6.
 
+and, at the contact and on every update of the identification (once a window),
+``/impedance/estimated_inertia`` (InertiaStamped, frame ``ee``) and its covariance,
+``/impedance/estimated_inertia_covariance`` (Float64MultiArray, 10 x 10).
+
 Inputs are checked: nothing is commanded before the first complete state; a non-finite
 value, a joint state with missing fields, or a wrench in another frame than ``ee_frame``
 is dropped and warned (throttled); inputs whose stamps lag the joint state by more than
@@ -139,6 +143,9 @@ class ImpedanceControllerNode(Node):
         subscription(self, topics.BASE_ODOM, self._on_base, INPUT_QOS, raw=True)
         subscription(self, topics.WRIST_WRENCH, self._on_wrench, INPUT_QOS, raw=True)
         self._telemetry = {topic.name: publisher(self, topic) for topic in topics.TELEMETRY_TOPICS}
+        self._estimate_pub = publisher(self, topics.ESTIMATED_INERTIA)
+        self._covariance_pub = publisher(self, topics.ESTIMATED_INERTIA_COVARIANCE)
+        self._estimate_updates: int | None = None  # the estimate last published
         # serialized once per frame, written at their offsets (as the simulator's messages)
         self._task_pose = templates.pose_stamped_template(self.task_frame_id)
         self._task_twist = templates.twist_stamped_template(self.task_frame_id)
@@ -374,6 +381,13 @@ class ImpedanceControllerNode(Node):
             self._warn(f"near a singularity at t = {answer.t:.3f} s: damped least squares")
         if self.session.telemetry_due(t_ns):
             self._publish_telemetry(t_ns, answer.t, out, answer.reference)
+        estimator = self.controller.estimator
+        if estimator is not None and estimator.updates != self._estimate_updates:
+            self._estimate_updates = estimator.updates
+            self._estimate_pub.publish(
+                conv.inertia_stamped_message(t_ns, self.ee_frame, estimator.inertia)
+            )
+            self._covariance_pub.publish(conv.covariance_message(t_ns, estimator.covariance))
 
     def _publish_command(self, t_ns: int, tau: np.ndarray) -> None:
         self._last_command = self._command_template.serialize(t_ns, data=tau)

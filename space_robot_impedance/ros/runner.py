@@ -290,6 +290,7 @@ def run_one(
                 duration,
                 controller_values["singularity_threshold"],
                 task_frame=controller_values["task_frame"],
+                plan_duration=config.values["planner.duration"] or config.make_plan().duration,
             )
             result["verdict"] = verdict.as_dict()
             diverged = [verdict.why_diverged] if verdict.diverged else []
@@ -307,6 +308,12 @@ def run_one(
     return result, None
 
 
+def _converged(verdict: dict) -> str:
+    if verdict["converged"]:
+        return "yes"
+    return "too short" if verdict.get("too_short") else "no"
+
+
 def results_table(results: list[dict]) -> str:
     """The markdown table ``run_scenarios`` prints; every event that makes a run unclean
     (zero-torque, late, rejected or saturated steps, stop contacts, speed-limit events,
@@ -315,29 +322,32 @@ def results_table(results: list[dict]) -> str:
     lines = [
         "| scenario | sensor | force feedback | final v error [m/s] | final ω error [rad/s] | "
         "peak / final force [N] | peak / final torque [N m] | peak joint torque [N m] | "
-        "momentum drift | unclean events | wall [s] | RTF | converged | failed criteria |",
-        "|---|---|---|---:|---:|---:|---:|---:|---:|---|---:|---:|---|---|",
+        "momentum drift | identified mass [kg], centre of mass error [m] | unclean events | "
+        "wall [s] | RTF | converged | failed criteria |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---|---:|---:|---|---|",
     ]
     for r in results:
         verdict = r.get("verdict")
         events = ", ".join(run_events(r, verdict)) or "none"
-        judged = (
-            f" {'yes' if verdict['converged'] else 'no'} | {', '.join(r['failed'])} |"
-            if verdict
-            else " | |"
-        )
+        judged = f" {_converged(verdict)} | {', '.join(r['failed'])} |" if verdict else " | |"
         tail = f"{events} | {r['wall_time']:.0f} | {r['real_time_factor']:.2f} |{judged}"
         feedback = "on" if r["force_feedback"] else "off"
         if "final_velocity_error_linear" not in r:
-            lines.append(f"| {r['scenario']} | {r['sensor']} | {feedback} | | | | | | | {tail}")
+            lines.append(f"| {r['scenario']} | {r['sensor']} | {feedback} | | | | | | | | {tail}")
             continue
+        found = r.get("identification")
+        identified = (
+            f"{found['mass']:.1f} ({found['mass_error']:+.1%}), {found['com_error']:.3f}"
+            if found
+            else ""
+        )
         lines.append(
             f"| {r['scenario']} | {r['sensor']} | {feedback} | "
             f"{r['final_velocity_error_linear']:.2e} | "
             f"{r['final_velocity_error_angular']:.2e} | {r['peak_force']:.3f} / "
             f"{r['final_force']:.3f} | "
             f"{r['peak_torque']:.3f} / {r['final_torque']:.3f} | {r['peak_joint_torque']:.2f} | "
-            f"{r['momentum_drift']:.1e} | {tail}"
+            f"{r['momentum_drift']:.1e} | {identified} | {tail}"
         )
     return "\n".join(lines)
 

@@ -56,9 +56,10 @@ def figures_of_runs(
                 float(run.time[run.plant_joints][-1]),
                 config.values["singularity_threshold"],
                 task_frame=task_frame,
+                plan_duration=0.0 if note is None else note.plan_duration,
             ).as_dict()
             for case, run in runs.items()
-            if run.has(run.plant_joints) and run.has("base") and run.has("pose_desired")
+            if run.has(run.plant_joints) and run.has(run.plant_base) and run.has("pose_desired")
         }
     return plot_figures(runs, out, title, sim.robot, task_frame, note, verdicts)
 

@@ -85,7 +85,8 @@ class ClosedLoopResult:
     residual_predicted: np.ndarray
     damped: np.ndarray
     saturated: np.ndarray
-    estimated_mass: np.ndarray
+    estimate: np.ndarray
+    estimate_std: np.ndarray
     sigma_ratio: np.ndarray
     true_twist_error: np.ndarray
     true_pose_error: np.ndarray
@@ -93,10 +94,15 @@ class ClosedLoopResult:
     stop_contacts: np.ndarray
     speed_limit_events: np.ndarray
     diverged: bool = False
+    estimate_covariance: np.ndarray | None = None
 
     @property
     def velocity_error(self) -> np.ndarray:
         return self.task_twist - self.task_twist_desired
+
+    @property
+    def estimated_mass(self) -> np.ndarray:
+        return self.estimate[:, 0]
 
 
 def _record(
@@ -131,7 +137,9 @@ def _record(
     rows["momentum"].append(plant.momentum())
     rows["residual"].append(gains.impedance_residual(law.x_tilde, law.x_tilde_dot, e_ddot))
     rows["residual_predicted"].append(gains.Lambda_d * (law.G @ (F_true - out.F_used)))
-    rows["estimated_mass"].append(controller.estimator.mass if controller.estimator else np.nan)
+    estimator = controller.estimator
+    rows["estimate"].append(estimator.parameters if estimator else np.full(10, np.nan))
+    rows["estimate_std"].append(estimator.standard_deviation if estimator else np.full(10, np.nan))
     if measured is state:
         rows["true_twist_error"].append(law.x_tilde_dot)
         rows["true_pose_error"].append(law.x_tilde)
@@ -209,7 +217,9 @@ def run_closed_loop(
     )
     session = ControllerSession(controller, plan, contact_time, control_period)
     rows: dict[str, list] = {
-        name: [] for name in ClosedLoopResult.__dataclass_fields__ if name != "diverged"
+        name: []
+        for name in ClosedLoopResult.__dataclass_fields__
+        if name not in ("diverged", "estimate_covariance")
     }
     diverged = False
     damped = saturated = False
@@ -262,8 +272,11 @@ def run_closed_loop(
         except PlantDiverged:
             diverged = True
             break
+    estimator = controller.estimator
     return ClosedLoopResult(
-        **{name: np.array(values) for name, values in rows.items()}, diverged=diverged
+        **{name: np.array(values) for name, values in rows.items()},
+        diverged=diverged,
+        estimate_covariance=None if estimator is None else estimator.covariance.copy(),
     )
 
 

@@ -118,7 +118,8 @@ class EnvelopeResult:
     def outcome(self) -> str:
         if self.refusal is not None:
             return "refused"
-        return "converged" if self.verdict.converged else "NOT converged"
+        outcome = self.verdict.outcome
+        return "NOT converged" if outcome == "not converged" else outcome
 
 
 def scenario_for(row: EnvelopeRow) -> Scenario:
@@ -138,7 +139,9 @@ def run_row(row: EnvelopeRow, duration: float = 35.0) -> EnvelopeResult:
         return EnvelopeResult(row, refusal=str(error))
     report = scenario.stability()
     result = scenario.run(duration)
-    verdict = judge(result, scenario.sim.robot.velocity_limit, duration)
+    verdict = judge(
+        result, scenario.sim.robot.velocity_limit, duration, plan_duration=scenario.plan.duration
+    )
     return EnvelopeResult(
         row, verdict=verdict, plan_duration=scenario.plan.duration, report_stable=report.stable
     )

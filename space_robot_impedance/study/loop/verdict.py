@@ -3,11 +3,14 @@ check, each with its value, its bound and its outcome (docs/design.md, "Verdicts
 
 Converged only if, over the last ``window`` seconds, the RMS relative end-effector twist
 error *and* the largest pose error are within their bands, and over the whole run no joint
-touched an end stop or exceeded its speed limit, no pseudo-inverse was damped, the smallest
-singular-value ratio stayed above ``sigma_ratio_margin``, and the total momentum drifted by
-less than ``momentum_drift`` (relative). Diverged if the run stopped early (non-finite
-state or torque, integrator failure), or lost physical validity: momentum drift beyond
-``momentum_lost``, or joint rates beyond ``rate_factor`` times their limits.
+touched an end stop or exceeded its speed limit, no torque was clipped at its limit, no
+pseudo-inverse was damped, the smallest singular-value ratio stayed above
+``sigma_ratio_margin``, and the total momentum drifted by less than ``momentum_drift``
+(relative). A run shorter than the plan plus the window is **too short**: its window
+would judge the plan's transient, so it is never called converged. Diverged if the run
+stopped early (non-finite state or torque, integrator failure), or lost physical validity:
+momentum drift beyond ``momentum_lost``, or joint rates beyond ``rate_factor`` times their
+limits.
 """
 
 from __future__ import annotations
@@ -69,6 +72,7 @@ CRITERION_NAMES = (
     "max_pose_error_angular",
     "stop_contacts",
     "speed_limit_events",
+    "saturated_steps",
     "damped_steps",
     "min_sigma_ratio",
     "momentum_drift",
@@ -82,10 +86,20 @@ class Verdict:
     criteria: tuple[Criterion, ...]
     diverged: bool
     why_diverged: str
+    too_short: str = ""  # why the run cannot be judged converged; "" when it can
 
     @property
     def converged(self) -> bool:
-        return not self.diverged and all(c.ok for c in self.criteria)
+        return not (self.diverged or self.too_short) and all(c.ok for c in self.criteria)
+
+    @property
+    def outcome(self) -> str:
+        """``converged``, ``diverged``, ``too short`` or ``not converged``."""
+        if self.diverged:
+            return "diverged"
+        if self.too_short:
+            return "too short"
+        return "converged" if self.converged else "not converged"
 
     @property
     def failed(self) -> list[str]:
@@ -96,6 +110,7 @@ class Verdict:
             "converged": self.converged,
             "diverged": self.diverged,
             "why_diverged": self.why_diverged,
+            "too_short": self.too_short,
             **{c.name: c.value for c in self.criteria},
             **{f"{c.name}_ok": c.ok for c in self.criteria},
         }
@@ -107,11 +122,12 @@ class Verdict:
             lines.append(
                 f"| {c.name} | {c.value:.3g} | {sign} {c.bound:.3g} | {'yes' if c.ok else 'NO'} |"
             )
-        state = (
-            "CONVERGED"
-            if self.converged
-            else (f"DIVERGED ({self.why_diverged})" if self.diverged else "NOT CONVERGED")
-        )
+        state = {
+            "converged": "CONVERGED",
+            "diverged": f"DIVERGED ({self.why_diverged})",
+            "too short": f"TOO SHORT ({self.too_short})",
+            "not converged": "NOT CONVERGED",
+        }[self.outcome]
         return "\n".join([*lines, f"\n{state}"])
 
 
@@ -120,9 +136,11 @@ def judge(
     velocity_limit: np.ndarray,
     duration: float,
     bands: VerdictBands = VerdictBands(),
+    plan_duration: float = 0.0,
 ) -> Verdict:
-    """The verdict of ``result``, a run meant to last ``duration`` seconds, for an arm with
-    the joint ``velocity_limit`` (n,)."""
+    """The verdict of ``result``, a run meant to last ``duration`` seconds after the
+    contact, of a plan of ``plan_duration`` seconds, for an arm with the joint
+    ``velocity_limit`` (n,)."""
     h = result.momentum
     drift = float(np.max(np.linalg.norm(h - h[0], axis=1)) / max(np.linalg.norm(h[0]), 1e-300))
     rate_ratio = float(np.max(np.abs(result.joint_velocities) / velocity_limit))
@@ -152,6 +170,7 @@ def judge(
         ),
         Criterion("stop_contacts", float(result.stop_contacts[-1]), 0.0),
         Criterion("speed_limit_events", float(result.speed_limit_events[-1]), 0.0),
+        Criterion("saturated_steps", float(np.sum(result.saturated)), 0.0),
         Criterion("damped_steps", float(np.sum(result.damped)), 0.0),
         Criterion(
             "min_sigma_ratio",
@@ -169,23 +188,30 @@ def judge(
         why = f"momentum drift {drift:.2g} > {bands.momentum_lost:g}: physical validity lost"
     elif rate_ratio > bands.rate_factor:
         why = f"joint rates {rate_ratio:.2g} x their limits: a runaway"
-    return Verdict(criteria=criteria, diverged=bool(why), why_diverged=why)
+    needed = plan_duration + bands.window
+    too_short = (
+        f"{duration:g} s run < the plan's {plan_duration:g} s + the {bands.window:g} s window"
+        if duration < needed * (1 - 1e-9)
+        else ""
+    )
+    return Verdict(criteria=criteria, diverged=bool(why), why_diverged=why, too_short=too_short)
 
 
 def run_events(counters: Mapping, verdict: Mapping | None = None) -> list[str]:
     """What made a run unclean, each with its count (``"12 stop contacts"``): the
     simulator's protocol and limit counters (its status; not ``topics.RECORDING_COUNTERS``,
     which leave the run as it was), the messages its bag lost
-    (``lost_messages``), and, from a verdict (``Verdict.as_dict()``), its damped steps and a
-    divergence. Empty for a clean run."""
+    (``lost_messages``), and, from a verdict (``Verdict.as_dict()``), its damped and
+    saturated steps and a divergence. Empty for a clean run."""
     events = [
         f"{counters[name]:g} {name.replace('_', ' ')}"
         for name in (*SIM_COUNTERS, *PLANT_COUNTERS, "lost_messages")
         if counters.get(name, 0) and name not in RECORDING_COUNTERS
     ]
     verdict = verdict or {}
-    if verdict.get("damped_steps", 0):
-        events.append(f"{verdict['damped_steps']:g} damped steps")
+    for name in ("damped_steps", "saturated_steps"):
+        if verdict.get(name, 0):
+            events.append(f"{verdict[name]:g} {name.replace('_', ' ')}")
     if verdict.get("diverged"):
         events.append(f"diverged ({verdict.get('why_diverged', '')})")
     elif counters.get("diverged"):

@@ -162,7 +162,12 @@ def _notes(
         unclean = unclean or bool(events)
         judged = ""
         if verdict is not None:
-            judged = "converged" if verdict["converged"] else "NOT converged"
+            if verdict["converged"]:
+                judged = "converged"
+            elif verdict.get("too_short"):
+                judged = f"too short to judge ({verdict['too_short']})"
+            else:
+                judged = "NOT converged"
         text = "; ".join(filter(None, [judged, "unclean: " + ", ".join(events) if events else ""]))
         lines.append(f"{LABELS[case]}: {text or 'clean'}")
     fig.text(
@@ -309,7 +314,7 @@ def plot_figures(
         ),
         "fig5_base_motion.png": nominal_figure(
             runs,
-            "base",
+            "true_base" if all(run.has("true_base") for run in runs.values()) else "base",
             "base_nominal",
             ("position [m]", "orientation [rad]"),
             [f"x_b,{a}" for a in AXES] + ["roll", "pitch", "yaw"],

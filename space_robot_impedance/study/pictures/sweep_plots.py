@@ -26,7 +26,14 @@ from ..sweep.spec import OUTCOMES, SweepSpec  # noqa: E402
 
 ERROR = "rms_twist_error_linear"
 ERROR_LABEL = "RMS relative linear twist error, last window [m/s]"
-MARKERS = {"converged": "o", "not converged": "X", "diverged": "^", "refused": "s", "error": "D"}
+MARKERS = {
+    "converged": "o",
+    "not converged": "X",
+    "too short": "v",
+    "diverged": "^",
+    "refused": "s",
+    "error": "D",
+}
 
 
 def numeric_columns(spec: SweepSpec) -> list[str]:
@@ -165,7 +172,7 @@ def error_against(
                 line.sort(key=lambda r: r[x])
                 ax.plot([r[x] for r in line], [r[ERROR] for r in line], color=color, alpha=0.4)
         ax.plot([], [], color=color, label=title or None)
-        for outcome in ("converged", "not converged", "diverged"):
+        for outcome in ("converged", "not converged", "too short", "diverged"):
             these = [r for r in ran if r["outcome"] == outcome]
             ax.scatter(
                 [r[x] for r in these],
@@ -191,7 +198,7 @@ def error_against(
     ax.set_title(f"{spec.name}: final error against {x} ({len(rows)} points)", fontsize=10)
     ax.grid(True, alpha=0.3, which="both")
     handles, _ = ax.get_legend_handles_labels()
-    ran = ("converged", "not converged", "diverged")
+    ran = ("converged", "not converged", "too short", "diverged")
     ax.legend(handles=handles + _outcome_handles(rows, ran), fontsize=8, loc="best")
     fig.savefig(path, dpi=110)
     plt.close(fig)

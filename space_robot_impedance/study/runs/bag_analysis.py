@@ -25,14 +25,16 @@ from ...core.kinematics import relative_kinematics
 from ...core.model import Compound, RobotState, TargetParams
 from ...core.planner import task_pose_twist
 from ...protocol import templates
-from ...protocol.stamps import parse_command_tag
+from ...protocol.stamps import STAMP_TAG, parse_command_tag
 from ...protocol.stamps import stamp_ns as _ns
+from ..loop.identification import identification_error
 from ..loop.verdict import Verdict, VerdictBands, judge
 
 SERIES = {
     topics.JOINT_STATES.name: "joints",
     topics.TRUE_JOINT_STATES.name: "true_joints",
     topics.BASE_ODOM.name: "base",
+    topics.TRUE_BASE_ODOM.name: "true_base",
     topics.TARGET_ODOM.name: "target",
     topics.WRIST_WRENCH.name: "wrench",
     topics.COMMANDS.name: "command",
@@ -43,6 +45,8 @@ SERIES = {
     topics.WRENCH_USED.name: "wrench_used",
     topics.POSE.name: "pose",
     topics.POSE_DESIRED.name: "pose_desired",
+    topics.ESTIMATED_INERTIA.name: "estimate",
+    topics.ESTIMATED_INERTIA_COVARIANCE.name: "estimate_covariance",
 }
 
 
@@ -53,7 +57,7 @@ def _vector3(v) -> list[float]:
 def _row(kind: str, msg) -> tuple[int | None, list[float]]:
     if kind in ("joints", "true_joints"):
         return _ns(msg.header.stamp), [*msg.position, *msg.velocity, *msg.effort]
-    if kind in ("base", "target"):
+    if kind in ("base", "true_base", "target"):
         p, o = msg.pose.pose.position, msg.pose.pose.orientation
         t = msg.twist.twist
         return _ns(msg.header.stamp), [
@@ -76,6 +80,19 @@ def _row(kind: str, msg) -> tuple[int | None, list[float]]:
         return _ns(msg.header.stamp), [p.x, p.y, p.z, o.x, o.y, o.z, o.w]
     if kind == "command":
         return parse_command_tag(d.label for d in msg.layout.dim), list(msg.data)
+    if kind == "estimate":  # Pinocchio's dynamic parameters about the ee origin, as estimated
+        body = msg.inertia
+        about_com = np.array(
+            [
+                [body.ixx, body.ixy, body.ixz],
+                [body.ixy, body.iyy, body.iyz],
+                [body.ixz, body.iyz, body.izz],
+            ]
+        )
+        inertia = pin.Inertia(body.m, np.array(_vector3(body.com)), about_com)
+        return _ns(msg.header.stamp), list(inertia.toDynamicParameters())
+    if kind == "estimate_covariance":
+        return parse_command_tag((d.label for d in msg.layout.dim), STAMP_TAG), list(msg.data)
     raise ValueError(kind)
 
 
@@ -113,12 +130,18 @@ class RunData:
         recorded, else the encoders (exact with the ideal sensor)."""
         return "true_joints" if self.has("true_joints") else "joints"
 
+    @property
+    def plant_base(self) -> str:
+        """The series of the plant's own base odometry: the ground truth where it was
+        recorded, else the navigation's (exact without navigation errors)."""
+        return "true_base" if self.has("true_base") else "base"
+
     def states(self, every: int = 1) -> list[tuple[float, RobotState]]:
         """(time, plant state) every ``every`` joint states that have a base odometry of the
         same stamp; the base twist in world axes."""
         base_by_time = {
             round(t * 1e9): row
-            for t, row in zip(self.time["base"], self.data["base"], strict=True)
+            for t, row in zip(self.time[self.plant_base], self.data[self.plant_base], strict=True)
         }
         kind = self.plant_joints
         out = []
@@ -156,7 +179,7 @@ def _layout(kind: str, first) -> tuple[templates.MessageTemplate, tuple[str, ...
 def _template(kind: str, first) -> tuple[templates.MessageTemplate, tuple[str, ...]] | None:
     if kind in ("joints", "true_joints"):
         return templates.joint_state_template(list(first.name)), ("position", "velocity", "effort")
-    if kind in ("base", "target"):
+    if kind in ("base", "true_base", "target"):
         template = templates.odometry_template(first.header.frame_id, first.child_frame_id)
         return template, ("pose", "twist")
     if kind in ("wrench", "nominal_wrench", "wrench_used"):
@@ -295,7 +318,7 @@ def summarize(
     """The numbers the results table reports for one run; the task errors of
     :func:`task_errors` (the ground truth where it was recorded and ``robot`` is given)."""
     summary: dict = {"messages": dict(run.counts)}
-    truth = robot is not None and run.has("true_joints") and run.has("base")
+    truth = robot is not None and run.has("true_joints") and run.has(run.plant_base)
     telemetry = all(run.has(name) for name in ("twist", "pose"))
     if run.has("twist_desired") and run.has("pose_desired") and (truth or telemetry):
         t, error, _ = task_errors(run, robot, task_frame) if truth else task_errors(run, None)
@@ -315,7 +338,18 @@ def summarize(
         )
     if run.has("command"):
         summary["peak_joint_torque"] = float(np.abs(run.data["command"]).max())
-    if robot is not None and target is not None and run.has("joints") and run.has("base"):
+    if run.has("estimate"):
+        summary["estimate"] = run.data["estimate"][-1].tolist()
+        if target is not None:
+            covariance = (
+                run.data["estimate_covariance"][-1].reshape(10, 10)
+                if run.has("estimate_covariance")
+                else None
+            )
+            summary["identification"] = identification_error(
+                run.data["estimate"][-1], covariance, target.inertia_in_ee()
+            ).as_dict()
+    if robot is not None and target is not None and run.has("joints") and run.has(run.plant_base):
         h = momentum_series(run, robot, target)
         summary["momentum_drift"] = float(
             np.max(np.linalg.norm(h - h[0], axis=1)) / np.linalg.norm(h[0])
@@ -385,12 +419,13 @@ def judge_run(
     singularity_threshold: float = 1e-3,
     bands: VerdictBands = VerdictBands(),
     task_frame: str = "base",
+    plan_duration: float = 0.0,
 ) -> Verdict:
     """The verdict (:func:`.verdict.judge`) of a recorded run, judged by the plant's own
     state: the task errors of :func:`task_errors`; the joint rates, the singular-value ratio
     of J and the momentum from the plant's joint states (the ground truth where recorded)
-    and the base odometry; the stop and speed-limit events from the simulator's final status
-    ``counters``."""
+    and the base odometry; the torques clipped at the URDF limits from the commands; the stop
+    and speed-limit events from the simulator's final status ``counters``."""
     k = robot.n_joints
     time, twist_error, pose_errors = task_errors(run, robot, task_frame)
     joints = run.data[run.plant_joints]
@@ -408,8 +443,13 @@ def judge_run(
         speed_limit_events=np.array([counters.get("speed_limit_events", 0)]),
         sigma_ratio=np.array(ratio),
         damped=np.array(ratio) < singularity_threshold,
+        saturated=(
+            np.any(np.abs(run.data["command"]) >= robot.effort_limit * (1 - 1e-12), axis=1)
+            if run.has("command")
+            else np.zeros(0, dtype=bool)
+        ),
         momentum=momentum_series(run, robot, target),
         joint_velocities=joints[:, k : 2 * k],
         diverged=bool(counters.get("diverged", False)),
     )
-    return judge(series, robot.velocity_limit, duration, bands)
+    return judge(series, robot.velocity_limit, duration, bands, plan_duration)

@@ -83,17 +83,14 @@ def _judged(scenario: Scenario, point: SweepPoint) -> dict[str, Any]:
     report = scenario.stability()
     result = scenario.run(point.duration)
     limit = scenario.sim.robot.velocity_limit
-    verdict = judge(result, limit, point.duration, point.bands)
-    if verdict.converged:
-        outcome = "converged"
-    else:
-        outcome = "diverged" if verdict.diverged else "not converged"
+    verdict = judge(result, limit, point.duration, point.bands, scenario.plan.duration)
+    outcome = verdict.outcome
     twist, pose = result.true_twist_error, result.true_pose_error
     return {
         "outcome": outcome,
         "converged": verdict.converged,
         "diverged": verdict.diverged,
-        "why": verdict.why_diverged or ", ".join(verdict.failed),
+        "why": verdict.why_diverged or verdict.too_short or ", ".join(verdict.failed),
         **{c.name: c.value for c in verdict.criteria},
         **{f"{c.name}_ok": c.ok for c in verdict.criteria},
         "final_twist_error_linear": float(np.linalg.norm(twist[-1, :3])),

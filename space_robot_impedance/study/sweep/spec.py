@@ -39,7 +39,7 @@ SCENARIO_FACTORS: dict[str, tuple[str, ...]] = {
 }
 DEFAULT_SCENARIO = {"family": "recommended", "case": "case1", "sensor": "realistic"}
 DISTRIBUTIONS = ("uniform", "log_uniform", "normal", "direction")
-OUTCOMES = ("converged", "not converged", "diverged", "refused", "error")
+OUTCOMES = ("converged", "not converged", "too short", "diverged", "refused", "error")
 
 
 class SweepError(ValueError):
