@@ -5,6 +5,8 @@ envelope table of docs/results.md is this one."""
 
 from __future__ import annotations
 
+import re
+
 import pytest
 from helpers import ParallelRuns
 
@@ -35,11 +37,18 @@ def test_each_row_converges_or_is_refused_before_it_runs(row):
 
 
 def test_the_planner_refuses_the_fast_tumble_with_the_long_plan_and_says_when():
-    """0.1 rad/s with the 20 s plan stretches the elbow (the nominal prediction turns
-    singular at about 6.7 s); with planner.duration auto the shortest feasible plan runs."""
+    """0.1 rad/s with the 20 s plan stretches the elbow: the refusal names, earliest first,
+    what the nominal prediction violates (near a singularity at about 6.6 s, then joint
+    speeds), and where it runs away, in words; with planner.duration auto the shortest
+    feasible plan runs."""
     fast = next(row for row in ENVELOPE if row.name == "tumble 0.1 rad/s, 20 s plan")
-    with pytest.raises(PlanRefused, match=r"20 s plan: .*singular after t = 6\.\d\d s"):
+    with pytest.raises(PlanRefused) as refused:
         scenario_for(fast)
+    text = str(refused.value)
+    assert re.search(r"^infeasible plan: 20 s plan: near a singularity at t = 6\.\d\d s", text)
+    assert "beyond its velocity limit" in text and "more after" in text
+    assert "the prediction then fails: the integration fails after t = 6." in text
+    assert "e+" not in text.split("then fails")[0] and "theta" not in text, text
     auto = next(row for row in ENVELOPE if "auto" in row.name)
     assert scenario_for(auto).plan.duration <= 10.0
 

@@ -194,20 +194,24 @@ def test_recorded_bag_has_every_message_in_sim_time(
 def test_the_recorded_run_is_judged_by_every_criterion(node, tmp_path_factory):
     """summary.json and the results table carry the verdict of the bag: the telemetry's
     pose and twist errors, the stops and speed limits from the status, the singular-value
-    ratio and the momentum from the joint states."""
+    ratio and the momentum from the joint states, the torque saturation from the commands;
+    a run of a few seconds of the 20 s plan meets every criterion and is too short to be
+    called converged."""
     from space_robot_impedance.ros.runner import results_table
     from space_robot_impedance.study.loop.verdict import VerdictBands
 
     result, _ = recorded(node, tmp_path_factory, "recommended/case1", True)
     verdict = result["verdict"]
-    assert verdict["converged"] and result["failed"] == []
-    for name in ("max_pose_error_linear", "stop_contacts", "min_sigma_ratio", "momentum_drift"):
+    assert not verdict["converged"] and result["failed"] == []
+    assert verdict["too_short"] == f"{DURATION:g} s run < the plan's 20 s + the 10 s window"
+    names = ("max_pose_error_linear", "stop_contacts", "saturated_steps", "min_sigma_ratio")
+    for name in (*names, "momentum_drift"):
         assert f"{name}_ok" in verdict
     assert verdict["max_pose_error_linear"] < 1e-6  # the ideal sensor tracks the plan exactly
     assert VerdictBands().sigma_ratio_margin < verdict["min_sigma_ratio"] < 0.2
     assert verdict["momentum_drift"] < 1e-9
     row = results_table([result]).splitlines()[-1]
-    assert row.endswith("| yes |  |"), row
+    assert row.endswith("| too short |  |"), row
 
 
 def test_plot_figures_draws_a_recorded_run_with_the_status_it_recorded(

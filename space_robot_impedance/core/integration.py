@@ -60,7 +60,7 @@ def rkmk4_step(
         a = acceleration(pin.integrate(model, q0, theta), v, offset)
         stage = _next_stage(weight, step, last, pin.Jexp6(theta[:6]), v, a, v0, sums)
         if stage is None:  # as numpy.linalg.solve: a singular dexp (|rotation| = 2 pi k)
-            raise np.linalg.LinAlgError(f"singular dexp at theta = {theta[:6].tolist()}")
+            raise np.linalg.LinAlgError("singular dexp: the base rotated 2 pi in one step")
         theta, v = stage
     return pin.integrate(model, q0, theta), v
 

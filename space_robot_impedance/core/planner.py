@@ -254,7 +254,7 @@ class NominalPredictor:
                     a0=a,
                 )
             except np.linalg.LinAlgError as error:
-                self._fail(f"the arm's dynamics are singular after t = {t:.2f} s ({error})")
+                self._fail(f"the integration fails after t = {t:.2f} s ({error})")
 
     def _fail(self, failure: str) -> NoReturn:
         self.failure, self.time = failure, self.time[: self.filled]
@@ -323,10 +323,11 @@ def plan_violations(
     sigma_margin: float,
     effort_fraction: float = 1.0,
 ) -> list[str]:
-    """What the nominal prediction violates, each with the first time it does: a joint
-    beyond its position limits, its velocity limit or ``effort_fraction`` of its effort limit,
-    or the Jacobian's singular value ratio below ``sigma_margin``. Empty = feasible."""
-    found = []
+    """What the nominal prediction violates, each with the first time it does, earliest
+    first: a joint beyond its position limits, its velocity limit or ``effort_fraction`` of
+    its effort limit, or the Jacobian's singular value ratio below ``sigma_margin``. Empty =
+    feasible."""
+    found: list[tuple[float, str]] = []
     checks = (
         ("below its lower limit", nominal.joint_positions < robot.position_lower, "rad"),
         ("above its upper limit", nominal.joint_positions > robot.position_upper, "rad"),
@@ -351,18 +352,27 @@ def plan_violations(
         for j in np.flatnonzero(violated.any(axis=0)):
             k = int(np.argmax(violated[:, j]))
             found.append(
-                f"joint '{robot.joint_names[j]}' {what} at t = {nominal.time[k]:.2f} s "
-                f"({value[k, j]:.3g} {unit})"
+                (
+                    nominal.time[k],
+                    f"joint '{robot.joint_names[j]}' {what} at t = {nominal.time[k]:.2f} s "
+                    f"({value[k, j]:.3g} {unit})",
+                )
             )
     low = nominal.sigma_ratio < sigma_margin
     if low.any():
         k = int(np.argmax(low))
         found.append(
-            f"near a singularity at t = {nominal.time[k]:.2f} s (sigma ratio "
-            f"{nominal.sigma_ratio[k]:.3g} < {sigma_margin:g})"
+            (
+                nominal.time[k],
+                f"near a singularity at t = {nominal.time[k]:.2f} s (sigma ratio "
+                f"{nominal.sigma_ratio[k]:.3g} < {sigma_margin:g})",
+            )
         )
-    return found
+    return [text for _, text in sorted(found, key=lambda pair: pair[0])]
 
+
+#: the earliest violations a plan whose prediction runs away is refused with
+MAX_REASONS = 3
 
 AUTO_DURATIONS = (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0, 25.0, 30.0, 40.0, 60.0)
 
@@ -388,13 +398,21 @@ def feasible_plan(
     tried = []
     for T in AUTO_DURATIONS if duration == 0 else (duration,):
         plan = plan_stabilization(robot, estimated_target, grasp, T, task_frame)
+        predictor = NominalPredictor(
+            robot, estimated_target, grasp, plan, T + 1.0, dt, nullspace_damping
+        )
         try:
-            nominal = predict_nominal(
-                robot, estimated_target, grasp, plan, T + 1.0, dt, nullspace_damping
+            nominal, failure = predictor.until(T + 1.0), None
+        except ValueError:  # what the prediction violated before it failed says why
+            nominal, failure = predictor.until(T + 1.0), predictor.failure
+        violations = plan_violations(robot, nominal, sigma_margin, effort_fraction)
+        if failure is not None:  # after the first violations the prediction runs away
+            later = len(violations) - MAX_REASONS
+            violations = violations[:MAX_REASONS] + (
+                [f"{later} more after", f"the prediction then fails: {failure}"]
+                if later > 0
+                else [f"the prediction then fails: {failure}"]
             )
-            violations = plan_violations(robot, nominal, sigma_margin, effort_fraction)
-        except ValueError as error:
-            violations = [f"the nominal prediction fails: {error}"]
         if not violations or duration != 0:
             return plan, [f"{T:g} s plan: {v}" for v in violations]
         tried.append(f"{T:g} s: " + "; ".join(violations))

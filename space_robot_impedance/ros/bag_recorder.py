@@ -117,15 +117,15 @@ class BagRecorderNode(Node):
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self._discover, clock=steady)
         self.create_timer(values["flush_period"], self._flush, clock=steady)
-        self.get_logger().info(f"recording {len(self.topics)} topics to {self.output}")
         ((variable, transport),) = RECORDER_TRANSPORT.items()
-        if os.environ.get(variable) != transport:
+        if os.environ.get(variable) != transport:  # said before "recording", which it qualifies
             self.get_logger().warning(
                 f"{variable} is not {transport}: over shared memory Fast DDS drops a reader "
                 "that stalls for over a second and this bag would lose the rest of the run; "
                 f"start the recorder with {variable}={transport} (run_scenarios and the launch "
                 "file do)"
             )
+        self.get_logger().info(f"recording {len(self.topics)} topics to {self.output}")
 
     def _discover(self) -> None:
         """Subscribe to each other topic once it has a publisher, with that publisher's QoS."""

@@ -17,7 +17,8 @@ from ...params.controller import PlanRefused
 from ...params.resources import default_urdf
 from ...params.scenarios import scenario_files
 from .closed_loop import Scenario
-from .verdict import Verdict, judge
+from .identification import IdentificationError, identification_error
+from .verdict import Verdict, VerdictBands, judge
 
 TABLE_I_MASS, TABLE_I_INERTIA = 140.0, [18.0, 20.0, 22.0]
 
@@ -94,6 +95,26 @@ ENVELOPE = (
 )
 
 
+# the targets, offsets and tumbles the identification is held to (docs/design.md,
+# "Identification"), each from recommended/case1 with the realistic sensor
+IDENTIFICATION = (
+    EnvelopeRow("target 10 kg", sim=_target(10.0)),
+    EnvelopeRow("target 140 kg (Table I)"),
+    EnvelopeRow("target 2000 kg", sim=_target(2000.0)),
+    EnvelopeRow("offset (1.5, 0, 0.5) m", sim={"target.grasp_offset": [1.5, 0.0, 0.5]}),
+    EnvelopeRow("offset (0, 1.5, 0.5) m", sim={"target.grasp_offset": [0.0, 1.5, 0.5]}),
+    EnvelopeRow("offset (0, 0, 1.5) m", sim={"target.grasp_offset": [0.0, 0.0, 1.5]}),
+    EnvelopeRow("tumble about world x", both=_axis(1, 0, 0)),
+    EnvelopeRow("tumble about world y", both=_axis(0, 1, 0)),
+    EnvelopeRow("tumble about (1, 1, 1)", both=_axis(1, 1, 1)),
+    EnvelopeRow(
+        "tumble about world z, planner.duration auto",
+        both=_axis(0, 0, 1),
+        controller={"planner.duration": 0.0},
+    ),
+)
+
+
 # the paper's cases with each sensor profile (the results table of docs/results.md)
 CASES = tuple(
     EnvelopeRow(f"{family}/{case}, {sensor} sensor", family=family, case=case, sensor=sensor)
@@ -103,16 +124,33 @@ CASES = tuple(
 )
 
 
+#: the controls a row can run under, each (sim, controller) overrides: ``dead``, the wrist
+#: reads its tare value (nothing of the load reaches the controller); ``frozen``, the
+#: estimate stays the prior; ``ideal``, the paper's exact sensor instead of the row's
+CONTROLS = {
+    "live": ({}, {}),
+    "dead": ({"sensor.dead": True}, {}),
+    "frozen": ({}, {"estimator.frozen": True}),
+    "ideal": ({}, {}),
+}
+
+
 @dataclass
 class EnvelopeResult:
     """A row's outcome: refused by the planner (``refusal``) or run (``verdict``, and the
-    stability report's verdict at the contact configuration, ``report_stable``)."""
+    stability report's verdict at the contact configuration, ``report_stable``), with the
+    identified body against the truth and the RMS impedance residual over the verdict's
+    window (``ClosedLoopResult.residual``)."""
 
     row: EnvelopeRow
     refusal: str | None = None
     verdict: Verdict | None = None
     plan_duration: float | None = None
     report_stable: bool | None = None
+    seed: int | None = None
+    control: str = "live"
+    identification: IdentificationError | None = None
+    residual_rms: float | None = None
 
     @property
     def outcome(self) -> str:
@@ -122,26 +160,49 @@ class EnvelopeResult:
         return "NOT converged" if outcome == "not converged" else outcome
 
 
-def scenario_for(row: EnvelopeRow) -> Scenario:
-    """The row's scenario (raises ParameterError when the planner refuses it)."""
-    controller = {**row.both, **row.controller}
+def scenario_for(row: EnvelopeRow, seed: int | None = None, control: str = "live") -> Scenario:
+    """The row's scenario, with the sensor noise of ``seed`` (None: the profile's) under
+    ``control`` (:data:`CONTROLS`); raises ParameterError when the planner refuses it."""
+    if control not in CONTROLS:
+        raise ValueError(f"control = {control!r}: must be one of {list(CONTROLS)}")
+    sim_control, controller_control = CONTROLS[control]
+    controller = {**row.both, **row.controller, **controller_control}
     if row.controller_urdf_factor != 1.0:
         controller["urdf_path"] = scaled_urdf(row.controller_urdf_factor)
-    return Scenario.from_files(
-        scenario_files(row.family, row.case, row.sensor), controller, {**row.both, **row.sim}
-    )
+    sim = {**row.both, **row.sim, **sim_control}
+    if seed is not None:
+        sim["sensor.seed"] = seed
+    sensor = "ideal" if control == "ideal" else row.sensor
+    return Scenario.from_files(scenario_files(row.family, row.case, sensor), controller, sim)
 
 
-def run_row(row: EnvelopeRow, duration: float = 35.0) -> EnvelopeResult:
+def run_row(
+    row: EnvelopeRow, duration: float = 35.0, seed: int | None = None, control: str = "live"
+) -> EnvelopeResult:
+    """The row run for ``duration`` seconds after the contact and judged."""
     try:
-        scenario = scenario_for(row)
+        scenario = scenario_for(row, seed, control)
     except PlanRefused as error:  # any other parameter error is a bug of the row: raised
-        return EnvelopeResult(row, refusal=str(error))
+        return EnvelopeResult(row, refusal=str(error), seed=seed, control=control)
     report = scenario.stability()
     result = scenario.run(duration)
+    bands = VerdictBands()
     verdict = judge(
-        result, scenario.sim.robot.velocity_limit, duration, plan_duration=scenario.plan.duration
+        result, scenario.sim.robot.velocity_limit, duration, bands, scenario.plan.duration
     )
+    tail = result.time >= result.time[-1] - bands.window
+    identified = None
+    if scenario.controller.estimator is not None and not result.diverged:
+        identified = identification_error(
+            result.estimate[-1], result.estimate_covariance, scenario.sim.target.inertia_in_ee()
+        )
     return EnvelopeResult(
-        row, verdict=verdict, plan_duration=scenario.plan.duration, report_stable=report.stable
+        row,
+        verdict=verdict,
+        plan_duration=scenario.plan.duration,
+        report_stable=report.stable,
+        seed=seed,
+        control=control,
+        identification=identified,
+        residual_rms=float(np.sqrt(np.mean(np.sum(result.residual[tail] ** 2, axis=1)))),
     )
