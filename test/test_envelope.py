@@ -11,12 +11,25 @@ import pytest
 from helpers import ParallelRuns
 
 from space_robot_impedance.params.controller import PlanRefused
-from space_robot_impedance.study.loop.envelope import ENVELOPE, run_row, scaled_urdf, scenario_for
+from space_robot_impedance.study.loop.envelope import (
+    CASES,
+    ENVELOPE,
+    run_row,
+    scaled_urdf,
+    scenario_for,
+)
+from space_robot_impedance.study.loop.verdict import VerdictBands
 
 pytestmark = pytest.mark.slow
 
-#: the rows' 35 s runs, on both cores in the tests' order
-ROWS = ParallelRuns(run_row, [(row, 35.0) for row in ENVELOPE])
+#: the case the noise seed decided before the identification: recommended/case2, realistic
+CASE2 = next(row for row in CASES if row.name == "recommended/case2, realistic sensor")
+SEEDS = range(1, 7)
+
+#: the rows' 35 s runs, then case 2's over the seeds, on both cores in the tests' order
+ROWS = ParallelRuns(
+    run_row, [(row, 35.0) for row in ENVELOPE] + [(CASE2, 35.0, seed) for seed in SEEDS]
+)
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -65,3 +78,16 @@ def test_the_control_model_of_the_mass_row_is_heavier(tmp_path):
     mass = [sum(i.mass for i in robot.model.inertias) for robot in (plant, heavier)]
     assert mass[1] == pytest.approx(1.1 * mass[0], rel=1e-12)
     assert isinstance(heavier.model, pin.Model)
+
+
+@pytest.mark.parametrize("seed", SEEDS)
+def test_case2_converges_on_every_noise_seed_within_half_its_band(seed):
+    """recommended/case2 with the realistic sensor, whose barely damped translational
+    impedance made the noise seed decide the verdict: converged by every criterion on each
+    seed, its RMS linear twist error at most half the band, and the body identified (mass
+    within 20 %)."""
+    result = ROWS.get((CASE2, 35.0, seed))
+    assert result.verdict.converged, result.verdict.table()
+    rms = {c.name: c.value for c in result.verdict.criteria}["rms_twist_error_linear"]
+    assert rms <= 0.5 * VerdictBands().twist_linear, rms
+    assert abs(result.identification.mass_error) < 0.2, result.identification

@@ -164,3 +164,34 @@ def test_plot_figures_writes_the_figures_of_the_runs_present(tmp_path, cases):
         expected = ["fig4_ee_velocity.png", "fig6_internal_wrench.png", *expected]
     assert names == expected  # no base series: no Fig. 5
     assert all((tmp_path / name).stat().st_size > 10_000 for name in names)
+
+
+def test_the_identification_figure_draws_the_estimate_its_band_and_the_truth():
+    """Fig. 8: each panel the estimate of a run (mass, centre of mass, inertia about the ee
+    origin) as steps, a 3-sigma band whose half-width is 3 sigma of that quantity (the mass:
+    3 sqrt(P_00)), and the truth as a line."""
+    from space_robot_impedance.core.model import TargetParams
+    from space_robot_impedance.study.pictures.figures import IDENTIFIED, identification_figure
+
+    truth = TargetParams(140.0, (18.0, 20.0, 22.0), (0.0, 0.0, 0.5)).inertia_in_ee()
+    prior = TargetParams(50.0, (10.0, 10.0, 10.0), (0.0, 0.0, 0.5)).inertia_in_ee()
+    pi = np.vstack([prior.toDynamicParameters(), truth.toDynamicParameters()])
+    covariance = np.stack([np.eye(10) * 4.0, np.eye(10) * 0.25]).reshape(2, 100)
+    run = RunData(path="synthetic")
+    run.time["estimate"], run.data["estimate"] = np.array([0.0, 3.0]), pi
+    run.time["estimate_covariance"], run.data["estimate_covariance"] = (
+        run.time["estimate"],
+        covariance,
+    )
+    assert identification_figure({"case1": _run()}, "none") is None  # nothing recorded
+    fig = identification_figure({"case1": run}, "Fig. 8", truth)
+    assert len(IDENTIFIED) == 6
+    mass_axis = fig.axes[0]
+    (estimate, true) = mass_axis.get_lines()
+    np.testing.assert_allclose(estimate.get_ydata(), [50.0, 140.0])
+    np.testing.assert_allclose(true.get_ydata(), [140.0, 140.0])
+    (band,) = mass_axis.collections
+    heights = np.ptp(band.get_paths()[0].vertices[:, 1])
+    assert heights == pytest.approx(140.0 + 3 * 0.5 - (50.0 - 3 * 2.0), rel=1e-6)
+    izz = fig.axes[5].get_lines()
+    np.testing.assert_allclose(izz[1].get_ydata()[0], truth.toDynamicParameters()[9])

@@ -212,6 +212,14 @@ def test_the_recorded_run_is_judged_by_every_criterion(node, tmp_path_factory):
     assert verdict["momentum_drift"] < 1e-9
     row = results_table([result]).splitlines()[-1]
     assert row.endswith("| too short |  |"), row
+    # the estimate as recorded: 2 s is before the first update (six 0.5 s windows), so the
+    # prior, 50 kg for the true 140 kg, and its error is in the summary and the table
+    found = result["identification"]
+    assert (
+        found["mass"] == pytest.approx(50.0, rel=1e-12) and result["estimate"][0] == found["mass"]
+    )
+    assert found["mass_error"] == pytest.approx(50.0 / 140.0 - 1, rel=1e-12)
+    assert "| 50.0 (-64.3%), 0.000 |" in row
 
 
 def test_plot_figures_draws_a_recorded_run_with_the_status_it_recorded(

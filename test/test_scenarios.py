@@ -147,11 +147,14 @@ def test_the_reading_fed_back_at_full_rate_fails_with_the_realistic_sensor():
 
 def test_the_stability_report_carries_the_sensor_stages_and_sees_an_unknown_delay():
     """The sensor's low-pass and delay line are states of the linearized loop. Realistic
-    profile (no correction: the reading reaches the torque only through the frozen estimate):
+    profile (no correction: the reading reaches the torque only through the estimate, held):
     the sensor loop is the low-pass alone, its pole exp(-2 pi 200 Hz T). The ideal profile's
     full-rate reading with a one-period delay the controller is not told of: the report says
     unstable, and the run saturates the drives and fails, as it predicts."""
+    from space_robot_impedance.tools.stability_report import reading_path
+
     realistic = cached_scenario(scenario_files("recommended", "case1", "realistic"))
+    assert "do not move these eigenvalues" in reading_path(realistic)
     report = realistic.stability()
     assert report.stable and len(report.eigenvalues) == 21 + 6 + 6
     np.testing.assert_allclose(
@@ -160,6 +163,7 @@ def test_the_stability_report_carries_the_sensor_stages_and_sees_an_unknown_dela
     late = cached_scenario(
         scenario_files("recommended", "case1", "ideal"), sim_overrides={"sensor.delay_periods": 1}
     )
+    assert "its filter and delay are states of this loop" in reading_path(late)
     report = late.stability()
     assert not report.stable and np.max(np.abs(report.sensor_loop_eigenvalues)) > 10
     result = late.run(3.0)

@@ -38,6 +38,12 @@ from ..study.loop.envelope import (
 from .cli import tool_parser
 
 TABLES = {"envelope": ENVELOPE, "cases": CASES, "identification": IDENTIFICATION}
+ERRORS = (
+    "rms_twist_error_linear",
+    "rms_twist_error_angular",
+    "max_pose_error_linear",
+    "max_pose_error_angular",
+)
 
 
 def nees_interval(runs: int, dof: int = 10, z: float = 1.959964) -> tuple[float, float]:
@@ -49,28 +55,44 @@ def nees_interval(runs: int, dof: int = 10, z: float = 1.959964) -> tuple[float,
 
 
 def _line(name: str, control: str, results: Sequence[EnvelopeResult]) -> str:
+    """One table line of a row under a control: over its seeds, the count converged, the worst
+    of each error criterion, the identified body against the truth, the residual."""
     refused = [r for r in results if r.refusal is not None]
     if refused:
-        return f"| {name} | {control} | refused | – | – | – | – | – | {refused[0].refusal} |"
+        return f"| {name} | {control} | refused | – |" + " – |" * 9 + f" {refused[0].refusal} |"
     converged = sum(r.verdict.converged for r in results)
-    counts = f"{converged}/{len(results)} converged"
+    counts = f"{converged}/{len(results)} converged" if len(results) > 1 else results[0].outcome
+    worst = {
+        n: max(c.value for r in results for c in r.verdict.criteria if c.name == n) for n in ERRORS
+    }
+    sigma = min(
+        c.value for r in results for c in r.verdict.criteria if c.name == "min_sigma_ratio"
+    )
+    stable = sum(bool(r.report_stable) for r in results)
+    report = "stable" if stable == len(results) else f"{stable}/{len(results)} stable"
     failed = sorted(
         {w for r in results for w in (r.verdict.failed or [r.verdict.why_diverged]) if w}
         | {r.verdict.too_short for r in results if r.verdict.too_short}
     )
-    found = [r.identification for r in results if r.identification is not None]
+    head = (
+        f"| {name} | {control} | {counts} | {results[0].plan_duration:g} s | "
+        f"{worst['rms_twist_error_linear']:.2g}, {worst['rms_twist_error_angular']:.2g} | "
+        f"{worst['max_pose_error_linear']:.2g}, {worst['max_pose_error_angular']:.2g} | "
+        f"{sigma:.3f} | {report} |"
+    )
     residual = np.median([r.residual_rms for r in results])
     why = ", ".join(failed)
+    found = [r.identification for r in results if r.identification is not None]
     if not found:
-        return f"| {name} | {control} | {counts} | – | – | – | – | {residual:.2g} | {why} |"
+        return f"{head} – | – | – | – | {residual:.2g} | {why} |"
     mass = np.array([f.mass_error for f in found]) * 100
     com = max(f.com_error for f in found) * 1000
     moments = max(max(abs(e) for e in f.moment_errors) for f in found) * 100
     nees = np.array([f.nees for f in found])
     low, high = nees_interval(len(found))
+    spread = f"{mass.mean():+.1f} ± {mass.std():.1f}, " if len(found) > 1 else ""
     return (
-        f"| {name} | {control} | {counts} | {mass.mean():+.1f} ± {mass.std():.1f}, "
-        f"{mass[np.argmax(np.abs(mass))]:+.1f} | {com:.0f} | {moments:.0f} | "
+        f"{head} {spread}{mass[np.argmax(np.abs(mass))]:+.1f} | {com:.0f} | {moments:.0f} | "
         f"{nees.mean():.1f} ({low:.1f}–{high:.1f}) | {residual:.2g} | {why} |"
     )
 
@@ -105,11 +127,12 @@ def main(argv: list[str] | None = None) -> int:
             )
         )
     print(
-        "| row | control | converged | mass error [%] mean ± std, worst | centre of mass "
-        "error, worst [mm] | moment error, worst [%] | NEES mean (95 % interval) | RMS "
-        "residual, median [N] | failed / why |"
+        "| row | control | outcome | plan | RMS twist error, worst [m/s, rad/s] | max pose "
+        "error, worst [m, rad] | min σ ratio | stability report | identified mass error [%] "
+        "(mean ± std, worst) | centre of mass error, worst [mm] | principal moment error, "
+        "worst [%] | NEES mean (95 % interval) | RMS residual, median [N] | failed / why |"
     )
-    print("|---|---|---|---:|---:|---:|---:|---:|---|")
+    print("|---|---|---|---:|---:|---:|---:|---|---:|---:|---:|---:|---:|---|")
     for row in rows:
         for control in args.controls:
             chosen = [r for r in results if r.row.name == row.name and r.control == control]

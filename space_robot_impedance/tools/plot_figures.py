@@ -61,7 +61,9 @@ def figures_of_runs(
             for case, run in runs.items()
             if run.has(run.plant_joints) and run.has(run.plant_base) and run.has("pose_desired")
         }
-    return plot_figures(runs, out, title, sim.robot, task_frame, note, verdicts)
+    return plot_figures(
+        runs, out, title, sim.robot, task_frame, note, verdicts, truth=sim.target.inertia_in_ee()
+    )
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -37,6 +37,33 @@ def _overrides(pairs: list[str]) -> dict:
     return values
 
 
+def reading_path(scenario) -> str:
+    """How the wrist reading reaches the torque, and so whether the sensor's filter and delay
+    are in the loop this report linearizes."""
+    settings = scenario.controller.settings
+    if not settings.force_feedback:
+        return "not used (no force feedback): the sensor is not in the loop"
+    if not settings.wrench_prediction:
+        return "fed back as read, every period: its filter and delay are states of this loop"
+    bandwidth = scenario.controller.predictor.correction_bandwidth
+    estimator = scenario.controller.estimator
+    identified = (
+        ""
+        if estimator.frozen
+        else "; it also feeds the identification, a parameter of this "
+        f"loop held at its value (updated once every {estimator.window:g} s from all windows)"
+    )
+    if bandwidth > 0:
+        return (
+            f"corrects the predicted wrench through a {bandwidth:g} Hz low-pass every period: "
+            f"its filter and delay are states of this loop{identified}"
+        )
+    return (
+        "does not enter the torque within a period (wrench_correction_bandwidth 0): the "
+        f"sensor's filter and delay do not move these eigenvalues{identified}"
+    )
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = tool_parser("stability_report", __doc__)
     parser.add_argument("--scenario", help="family/case, e.g. recommended/case1")
@@ -106,6 +133,7 @@ def main(argv: list[str] | None = None) -> int:
         f"slowest decaying mode {report.slowest_time_constant:.4g} s; "
         f"{'STABLE' if report.stable else 'UNSTABLE'}"
     )
+    print(f"the wrist reading: {reading_path(scenario)}")
     if report.sensor_loop_eigenvalues.size:
         print(
             f"causal-sensor loop (held torque and sensor stages at a fixed state): "

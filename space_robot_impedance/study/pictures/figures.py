@@ -287,6 +287,73 @@ def nominal_figure(
     return fig
 
 
+#: the identified quantities Fig. 8 draws: (title, function of the dynamic parameters pi)
+IDENTIFIED = (
+    ("mass [kg]", lambda pi: pi[..., 0]),
+    ("centre of mass x in ee [m]", lambda pi: pi[..., 1] / pi[..., 0]),
+    ("centre of mass y in ee [m]", lambda pi: pi[..., 2] / pi[..., 0]),
+    ("centre of mass z in ee [m]", lambda pi: pi[..., 3] / pi[..., 0]),
+    ("Ixx about the ee origin [kg m^2]", lambda pi: pi[..., 4]),
+    ("Izz about the ee origin [kg m^2]", lambda pi: pi[..., 9]),
+)
+
+
+def _three_sigma(value, pi: np.ndarray, covariance: np.ndarray) -> np.ndarray:
+    """3 standard deviations of ``value(pi)`` per row, to first order (the gradient by
+    central differences of each row's estimate)."""
+    out = np.empty(len(pi))
+    for k, (p, P) in enumerate(zip(pi, covariance, strict=True)):
+        step = 1e-6 * np.maximum(np.abs(p), 1e-3)
+        gradient = np.array(
+            [
+                (value(p + s) - value(p - s)) / (2 * h)
+                for s, h in zip(np.diag(step), step, strict=True)
+            ]
+        )
+        out[k] = 3 * np.sqrt(max(float(gradient @ P.reshape(10, 10) @ gradient), 0.0))
+    return out
+
+
+def identification_figure(runs: Mapping[str, RunData], title: str, truth=None):
+    """Fig. 8 (not in the paper): the identified body against the truth over time, with a
+    3-sigma band from its covariance, for the runs that recorded the estimate."""
+    present = [c for c in CASES if c in runs and runs[c].has("estimate")]
+    if not present:
+        return None
+    fig, axes = _grid(title, ("mass, centre of mass", "inertia about the ee origin"))
+    for case in present:
+        run = runs[case]
+        t, pi = run.time["estimate"], run.data["estimate"]
+        covariance = run.data.get("estimate_covariance")
+        for k, (name, value) in enumerate(IDENTIFIED):
+            ax = axes[k // 3, k % 3]
+            y = value(pi)
+            ax.plot(t, y, label=LABELS[case], drawstyle="steps-post", **STYLES[case])
+            if covariance is not None and len(covariance) == len(pi):
+                band = _three_sigma(value, pi, covariance)
+                ax.fill_between(
+                    t, y - band, y + band, step="post", color=STYLES[case]["color"], alpha=0.15
+                )
+            ax.set_title(name, fontsize=9)
+            ax.grid(True, alpha=0.3)
+    if truth is not None:
+        true = np.asarray(truth.toDynamicParameters())
+        for k, (_, value) in enumerate(IDENTIFIED):
+            axes[k // 3, k % 3].axhline(value(true), label="truth", **STYLES["desired"])
+    axes[0, 0].legend(loc="best", fontsize=8)
+    fig.text(
+        0.01,
+        0.0,
+        "the estimate at the contact (the prior, estimated_target) and at each update; the "
+        "band is 3 sigma of its covariance, to first order",
+        ha="left",
+        va="top",
+        fontsize=8,
+        color="0.2",
+    )
+    return fig
+
+
 def plot_figures(
     runs: Mapping[str, RunData],
     out_dir: str,
@@ -296,10 +363,13 @@ def plot_figures(
     note: NominalNote | None = None,
     verdicts: Mapping[str, Mapping] | None = None,
     bands: VerdictBands = VerdictBands(),
+    truth=None,
 ) -> list[str]:
-    """Write fig4..fig7 PNGs for the runs present (keys case1, case2, impact). ``robot``
-    (the chaser model) lets the error panels use the plant's ground truth; ``verdicts``
-    (``Verdict.as_dict()`` per case) are written under the figures."""
+    """Write fig4..fig7 PNGs for the runs present (keys case1, case2, impact), and fig8 of
+    the identified body where the runs recorded it. ``robot`` (the chaser model) lets the
+    error panels use the plant's ground truth; ``verdicts`` (``Verdict.as_dict()`` per case)
+    are written under the figures; ``truth`` (the target's ``pin.Inertia`` in ``ee``) is
+    drawn against the estimate."""
     os.makedirs(out_dir, exist_ok=True)
     prefix = f"{title}: " if title else ""
     figures = {
@@ -342,6 +412,9 @@ def plot_figures(
             task_frame,
             bands,
             verdicts,
+        ),
+        "fig8_identification.png": identification_figure(
+            runs, f"{prefix}Fig. 8 the identified grasped body against the truth", truth
         ),
     }
     return [_save(fig, os.path.join(out_dir, name)) for name, fig in figures.items() if fig]
