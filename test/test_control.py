@@ -270,9 +270,10 @@ def test_a_nominal_prediction_that_meets_a_singularity_ends_at_the_sample_before
     predictor = NominalPredictor(
         config.robot, config.estimated_target, config.grasp, scenario.plan, 20.0, 0.02, 1.0
     )
-    with pytest.raises(ValueError, match="singular after t = 6.7"):
+    with pytest.raises(ValueError, match="the integration fails after t = 6.7"):
         predictor.until(20.0)
     ended = predictor.until(20.0)
-    assert predictor.failure.startswith("the arm's dynamics are singular after t = 6.7")
+    assert predictor.failure.startswith("the integration fails after t = 6.7")
+    assert "singular dexp" in predictor.failure and "theta" not in predictor.failure
     assert ended.time[-1] == pytest.approx(6.72) and len(ended.wrench) == len(ended.time)
     assert np.all(np.isfinite(ended.joint_positions))

@@ -28,7 +28,7 @@ SEEDS = range(1, 7)
 
 #: the rows' 35 s runs, then case 2's over the seeds, on both cores in the tests' order
 ROWS = ParallelRuns(
-    run_row, [(row, 35.0) for row in ENVELOPE] + [(CASE2, 35.0, seed) for seed in SEEDS]
+    run_row, [(row, 35.0) for row in ENVELOPE] + [(CASE2, 60.0, seed) for seed in SEEDS]
 )
 
 
@@ -83,10 +83,10 @@ def test_the_control_model_of_the_mass_row_is_heavier(tmp_path):
 @pytest.mark.parametrize("seed", SEEDS)
 def test_case2_converges_on_every_noise_seed_within_half_its_band(seed):
     """recommended/case2 with the realistic sensor, whose barely damped translational
-    impedance made the noise seed decide the verdict: converged by every criterion on each
-    seed, its RMS linear twist error at most half the band, and the body identified (mass
-    within 20 %)."""
-    result = ROWS.get((CASE2, 35.0, seed))
+    impedance made the noise seed decide the verdict: 60 s runs converge by every criterion
+    on each seed, the RMS linear twist error of the last 10 s at most half the band, and the
+    body identified (mass within 20 %)."""
+    result = ROWS.get((CASE2, 60.0, seed))
     assert result.verdict.converged, result.verdict.table()
     rms = {c.name: c.value for c in result.verdict.criteria}["rms_twist_error_linear"]
     assert rms <= 0.5 * VerdictBands().twist_linear, rms

@@ -241,6 +241,7 @@ def test_plot_figures_draws_a_recorded_run_with_the_status_it_recorded(
         "fig4_ee_velocity.png",
         "fig5_base_motion.png",
         "fig6_internal_wrench.png",
+        "fig8_identification.png",  # the bag recorded the estimate
     ]
 
 
