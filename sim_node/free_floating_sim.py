@@ -22,14 +22,20 @@ Subscribes ``/effort_controller/commands`` (std_msgs/Float64MultiArray, torques 
 ``/joint_states`` order). Services (std_srvs/Trigger): ``~/reset``, ``~/pause``, ``~/resume``.
 
 Lock-step (default): after publishing state k the sim waits for the command that answers
-it, then integrates one control period and publishes state k+1. A command tagged with
-the stamp of an older state is dropped (counted ``stale_commands``); an untagged command
-answers the state being waited on. Until the first command ever arrives the sim holds
-state 0, published once a command publisher exists and ``wait_for_subscribers`` readers are
-matched (so a recorder sees state 0), and again to each reader that matches later (so a
-controller may start later).
-After that, no answer within ``command_timeout`` (wall clock) means one period with zero
-torque (counted ``timeouts``, warned). A rejected command (wrong length, NaN/inf) answers
+it (tagged with its stamp), then integrates one control period and publishes state k+1. A
+command tagged with the stamp of another state is dropped (counted ``stale_commands``); an
+untagged or malformed one is nobody's answer (``foreign_commands``): neither takes a step.
+An answer late by ``command_timeout`` is warned and the state offered again (after 2x, 4x,
+... that, at most 6 times: ``late_answers``; /diagnostics WARN while it waits, ERROR once
+the offers are spent). Another simulator on the graph (a second publisher of both
+``/joint_states`` and ``/clock``) before the first command makes the sim refuse to start
+(exit 2); during a run it is an ERROR on /diagnostics.
+
+Until the first command ever arrives the sim holds state 0, published once a command
+publisher exists and ``wait_for_subscribers`` readers are matched (so a recorder sees
+state 0), and again to each reader that matches later (so a controller may start later).
+After that, with no controller matched (it died), no answer within ``command_timeout``
+(wall clock) means one period with zero torque (counted ``timeouts``, warned). A rejected command (wrong length, NaN/inf) answers
 its step with the last valid torque held (counted ``rejected_commands``); torques beyond
 the URDF effort limits are saturated (counted ``saturated_commands``).
 
@@ -74,7 +80,7 @@ from space_robot_impedance.ros.params import declare_and_read
 from space_robot_impedance.ros.qos import LATCHED_QOS, publisher, subscription
 from space_robot_impedance.session.simulator import Measurement, SimulatorSession
 
-from .lockstep import REOFFER_TIMEOUTS, CommandPairing, Overdue
+from .lockstep import MAX_REOFFERS, REOFFER_TIMEOUTS, CommandPairing, Overdue
 
 try:
     from tf2_msgs.msg import TFMessage
@@ -146,7 +152,10 @@ class FreeFloatingSimNode(Node):
         self.create_service(Trigger, "~/pause", lambda req, res: self._set_paused(True, res))
         self.create_service(Trigger, "~/resume", lambda req, res: self._set_paused(False, res))
         self.paused = False
-        self.done = False  # run_node ends the process once it is set
+        self.done = False  # run_node ends the process once it is set, with exit_code
+        self.exit_code = 0
+        self._other_plants: list[str] = []  # other publishers of /joint_states
+        self._answer_sources: list[str] = []  # the publishers of commands, when not one
         self._reset(offer=False)  # state 0 is offered once a controller is there
         # wall-clock timers: this node is the source of simulation time (use_sim_time would
         # make its timers wait on a /clock that only it publishes)
@@ -155,7 +164,7 @@ class FreeFloatingSimNode(Node):
             self.create_timer(min(0.01, self.command_timeout / 5), self._watchdog, clock=steady)
         else:
             self.create_timer(self.control_period_ns * 1e-9, self._free_running_tick, clock=steady)
-        self.create_timer(1.0, self._publish_status, clock=steady)
+        self.create_timer(1.0, self._on_status_timer, clock=steady)
         self._diagnostics = Diagnostics(self, self._health, DIAGNOSTIC_WARNINGS)
         if self.mode != "lockstep" and self.clock_ns > self.control_period_ns:
             self.get_logger().warning(
@@ -275,10 +284,53 @@ class FreeFloatingSimNode(Node):
         else:
             self._advance(tau)
 
+    def _publishing_nodes(self, topic: topics.Topic) -> list[str]:
+        """The node of each publisher of ``topic`` (this one among them), one per publisher."""
+        name = self.resolve_topic_name(topic.relative)
+        return sorted(
+            f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+            for i in self.get_publishers_info_by_topic(name)
+        )
+
+    def _watch_graph(self) -> None:
+        """Another simulator -- a second source of both the joint states and the clock (a
+        plant, a bag played with its clock) -- ends this one before its first command and is
+        an ERROR after it: one plant per graph. A stray publisher of joint states alone is
+        the controller's to check. More than one publisher of commands is said (only tagged
+        answers take a step)."""
+        clocks = self._publishing_nodes(topics.CLOCK)
+        states = self._publishing_nodes(topics.JOINT_STATES)
+        others = sorted(set(clocks) | set(states)) if len(clocks) > 1 and len(states) > 1 else []
+        if others and not self.pairing.first_command_seen:
+            self.get_logger().error(
+                f"another simulator on this graph: {len(states)} publishers of "
+                f"{topics.JOINT_STATES.name} and {len(clocks)} of {topics.CLOCK.name} "
+                f"({', '.join(others)}); one plant per graph: start this one in another "
+                "ROS_DOMAIN_ID or namespace. Not starting"
+            )
+            self.exit_code, self.done = 2, True
+        elif others and others != self._other_plants:
+            self.get_logger().error(
+                f"another simulator on this graph ({', '.join(others)}): its states and this "
+                "one's reach the controller on the same topics"
+            )
+        self._other_plants = others
+        commands = self._publishing_nodes(topics.COMMANDS)
+        sources = commands if len(commands) > 1 else []
+        if sources and sources != self._answer_sources:
+            self.get_logger().warning(
+                f"{len(commands)} publishers of {topics.COMMANDS.name} ({', '.join(commands)}): "
+                "only a command tagged with the awaited state's stamp takes a step"
+            )
+        self._answer_sources = sources
+
     def _watchdog(self) -> None:
         if not self._can_step():
             return
         if not self.pairing.first_command_seen:  # nothing is overdue before it
+            self._watch_graph()
+            if self.done:
+                return
             offered_before = self.pairing.offered
             # the graph is queried only until then: at 100 Hz all run long it takes ~4 % of
             # the simulator's busy time
@@ -306,14 +358,24 @@ class FreeFloatingSimNode(Node):
             self.get_logger().warning(
                 f"still waiting for the answer to t = {t:.3f} s after {waited:g} s "
                 f"({self.counters['late_answers']} late so far): lock-step waits while a "
-                "controller is matched"
+                f"controller is matched; state offered again "
+                f"({self.pairing.warnings_sent} of {MAX_REOFFERS})"
             )
+            self._publish_state(again=True)
+        elif action is Overdue.STALLED:
+            self.get_logger().error(self._stalled_text())
         elif action is Overdue.ZERO_TORQUE:
             self._warn(
                 f"no controller matched and no command for t = {t:.3f} s within "
                 f"{self.command_timeout:g} s ({self.counters['timeouts']} so far): zero torque"
             )
             self._advance(np.zeros(self.robot.n_joints))
+
+    def _stalled_text(self) -> str:
+        return (
+            f"no answer to t = {self.sim_ns * 1e-9:.3f} s after {MAX_REOFFERS} offers: a "
+            f"controller is matched on {topics.COMMANDS.name} but does not answer; waiting"
+        )
 
     def _controller_matched(self) -> bool:
         return self.count_publishers(topics.COMMANDS.relative) > 0
@@ -348,6 +410,7 @@ class FreeFloatingSimNode(Node):
             self._published = self._serialize(ns, reading)
         else:  # the same stamp twice: a bag's reader tells repeats from losses by it
             self.counters["repeated_states"] += 1
+            self.pairing.offered_again(ns)
         joints, wrench, base, true_base = self._published
         state, held_tau = reading.state, self.session.held_tau
         self._state_pub.publish(joints)
@@ -438,17 +501,45 @@ class FreeFloatingSimNode(Node):
         }
 
     def _health(self) -> Health:
-        """For /diagnostics: the status's counters and state; ERROR once the plant diverged."""
+        """For /diagnostics: the status's counters and state; ERROR once the plant diverged,
+        while a run is stalled or shares its graph with another plant; WARN while an answer
+        is late or more than one node publishes commands."""
         status = self.status()
         counters = {k: status.pop(k) for k in (*topics.SIM_COUNTERS, *topics.PLANT_COUNTERS)}
+        errors, warnings = [], []
+        if self.diverged:
+            errors.append("the plant diverged: stepping stopped, call ~/reset")
+        if self.pairing.stalled:
+            errors.append(self._stalled_text())
+        if self._other_plants:
+            errors.append(
+                f"another plant on this graph: publishers of {topics.JOINT_STATES.name} "
+                f"{', '.join(self._other_plants)}"
+            )
+        waited = self.pairing.waited()
+        if self.mode == "lockstep" and self._can_step() and waited >= self.command_timeout:
+            warnings.append(
+                f"waiting {waited:.1f} s for the answer to t = {self.sim_ns * 1e-9:.3f} s"
+            )
+        if self._answer_sources:
+            warnings.append(
+                f"{len(self._answer_sources)} publishers of {topics.COMMANDS.name}: "
+                f"{', '.join(self._answer_sources)}"
+            )
         return Health(
             counters=counters,
             values=status,
-            error="the plant diverged: stepping stopped, call ~/reset" if self.diverged else None,
+            error="; ".join(errors) or None,
+            warnings=warnings,
         )
 
     def _publish_status(self) -> None:
         self._status_pub.publish(String(data=json.dumps(self.status())))
+
+    def _on_status_timer(self) -> None:
+        if self.pairing.first_command_seen:  # before it, the watchdog looks at the graph
+            self._watch_graph()
+        self._publish_status()
 
     # --- services -----------------------------------------------------------------
 

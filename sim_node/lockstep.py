@@ -16,14 +16,18 @@ from space_robot_impedance.topics import SIM_COUNTERS as COUNTERS
 
 REOFFER_TIMEOUTS = 10
 READER_SETTLE = 0.3  # s
+#: a state whose answer is late is offered again at most this many times (after
+#: command_timeout, 2x, 4x, ... that): then the run is stalled (ERROR), and still waits
+MAX_REOFFERS = 6
 
 
 class Overdue(Enum):
     """What a lock-step sim does when the answer to its state is not there yet."""
 
     WAIT = 0  # keep waiting, nothing to say
-    WARN = 1  # keep waiting, and say so (counted ``late_answers``, with back-off)
-    ZERO_TORQUE = 2  # no controller is matched: one period with zero torque (``timeouts``)
+    WARN = 1  # say so and offer the state again (``late_answers``)
+    STALLED = 2  # the re-offers are spent: say so once (ERROR), and keep waiting
+    ZERO_TORQUE = 3  # no controller is matched: one period with zero torque (``timeouts``)
 
 
 class CommandPairing:
@@ -60,6 +64,7 @@ class CommandPairing:
         self.latest_tau = np.zeros(self.n_joints)
         self.latest_ns: int | None = None  # the stamp the held command answers (free-running)
         self.answered_ns: int | None = None  # the last state answered (lock-step)
+        self.offered_again_ns: int | None = None  # the last state published more than once
         self.pending: np.ndarray | None = None  # an answer that came while paused
         self.first_command_seen = False
         self.offered, self.offered_to = False, 0
@@ -101,13 +106,22 @@ class CommandPairing:
         """Lock-step: (torque that answers the state of stamp ``waiting_ns`` or None,
         warning or None).
 
-        A command tagged with another stamp is stale (dropped, counted; a second answer to
-        the state just answered also counts as ``duplicate_answers``); an untagged one
-        answers the state being waited on.
+        Only a command tagged with ``waiting_ns`` answers it. An untagged command or one
+        whose tag is malformed is nobody's answer (``foreign_commands``: another publisher
+        on the topic, a ros2_control controller); one tagged with another stamp is stale
+        (dropped, counted; a second answer to the state just answered also counts as
+        ``duplicate_answers``). None of them takes a step.
         """
-        if answers_ns is not None and answers_ns != waiting_ns:
+        if answers_ns is None:
+            count = self._count("foreign_commands")
+            return None, (
+                f"a command without an answers_ns tag ignored ({count} so far): lock-step "
+                "takes only answers to the awaited state"
+            )
+        if answers_ns != waiting_ns:
             self._count("stale_commands")
-            if answers_ns == self.answered_ns:
+            # a state offered again is answered again: that second answer is expected
+            if answers_ns == self.answered_ns and answers_ns != self.offered_again_ns:
                 count = self._count("duplicate_answers")
                 return None, (
                     f"a second answer to t = {answers_ns * 1e-9:.3f} s ({count} so far): "
@@ -117,6 +131,10 @@ class CommandPairing:
         tau, warning = self.validated(np.asarray(tau, dtype=float))
         self.first_command_seen = True
         return tau, warning
+
+    def offered_again(self, ns: int) -> None:
+        """The state of ``ns`` was published again (late answer, late reader, resume)."""
+        self.offered_again_ns = ns
 
     def stepped(self, answered_ns: int) -> None:
         """The state of stamp ``answered_ns`` was answered and the plant stepped."""
@@ -128,7 +146,15 @@ class CommandPairing:
         self.published_at = self.clock()
         self.published_to, self.joined_at = readers, None
         self.warnings_sent = 0
-        self._last_check: float | None = None  # the last overdue() check of this wait
+        self.stalled = False
+        # the last overdue() check of this wait: from the publication on, so that a stop of
+        # this process right after it is not counted as the controller's lateness
+        self._last_check = self.published_at
+
+    def waited(self) -> float:
+        """Wall seconds the published state has waited for its answer (0 before the first
+        command: nothing is due then)."""
+        return self.clock() - self.published_at if self.first_command_seen else 0.0
 
     def should_publish_again(self, readers: int) -> bool:
         """A reader matched after the state awaiting an answer was published (a controller
@@ -149,9 +175,11 @@ class CommandPairing:
         """What to do while the answer to the published state has not come.
 
         While a controller is matched the sim waits however long it takes, so a run is the
-        same whatever the load: a warning after ``command_timeout``, then after 2x, 4x, ...
-        that (``late_answers``). When none is matched (it died) and a first command was
-        seen, one period with zero torque (``timeouts``). Before the first command the sim
+        same whatever the load: after ``command_timeout``, then after 2x, 4x, ... that, a
+        warning and the state offered again (``late_answers``; the controller's inputs may
+        have lost it to a stray message), at most ``MAX_REOFFERS`` times, then STALLED once.
+        When none is matched (it died) and a first command was seen, one period with zero
+        torque (``timeouts``). Before the first command the sim
         waits for a controller to appear. ``controller_matched`` (a graph query) is asked
         only once an answer is ``command_timeout`` late: asked on every tick of a run, such
         queries slowed lock-step. The time in which this process itself did not run (a gap of
@@ -170,10 +198,15 @@ class CommandPairing:
             self._count("timeouts")
             self.state_published()
             return Overdue.ZERO_TORQUE
-        if waited >= self.command_timeout * 2**self.warnings_sent:
+        if waited < self.command_timeout * 2**self.warnings_sent:
+            return Overdue.WAIT
+        if self.warnings_sent < MAX_REOFFERS:
             self.warnings_sent += 1
             self._count("late_answers")
             return Overdue.WARN
+        if not self.stalled:
+            self.stalled = True
+            return Overdue.STALLED
         return Overdue.WAIT
 
     def should_offer_first_state(self, readers: int, everyone_ready: bool) -> bool:

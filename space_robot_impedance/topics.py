@@ -80,7 +80,8 @@ ESTIMATED_INERTIA_COVARIANCE = Topic(
 #: The counters in the simulator's status (JSON on SIM_STATUS), what each one counts.
 SIM_COUNTERS = (
     "timeouts",  # zero-torque periods: no controller was matched (lock-step)
-    "late_answers",  # lock-step answers still awaited after command_timeout (warned, waited for)
+    "late_answers",  # lock-step answers still awaited after command_timeout (warned, re-offered)
+    "foreign_commands",  # lock-step: commands without a well-formed tag (never a step)
     "rejected_commands",  # wrong length or non-finite: the last valid torque held
     "saturated_commands",  # beyond the URDF effort limits: clipped
     "stale_commands",  # tagged with another state's stamp (lock-step) or too old (free-running)

@@ -175,7 +175,7 @@ def test_command_equals_the_core_and_waits_for_a_complete_state(peer, reference)
     "bad, warning",
     [
         ({"frame": "tool0"}, "wrench in frame 'tool0' rejected"),
-        ({"positions": np.full(7, np.nan)}, "non-finite state"),
+        ({"positions": np.full(7, np.nan)}, "non-finite joint state"),
         ({"wrench_ee": np.full(6, np.inf)}, "non-finite wrench"),
     ],
 )

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim_node.lockstep import CommandPairing, Overdue
+from sim_node.lockstep import MAX_REOFFERS, CommandPairing, Overdue
 from space_robot_impedance.protocol.stamps import (
     command_label,
     parse_command_tag,
@@ -57,10 +57,12 @@ def test_a_command_answers_only_its_state(pairing):
     tau, warning = pairing.on_command(np.ones(3), 6_000_000, waiting_ns=6_000_000)
     np.testing.assert_array_equal(tau, np.ones(3))
     assert warning is None and pairing.first_command_seen
-    tau, _ = pairing.on_command(
-        2 * np.ones(3), None, waiting_ns=7_000_000
-    )  # untagged: the pending state
-    np.testing.assert_array_equal(tau, 2 * np.ones(3))
+    # untagged (or a malformed tag, which reads as none): nobody's answer, never a step
+    tau, warning = pairing.on_command(2 * np.ones(3), None, waiting_ns=7_000_000)
+    assert tau is None and "without an answers_ns tag" in warning
+    tau, _ = pairing.on_command(np.full(3, np.nan), None, waiting_ns=7_000_000)
+    assert tau is None and pairing.counters["foreign_commands"] == 2
+    assert pairing.counters["rejected_commands"] == 0  # not even looked at
 
 
 @pytest.mark.parametrize(
@@ -111,12 +113,53 @@ def test_lockstep_waits_for_a_matched_controller_and_steps_without_one_only(pair
     assert warned_at == [0.5, 1.0, 2.0, 4.0], warned_at
     assert pairing.counters["late_answers"] == 4 and pairing.counters["timeouts"] == 0
     pairing.state_published()
-    clock.now += 0.49
-    assert pairing.overdue(controller_matched=_not_asked) is Overdue.WAIT  # not late yet
+    for _ in range(49):  # the watchdog ticks: not late yet
+        clock.now += 0.01
+        assert pairing.overdue(controller_matched=_not_asked) is Overdue.WAIT
     clock.now += 0.02
     assert pairing.overdue(controller_matched=_died) is Overdue.ZERO_TORQUE  # it died
     assert pairing.counters["timeouts"] == 1
     assert pairing.overdue(controller_matched=_died) is Overdue.WAIT  # the deadline moved on
+
+
+def test_a_late_answer_is_offered_again_a_bounded_number_of_times(pairing, clock):
+    """Each warning re-offers the state (the controller may have lost it to a stray input);
+    after MAX_REOFFERS the run is stalled, said once, and it still waits."""
+    pairing.on_command(np.zeros(3), 0, 0)
+    pairing.state_published()
+    actions = {}
+    for _ in range(6000):  # 60 s of silence
+        clock.now += 0.01
+        action = pairing.overdue(controller_matched=_matched)
+        if action is not Overdue.WAIT:
+            actions[round(clock.now - 100.0, 2)] = action
+    assert actions == {
+        **{t: Overdue.WARN for t in (0.5, 1.0, 2.0, 4.0, 8.0, 16.0)},
+        32.0: Overdue.STALLED,
+    }, actions
+    assert MAX_REOFFERS == 6 and pairing.counters["late_answers"] == MAX_REOFFERS
+    assert pairing.stalled and pairing.waited() == pytest.approx(60.0)
+    pairing.on_command(np.ones(3), 0, 0)  # the answer comes at last: the run goes on
+    pairing.state_published()
+    assert not pairing.stalled and pairing.waited() == 0.0
+
+
+def test_a_second_answer_to_a_state_offered_again_is_expected(pairing):
+    pairing.on_command(np.ones(3), 0, waiting_ns=0)
+    pairing.offered_again(0)  # its answer was late: the state went out twice
+    pairing.stepped(0)
+    tau, warning = pairing.on_command(np.ones(3), 0, waiting_ns=1_000_000)
+    assert tau is None and warning is None
+    assert pairing.counters["duplicate_answers"] == 0 and pairing.counters["stale_commands"] == 1
+
+
+def test_a_simulator_stopped_right_after_publishing_counts_no_late_answer(pairing, clock):
+    pairing.on_command(np.zeros(3), 0, 0)
+    pairing.state_published()
+    clock.now += 5.0  # SIGSTOP before the watchdog's first look at this wait
+    assert pairing.overdue(controller_matched=_died) is Overdue.WAIT
+    assert pairing.counters["late_answers"] == pairing.counters["timeouts"] == 0
+    assert pairing.waited() < 0.5
 
 
 def test_a_simulator_that_did_not_run_counts_no_late_answer(pairing, clock):
@@ -192,10 +235,13 @@ def test_exact_sync_answers_a_complete_stamp_once():
     assert sync.ready(needs_wrench=True) == (None, [])  # the wrench of t = 5 ms is missing
     sync.put("wrench", 5_000_000, "w5")
     assert sync.ready(needs_wrench=True) == (5_000_000, [])
-    assert sync.message("wrench") == "w5"
+    assert sync.message("wrench") == "w5" and not sync.repeat
     sync.answered(5_000_000)
     assert sync.ready(needs_wrench=True) == (None, [])  # answered once
-    sync.put("joints", 5_000_000, "j5 again")  # re-offered after a pause or a reset
+    sync.put("joints", 5_000_000, "j5")  # one topic repeats it (a stray copy): no answer
+    assert sync.ready(needs_wrench=True) == (None, [])
+    sync.put("base", 5_000_000, "b5")
+    sync.put("wrench", 5_000_000, "w5")  # the whole state offered again: the same answer
     assert sync.ready(needs_wrench=True) == (5_000_000, []) and sync.repeat
     sync.answered(5_000_000)
     sync.put("joints", 6_000_000, "j6")
@@ -206,6 +252,42 @@ def test_exact_sync_answers_a_complete_stamp_once():
     assert sync.went_back(1_000_000) and not sync.went_back(5_000_000)
     with pytest.raises(ValueError, match="input kind 'imu'"):
         sync.put("imu", 0, None)
+
+
+def test_exact_sync_keeps_the_awaited_state_whatever_else_comes():
+    """A stray message of another stamp, far ahead, or different at the same stamp never
+    displaces the sample the simulator waits on; a flood of old copies neither."""
+    ms = 1_000_000
+    sync = ExactStampSync(stale_ns=100 * ms, max_jump_ns=10_000 * ms)
+    for kind in ExactStampSync.KINDS:
+        sync.put(kind, 4 * ms, f"{kind}4")
+    assert sync.ready(needs_wrench=True) == (4 * ms, [])
+    sync.answered(4 * ms)
+    sync.put("joints", 5 * ms, np.array([1.0, 2.0]))
+    far = sync.put("joints", 10**15, "a state 1e6 s ahead")
+    assert "beyond max_stamp_jump" in far
+    sync.put("base", 5 * ms, "base5")
+    assert sync.put("base", 5 * ms, "base5") is None  # the same again: fine
+    other = sync.put("joints", 5 * ms, np.array([1.0, 2.5]))  # a second plant's, or a stray
+    assert "a different joints sample for t = 0.005 s" in other and 5 * ms not in sync.entries
+    sync.put("joints", 5 * ms, np.array([1.0, 2.0]))  # the state offered again
+    for k in range(100):  # copies of old states, and strays a little ahead
+        sync.put("joints", (k % 4) * ms, f"old{k}")
+        sync.put("wrench", (50 + k) * ms, f"ahead{k}")
+    sync.put("base", 5 * ms, "base5")
+    sync.put("wrench", 5 * ms, "wrench5")
+    assert sync.ready(needs_wrench=True) == (5 * ms, [])
+    np.testing.assert_array_equal(sync.message("joints"), [1.0, 2.0])
+    assert sync.message("wrench") == "wrench5" and len(sync.entries) <= sync.DEPTH
+    sync.answered(5 * ms)
+    # a reset: the whole state 0 again, older than the answered one, is answered
+    for kind in ExactStampSync.KINDS:
+        sync.put(kind, 0, f"{kind}0")
+    assert sync.ready(needs_wrench=True) == (0, []) and not sync.repeat
+    sync.refused(0)  # the law refused it: gone, tried again only if offered again
+    assert sync.ready(needs_wrench=True) == (None, [])
+    sync.resync()  # a plant that ran on: the far stamp is taken now
+    assert sync.put("joints", 10**15, "far") is None
 
 
 def test_latest_sync_uses_the_newest_of_each_input_within_its_age():

@@ -391,16 +391,29 @@ def test_zero_torque_only_once_no_controller_is_matched(controller):
     np.testing.assert_array_equal(ctl.msgs["joints"][-1].effort, np.zeros(7))
 
 
+def _first_of_each_stamp(msgs: list) -> list:
+    seen, first = set(), []
+    for m in msgs:
+        if conv.nanoseconds(m.header.stamp) not in seen:
+            seen.add(conv.nanoseconds(m.header.stamp))
+            first.append(m)
+    return first
+
+
 def test_a_slow_controller_gives_the_same_run_as_a_fast_one(controller):
     """Lock-step is deterministic whatever the load: answers delayed past 2 x the timeout
-    on some steps change nothing in what the sim publishes."""
+    on some steps change nothing in what the sim publishes (the states offered again while
+    it waits carry the same readings)."""
 
     def answer(delayed):
-        def policy(k, msg):
+        late = {3_000_000, 7_000_000} if delayed else set()
+
+        def policy(_k, msg):
             t = conv.nanoseconds(msg.header.stamp)
-            if delayed and t in (3_000_000, 7_000_000):
-                time.sleep(0.25)  # command_timeout 0.1 s
-            return 2.0 * np.sin(0.3 * k + np.arange(7))
+            if t in late:
+                late.remove(t)
+                time.sleep(0.25)  # command_timeout 0.1 s: offered again twice meanwhile
+            return 2.0 * np.sin(0.3 * t * 1e-6 + np.arange(7))
 
         return policy
 
@@ -413,13 +426,15 @@ def test_a_slow_controller_gives_the_same_run_as_a_fast_one(controller):
         runs.append(ctl)
     fast, slow = runs
     assert slow.status["late_answers"] >= 2 and slow.status["timeouts"] == 0
-    assert len(fast.msgs["joints"]) == len(slow.msgs["joints"]) == 13
-    for a, b in zip(fast.msgs["joints"], slow.msgs["joints"], strict=True):
+    assert slow.status["duplicate_answers"] == 0  # answers to the offers again are expected
+    assert len(slow.msgs["joints"]) == 13 + slow.status["repeated_states"]
+    assert len(fast.msgs["joints"]) == len(_first_of_each_stamp(slow.msgs["joints"])) == 13
+    for a, b in zip(fast.msgs["joints"], _first_of_each_stamp(slow.msgs["joints"]), strict=True):
         assert a.header.stamp == b.header.stamp
         np.testing.assert_array_equal(a.position, b.position)
         np.testing.assert_array_equal(a.velocity, b.velocity)
         np.testing.assert_array_equal(a.effort, b.effort)
-    for a, b in zip(fast.msgs["wrench"], slow.msgs["wrench"], strict=True):
+    for a, b in zip(fast.msgs["wrench"], _first_of_each_stamp(slow.msgs["wrench"]), strict=True):
         assert a.wrench == b.wrench
 
 
@@ -719,3 +734,4 @@ def test_two_controllers_answering_are_reported(controller):
         assert first.status.get("finished"), sim.output()
         assert first.status["duplicate_answers"] > 0
         assert "is more than one controller publishing commands?" in sim.output()
+        assert "2 publishers of /effort_controller/commands" in sim.output()

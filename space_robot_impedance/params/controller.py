@@ -230,6 +230,15 @@ CONTROLLER_PARAMETERS = (
             (finite, positive),
         ),
         ParamSpec(
+            "max_stamp_jump",
+            10.0,
+            "sync 'exact': an input stamped more than this after the last state answered is "
+            "no state of this run and is dropped (a stray publisher); after input_timeout "
+            "with nothing else the controller follows it (a plant that ran on) [s, sim time]",
+            (finite, positive),
+            high=1e6,
+        ),
+        ParamSpec(
             "wrench_limit",
             10000.0,
             "a wrist reading with a force or torque component beyond this is dropped as no "

@@ -277,6 +277,16 @@ def base_from_message(msg: Odometry) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return position, orientation, twist_from_message(msg.twist.twist)
 
 
+def check_unit_quaternion(orientation: np.ndarray) -> None:
+    """MessageError if the odometry's orientation is not a unit quaternion (to 1e-3)."""
+    norm = math.sqrt(float(orientation @ orientation))  # np.linalg.norm's value
+    if not abs(norm - 1.0) <= 1e-3:
+        raise MessageError(
+            f"Odometry.pose.pose.orientation {orientation.tolist()} is not a unit "
+            f"quaternion (norm {norm:.6g})"
+        )
+
+
 def robot_state(
     positions: np.ndarray,
     velocities: np.ndarray,
@@ -286,12 +296,7 @@ def robot_state(
 ) -> RobotState:
     """The state from the joints and the base odometry's fields (twist in the base frame,
     REP 105); MessageError if the orientation is not a unit quaternion (to 1e-3)."""
-    norm = math.sqrt(float(base_orientation @ base_orientation))  # np.linalg.norm's value
-    if not abs(norm - 1.0) <= 1e-3:
-        raise MessageError(
-            f"Odometry.pose.pose.orientation {base_orientation.tolist()} is not a unit "
-            f"quaternion (norm {norm:.6g})"
-        )
+    check_unit_quaternion(base_orientation)
     return RobotState(
         base_position,
         base_orientation,

@@ -18,11 +18,18 @@ and, at the contact and on every update of the identification (once a window),
 ``/impedance/estimated_inertia`` (InertiaStamped, frame ``ee``) and its covariance,
 ``/impedance/estimated_inertia_covariance`` (Float64MultiArray, 10 x 10).
 
-Inputs are checked: nothing is commanded before the first complete state; a non-finite
-value, a joint state with missing fields, or a wrench in another frame than ``ee_frame``
-is dropped and warned (throttled); inputs whose stamps lag the joint state by more than
-``state_timeout`` are stale. A state stamp that goes back in time (the simulator was
-reset) restarts the plan, the tare and the inertia estimate.
+Inputs are checked as they come, each on its own: a non-finite value, a joint state with
+missing fields, an orientation that is not a unit quaternion, a wrench in another frame than
+``ee_frame`` or beyond ``wrench_limit``, a sample stamped more than ``max_stamp_jump`` after
+the last state answered, or a second, different sample of one stamp is dropped, counted
+(``dropped_inputs``) and warned (throttled), and never displaces the good sample of its
+stamp (:class:`~space_robot_impedance.protocol.sync.ExactStampSync`); nothing is commanded
+before the first complete state; inputs whose stamps lag the joint state by more than
+``state_timeout`` are stale. Two different samples of one stamp (two plants on one graph)
+are an ERROR on ``/diagnostics``, and no state is answered until none has come for
+``input_timeout``; more than one publisher of ``/joint_states`` is a WARN. A state stamp
+that goes back in time (the simulator was reset) restarts the plan, the tare and the
+inertia estimate.
 
 Pre-contact phase: states stamped before ``grasp.contact_time`` are answered with zero
 torque and their wrist readings tare the sensor (the plan's t = 0 is the contact). A
@@ -119,7 +126,9 @@ class ImpedanceControllerNode(Node):
                 {kind: int(self.values[f"max_age.{kind}"] * 1e9) for kind in LatestSync.KINDS}
             )
             if self.latest_mode
-            else ExactStampSync(int(self.values["state_timeout"] * 1e9))
+            else ExactStampSync(
+                int(self.values["state_timeout"] * 1e9), int(self.values["max_stamp_jump"] * 1e9)
+            )
         )
         # in 'latest' (a real stack, stamps on its own clock) t = 0 is the first state
         self.session = ControllerSession(
@@ -134,8 +143,11 @@ class ImpedanceControllerNode(Node):
         self.create_service(Trigger, "~/tare", self._on_tare)
         self._last_command = None
         self._last_state_wall, self._silence_reported = 0.0, False
-        # inputs keep only their newest sample: a controller that falls behind (free-running)
-        # answers the newest state instead of working through a backlog; taken as bytes
+        self._jumped = False  # a sample beyond max_stamp_jump came since the last good state
+        self._state_publishers: list[str] = []  # the nodes publishing /joint_states, if not one
+        self._conflict_at = -float("inf")  # wall clock of the last two samples of one stamp
+        # inputs taken as bytes and kept by stamp (sync); a controller that falls behind a
+        # free-running plant works through at most INPUT_QOS's depth of each
         self.inputs = InputReader(
             self.robot.joint_names, self.world_frame, self.robot.base_link, self.ee_frame
         )
@@ -158,7 +170,7 @@ class ImpedanceControllerNode(Node):
         self._matched = False
         self.counts = dict.fromkeys(topics.CONTROLLER_COUNTERS, 0)
         self._nonfinite_state = False
-        self._dropped_ns: int | None = None
+        self._watched_at = time.monotonic()
         self._diagnostics = Diagnostics(self, self._health, DIAGNOSTIC_WARNINGS)
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         if self.latest_mode:  # the node's clock: simulation time with use_sim_time
@@ -209,45 +221,65 @@ class ImpedanceControllerNode(Node):
     # --- inputs -------------------------------------------------------------------
 
     def _on_joints(self, raw: bytes) -> None:
-        self._last_state_wall = time.monotonic()
         try:
             ns, joints = self.inputs.joints(raw)
         except ValueError as error:  # a joint or a field missing
-            self._count("dropped_inputs")
-            self._warn(f"state dropped: {error}")
+            self._dropped(f"joint state dropped: {error}")
             return
-        self._put("joints", ns, joints)
+        if not (np.isfinite(joints.positions).all() and np.isfinite(joints.velocities).all()):
+            # the simulator stops on a non-finite state: a diverged plant, or a stray sample
+            self._nonfinite_state = True
+            self._dropped(f"non-finite joint state at t = {ns * 1e-9:.3f} s dropped")
+            return
+        if self._put("joints", ns, joints):
+            self._last_state_wall = time.monotonic()
+            self._nonfinite_state = self._jumped = False
 
     def _on_base(self, raw: bytes) -> None:
-        self._put("base", *self.inputs.base(raw))
+        ns, base = self.inputs.base(raw)
+        if not all(np.isfinite(field).all() for field in base):
+            self._dropped(f"non-finite base odometry at t = {ns * 1e-9:.3f} s dropped")
+            return
+        try:
+            conv.check_unit_quaternion(base.orientation)
+        except ValueError as error:
+            self._dropped(f"base odometry at t = {ns * 1e-9:.3f} s dropped: {error}")
+            return
+        self._put("base", ns, base)
 
-    def _put(self, kind: str, ns: int, value) -> None:
-        """Keep the input; in lock-step, answer as soon as a state is complete (in 'latest'
-        the control timer answers)."""
-        self.sync.put(kind, ns, value)
+    def _put(self, kind: str, ns: int, value) -> bool:
+        """Keep the input (False if the synchronizer refused it); in lock-step, answer as
+        soon as a state is complete (in 'latest' the control timer answers)."""
+        refused = self.sync.put(kind, ns, value)
+        if refused:
+            self._jumped |= "max_stamp_jump" in refused
+            if "two sources" in refused:
+                self._conflict_at = time.monotonic()
+            self._dropped(f"{kind} dropped: {refused}")
+            return False
         if not self.latest_mode:
             self._try_answer()
+        return True
+
+    def _dropped(self, warning: str) -> None:
+        self._count("dropped_inputs")
+        self._warn(warning)
 
     def _on_wrench(self, raw: bytes) -> None:
         ns, (frame, wrench) = self.inputs.wrench(raw)
         if frame != self.ee_frame:
-            self._count("dropped_inputs")
-            self._warn(
+            self._dropped(
                 f"wrench in frame '{frame}' rejected: the sensor frame is '{self.ee_frame}'"
             )
-            return
-        if not np.isfinite(wrench).all():
-            self._count("dropped_inputs")
-            self._warn("non-finite wrench dropped")
-            return
-        if (np.abs(wrench) > self.values["wrench_limit"]).any():
-            self._count("dropped_inputs")
-            self._warn(
+        elif not np.isfinite(wrench).all():
+            self._dropped("non-finite wrench dropped")
+        elif (np.abs(wrench) > self.values["wrench_limit"]).any():
+            self._dropped(
                 f"wrench {wrench.tolist()} beyond wrench_limit = {self.values['wrench_limit']:g} "
                 "dropped (not a sensor reading)"
             )
-            return
-        self._put("wrench", ns, wrench)
+        else:
+            self._put("wrench", ns, wrench)
 
     def _ready_to_publish(self) -> bool:
         """The simulator and everyone who records the telemetry are matched (checked once)."""
@@ -261,15 +293,23 @@ class ImpedanceControllerNode(Node):
     def _count(self, name: str) -> None:
         self.counts[name] += 1
 
-    def _drop(self, t_ns: int) -> None:
-        """The state of ``t_ns`` is not answered; its inputs stay until newer ones come."""
-        self._dropped_ns = t_ns
-        self._count("dropped_inputs")
-
     def _health(self) -> Health:
         """For /diagnostics: the counters; ERROR while the states are non-finite (the plant
         diverged), WARN while no joint state comes."""
         warnings = []
+        errors = []
+        if self._nonfinite_state:
+            errors.append("the joint states are non-finite: has the plant diverged?")
+        if self._conflicted():
+            errors.append(
+                "two sources of states (different samples of one stamp): no state is answered "
+                f"until none has come for {self.values['input_timeout']:g} s"
+            )
+        if self._state_publishers:
+            warnings.append(
+                f"{len(self._state_publishers)} publishers of {topics.JOINT_STATES.name}: "
+                f"{', '.join(self._state_publishers)}"
+            )
         if not self._last_state_wall:
             warnings.append("waiting for the first joint state")
         elif self._silence_reported:
@@ -284,16 +324,28 @@ class ImpedanceControllerNode(Node):
                 "last_state_stamp": None if latest is None else latest[0] * 1e-9,
                 "plan_duration": self.plan.duration,
             },
-            error="the joint states are non-finite: has the plant diverged?"
-            if self._nonfinite_state
-            else None,
+            error="; ".join(errors) or None,
             warnings=warnings,
         )
 
     def _watch_inputs(self) -> None:
-        """Say when the joint states stop (a simulator or driver that died), once per outage."""
-        silent = time.monotonic() - self._last_state_wall
+        """Say when the joint states stop (a simulator or driver that died), once per outage;
+        follow a plant whose stamps jumped ahead; see who publishes the joint states."""
+        now = time.monotonic()
+        if self._last_state_wall and now - self._watched_at > 2.0:
+            # this process did not run meanwhile (SIGSTOP): that was nobody's silence
+            self._last_state_wall += now - self._watched_at
+        self._watched_at = now
+        self._watch_sources()
+        silent = now - self._last_state_wall
         if self._last_state_wall and silent > self.values["input_timeout"]:
+            if self._jumped:
+                self._jumped = False
+                self.sync.resync()
+                self.get_logger().warning(
+                    f"only states beyond max_stamp_jump for {silent:.1f} s: following them "
+                    "(the plant ran on without this controller)"
+                )
             if not self._silence_reported:
                 self.get_logger().warning(
                     f"no joint state for {silent:.1f} s: is the simulator (or the robot driver) "
@@ -303,8 +355,24 @@ class ImpedanceControllerNode(Node):
         else:
             self._silence_reported = False
 
+    def _watch_sources(self) -> None:
+        """More than one publisher of the joint states is said (a stray one is harmless: its
+        samples are checked like any; a second plant's conflict with the first's)."""
+        infos = self.get_publishers_info_by_topic(
+            self.resolve_topic_name(topics.JOINT_STATES.relative)
+        )
+        names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+        if len(names) > 1 and names != self._state_publishers:
+            self.get_logger().warning(
+                f"{len(names)} publishers of {topics.JOINT_STATES.name}: {', '.join(names)}"
+            )
+        self._state_publishers = names if len(names) > 1 else []
+
+    def _conflicted(self) -> bool:
+        return time.monotonic() - self._conflict_at < self.values["input_timeout"]
+
     def _try_answer(self) -> None:
-        if not self._ready_to_publish():
+        if not self._ready_to_publish() or self._conflicted():
             return
         # only 'latest' judges the inputs by the clock (exact pairs them by their stamps)
         now_ns = self.get_clock().now().nanoseconds if self.latest_mode else 0
@@ -322,22 +390,8 @@ class ImpedanceControllerNode(Node):
             self._command_pub.publish(self._last_command)
             self.sync.answered(t_ns)
             return
-        if t_ns == self._dropped_ns:
-            return  # this state was dropped already: counted and warned once
         joints = self.sync.message("joints")
-        try:
-            state = conv.robot_state(
-                joints.positions, joints.velocities, *self.sync.message("base")
-            )
-        except ValueError as error:  # not a unit quaternion
-            self._drop(t_ns)
-            self._warn(f"state dropped: {error}")
-            return
-        self._nonfinite_state = not state.is_finite()
-        if self._nonfinite_state:
-            self._drop(t_ns)
-            self._warn(f"non-finite state at t = {t_ns * 1e-9:.3f} s dropped")
-            return
+        state = conv.robot_state(joints.positions, joints.velocities, *self.sync.message("base"))
         tau_held, plausible = self.session.held_torque(joints.efforts)
         if not plausible:
             self._warn(
@@ -363,6 +417,7 @@ class ImpedanceControllerNode(Node):
         try:
             answer = self.session.step(t_ns, state, reading, tau_held)
         except ValueError as error:  # the controller's state is unchanged: later inputs work
+            self.sync.refused(t_ns)  # tried again if the state is offered again
             self._count("failed_steps")
             self._warn(f"no command for t = {self.session.plan_time(t_ns):.3f} s: {error}")
             return

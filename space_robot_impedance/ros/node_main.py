@@ -144,7 +144,8 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
     concerns, and the process exits with status 2.
 
     A node with a ``cpu_dma_latency`` parameter holds that CPU wake-up latency while it spins
-    (:mod:`.cpu_latency`). A node that sets ``done`` ends the process cleanly (status 0).
+    (:mod:`.cpu_latency`). A node that sets ``done`` ends the process cleanly, with its
+    ``exit_code`` (0 unless it says otherwise).
 
     ``drains``: the node is :class:`Draining`; on SIGINT/SIGTERM it goes on taking what its
     publishers still hold for it until its count of messages stands still
@@ -198,4 +199,4 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return getattr(node, "exit_code", 0)

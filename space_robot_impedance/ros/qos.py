@@ -19,8 +19,11 @@ STATE_QOS = QoSProfile(depth=QUEUE_DEPTH, reliability=ReliabilityPolicy.RELIABLE
 LATCHED_QOS = QoSProfile(
     depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
-# A controller's inputs: reliable, newest sample only.
-INPUT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+# A controller's inputs: reliable, a few samples deep, so that a stray message published
+# right after the simulator's cannot push it out of the queue before it is taken (the
+# controller keeps them by stamp); a controller that falls behind a free-running plant
+# catches up through at most these.
+INPUT_QOS = QoSProfile(depth=16, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def message_class(type_name: str) -> type:
