@@ -143,3 +143,63 @@ def spin_until(node, predicate: Callable[[], bool], timeout: float) -> bool:
         if predicate():
             return True
     return predicate()
+
+
+# the controllers the tests start themselves (not through the runner) are not asserted on
+# their nominal telemetry: 2 s of it, held after, instead of 60 s computed at every start-up
+SHORT_NOMINAL = ("-p", "nominal_horizon:=2.0")
+
+
+@contextmanager
+def sim_and_controller(node, *extra: str, scenario=("recommended", "case1"), controller_args=()):
+    """The sim, then -- once ``node``'s readers have matched it, so that they see every
+    state from state 0 on -- the controller (SHORT_NOMINAL)."""
+    from space_robot_impedance.params.scenarios import scenario_files
+
+    files = [arg for path in scenario_files(*scenario) for arg in ("--params-file", path)]
+    with node_process("sim_node.free_floating_sim", *files, *extra) as sim:
+        assert spin_until(
+            node, lambda: node.count_publishers("/free_floating_sim/status") > 0, 30.0
+        ), sim.output()
+        spin_until(node, lambda: False, 0.5)
+        with node_process(
+            "space_robot_impedance.ros.impedance_controller",
+            *files,
+            *SHORT_NOMINAL,
+            *controller_args,
+        ) as ctl:
+            yield sim, ctl
+
+
+def collect_joints(node) -> dict:
+    """{stamp [ns]: positions and efforts} of the first /joint_states of each stamp that
+    ``node`` receives (a state sent again has the same numbers; a stray comes later)."""
+    import numpy as np
+    from sensor_msgs.msg import JointState
+
+    from space_robot_impedance.ros import conversions as conv
+
+    seen: dict[int, np.ndarray] = {}
+    node.create_subscription(
+        JointState,
+        "/joint_states",
+        lambda m: seen.setdefault(conv.nanoseconds(m.header.stamp), np.r_[m.position, m.effort]),
+        READER_QOS,
+    )
+    return seen
+
+
+def sim_status(node) -> dict:
+    """The simulator's newest ~/status (JSON), as ``node`` receives it."""
+    import json
+
+    from std_msgs.msg import String
+
+    status: dict = {}
+    node.create_subscription(
+        String,
+        "/free_floating_sim/status",
+        lambda m: status.update(json.loads(m.data)),
+        READER_QOS,
+    )
+    return status

@@ -4,7 +4,6 @@ the in-process closed loop."""
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 import subprocess
@@ -21,10 +20,17 @@ import rclpy
 import yaml
 from helpers import assert_rel_close, cached_scenario
 from ros_harness import READER_QOS as QOS
-from ros_harness import node_process, spin_until
+from ros_harness import (
+    SHORT_NOMINAL,
+    collect_joints,
+    node_process,
+    sim_and_controller,
+    sim_status,
+    spin_until,
+)
 from rosbags.highlevel import AnyReader
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray
 from std_srvs.srv import Trigger
 
 from space_robot_impedance.core.grasp import pre_contact_steps
@@ -51,9 +57,6 @@ from space_robot_impedance.topics import TELEMETRY_TOPICS
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 DURATION = 2.0
-# the controllers these tests start themselves (not through the runner) are not asserted on
-# their nominal telemetry: 2 s of it, held after, instead of 60 s computed at every start-up
-SHORT_NOMINAL = ("-p", "nominal_horizon:=2.0")
 # states of the pre-contact phase (common.yaml's grasp.contact_time) before the contact
 CONTACT_STEPS = pre_contact_steps(
     load_parameter_files([config_path("common.yaml")], "free_floating_sim")["grasp.contact_time"],
@@ -450,42 +453,6 @@ def test_a_recorder_started_without_its_transport_says_how_to_get_it(tmp_path):
             assert (warning in recorder.output()) is warned, recorder.output()
 
 
-@contextmanager
-def _sim_and_controller(node, *extra: str, scenario=("recommended", "case1"), controller_args=()):
-    """The sim, then -- once this test's readers have matched it, so that they see every
-    state from state 0 on -- the controller (SHORT_NOMINAL)."""
-    files = [arg for path in scenario_files(*scenario) for arg in ("--params-file", path)]
-    with node_process("sim_node.free_floating_sim", *files, *extra) as sim:
-        assert spin_until(node, lambda: node.count_publishers("/joint_states") > 0, 30.0)
-        spin_until(node, lambda: False, 0.5)
-        with node_process(
-            "space_robot_impedance.ros.impedance_controller",
-            *files,
-            *SHORT_NOMINAL,
-            *controller_args,
-        ) as ctl:
-            yield sim, ctl
-
-
-def _collect_joints(node):
-    seen: dict[int, np.ndarray] = {}
-    node.create_subscription(
-        JointState,
-        "/joint_states",
-        lambda m: seen.__setitem__(conv.nanoseconds(m.header.stamp), np.r_[m.position, m.effort]),
-        QOS,
-    )
-    return seen
-
-
-def _status(node):
-    status: dict = {}
-    node.create_subscription(
-        String, "/free_floating_sim/status", lambda m: status.update(json.loads(m.data)), QOS
-    )
-    return status
-
-
 def _call(node, service: str) -> None:
     client = node.create_client(Trigger, f"/free_floating_sim/{service}")
     assert client.wait_for_service(timeout_sec=10.0)
@@ -494,8 +461,8 @@ def _call(node, service: str) -> None:
 
 
 def _run_with_services(node, disturbed: bool) -> dict[int, np.ndarray]:
-    seen, status = _collect_joints(node), _status(node)
-    with _sim_and_controller(node, "-p", "max_sim_time:=0.6") as (sim, ctl):
+    seen, status = collect_joints(node), sim_status(node)
+    with sim_and_controller(node, "-p", "max_sim_time:=0.6") as (sim, ctl):
         if disturbed:
             assert spin_until(node, lambda: len(seen) > 100, 60.0), sim.output() + ctl.output()
             _call(node, "pause")
@@ -536,7 +503,7 @@ def test_free_running_at_1_khz_applies_the_real_controllers_commands(node, sync,
         f"impedance_controller:\n  ros__parameters:\n    sync: {sync}\n"
         f"    use_sim_time: {'true' if sync == 'latest' else 'false'}\n"
     )
-    seen = _collect_joints(node)
+    seen = collect_joints(node)
     commanded = [0]  # joint states carrying a (non-zero) command
     node.create_subscription(
         JointState,
@@ -544,7 +511,7 @@ def test_free_running_at_1_khz_applies_the_real_controllers_commands(node, sync,
         lambda m: commanded.__setitem__(0, commanded[0] + any(m.effort)),
         QOS,
     )
-    with _sim_and_controller(
+    with sim_and_controller(
         node, "--params-file", str(layer), controller_args=("--params-file", str(layer))
     ) as (sim, ctl):
         # however long the controller takes to start beside the running simulator: seconds
@@ -676,8 +643,8 @@ def test_a_recorder_killed_with_sigkill_loses_at_most_one_chunk(node, tmp_path):
         "flush_period:=30.0",
     ) as recorder:
         assert spin_until(node, lambda: "recording" in recorder.output(), 30.0), recorder.output()
-        status = _status(node)
-        with _sim_and_controller(node, "-p", "max_sim_time:=1.5") as (sim, ctl):
+        status = sim_status(node)
+        with sim_and_controller(node, "-p", "max_sim_time:=1.5") as (sim, ctl):
             assert spin_until(node, lambda: status.get("finished"), 90.0), (
                 sim.output() + ctl.output()
             )
@@ -710,8 +677,8 @@ def test_a_foreign_clock_does_not_retime_the_bag(node, tmp_path):
         *("-p", f"output:={bag}", "-p", f"drain_time:={PROFILE_DRAIN_TIME}"),
     ) as rec:
         assert spin_until(node, lambda: "recording" in rec.output(), 30.0), rec.output()
-        status = _status(node)
-        with _sim_and_controller(node, "-p", "max_sim_time:=0.5") as (sim, ctl):
+        status = sim_status(node)
+        with sim_and_controller(node, "-p", "max_sim_time:=0.5") as (sim, ctl):
             while not status.get("finished"):
                 foreign.publish(Clock(clock=conv.stamp(985_068_550 * 1_000_000_000)))
                 assert spin_until(node, lambda: status.get("finished"), 0.05) or sim.alive(), (
