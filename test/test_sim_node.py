@@ -525,6 +525,8 @@ def test_clean_exit_on_signals(controller, sig):
         (params(control_period=1e-10), "'control_period' = 1e-10: must be >= 1e-05"),
         (params(command_timeout=1e-9), "'command_timeout' = 1e-09: must be >= 0.01"),
         (params(cpu_dma_latency=-5), "'cpu_dma_latency' = -5: must be -1 or 0..2e9 µs"),
+        (params(target__mass=1e300), "'target.mass' = 1e+300: must be within +-1e+06"),
+        (params(grasp__contact_time=1e300), "'grasp.contact_time' = 1e+300: must be <= 60.0"),
         (
             params(**{"grasp__joint_positions": "[0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 4.0]"}),
             "joint 'joint7' at 4.0 rad is outside its URDF limits",

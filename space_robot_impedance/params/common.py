@@ -57,6 +57,7 @@ COMMON_PARAMETERS = (
         [0.0, 0.0, 0.0],
         "base origin at contact, world [m]",
         (length(3), finite),
+        limit=1e4,
     ),
     ParamSpec(
         "grasp.base_orientation",
@@ -69,12 +70,14 @@ COMMON_PARAMETERS = (
         [0.2, 0.5, 0.3, 1.5, -0.3, -0.5, 0.1],
         "joint angles at contact [rad], URDF order",
         (finite,),
+        limit=100.0,
     ),
     ParamSpec(
         "grasp.tumble_rate",
         0.05,
         "target angular speed at contact that the planner expects [rad/s]",
         (finite,),
+        limit=10.0,
     ),
     ParamSpec(
         "grasp.tumble_axis",
@@ -124,12 +127,14 @@ def target_parameters(
             inertia,
             f"{what} principal inertia [kg m^2]",
             (length(3), finite, _positive_each),
+            limit=1e8,
         ),
         ParamSpec(
             f"{prefix}.grasp_offset",
             [0.0, 0.0, 0.5],
             f"{what} centre of mass in the ee frame [m]",
             (length(3), finite),
+            limit=100.0,
         ),
         ParamSpec(
             f"{prefix}.grasp_orientation",

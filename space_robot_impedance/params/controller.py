@@ -116,6 +116,7 @@ CONTROLLER_PARAMETERS = (
             0,
             "the wrist sensor's transport delay as the controller knows it [control periods]",
             (non_negative,),
+            high=10000,
         ),
         ParamSpec(
             "wrench_correction_bandwidth",
@@ -124,6 +125,7 @@ CONTROLLER_PARAMETERS = (
             "body's wrench; 0 = none (the sensor tares and feeds the estimate only), 1e9 = the "
             "reading at full rate",
             (finite, non_negative),
+            limit=1e12,
         ),
         ParamSpec(
             "estimator.prior_std",
@@ -145,6 +147,7 @@ CONTROLLER_PARAMETERS = (
             6,
             "windows before the identified body enters the estimate",
             low=4,
+            high=10000,
         ),
         ParamSpec(
             "estimator.momentum_std",
@@ -221,6 +224,7 @@ CONTROLLER_PARAMETERS = (
             "answer the first state only once each telemetry topic "
             "has this many matched subscriptions (1 with a recorder) and the command topic one",
             (non_negative,),
+            high=1000,
         ),
         ParamSpec(
             "state_timeout",

@@ -20,6 +20,7 @@ RECORDER_PARAMETERS = (
         500,
         "write a chunk to disk after this many messages (what a SIGKILL can lose at most)",
         (lambda value: None if value >= 1 else "must be >= 1",),
+        high=10_000_000,
     ),
     ParamSpec(
         "flush_period",

@@ -20,6 +20,9 @@ import yaml
 
 Rule = Callable[[Any], "str | None"]
 
+#: the bound on the magnitude of a double parameter that names none of its own
+DEFAULT_LIMIT = 1e6
+
 
 class ParameterError(ValueError):
     """A parameter has a wrong name, type or value; the message names it and the value."""
@@ -36,6 +39,9 @@ class ParamSpec:
         rules: checks returning an error text, or None when the value is fine.
         live: may be changed while the node runs (validated again on every set).
         low, high: bounds of a scalar double, also published in the descriptor.
+        limit: the largest magnitude of a double or of each element of a double array; a
+            double parameter without ``high`` gets :data:`DEFAULT_LIMIT` (no physical
+            parameter is unbounded: a huge finite value is a typo, not a scenario).
     """
 
     name: str
@@ -45,9 +51,25 @@ class ParamSpec:
     live: bool = False
     low: float | None = None
     high: float | None = None
+    limit: float | None = None
+
+    @property
+    def magnitude_limit(self) -> float | None:
+        """The bound on the magnitude of the value (of each element of an array), if any."""
+        doubles = isinstance(self.default, float) or (
+            isinstance(self.default, list) and any(isinstance(x, float) for x in self.default)
+        )
+        if self.limit is not None or not doubles:
+            return self.limit
+        return None if self.high is not None else DEFAULT_LIMIT
 
     def errors(self, value: Any) -> list[str]:
         found = []
+        limit = self.magnitude_limit
+        if limit is not None:
+            values = value if isinstance(value, list) else [value]
+            if not all(abs(x) <= limit for x in values if isinstance(x, (int, float))):
+                found.append(f"must be within +-{limit:g}")
         if self.low is not None and not value >= self.low:
             found.append(f"must be >= {self.low}")
         if self.high is not None and not value <= self.high:

@@ -44,6 +44,7 @@ SENSOR_PARAMETERS = (
         0,
         "transport delay of the wrist reading [control periods]",
         (non_negative,),
+        high=10000,
     ),
     _sensor_row("force_resolution", "N", "quantization step of the force"),
     _sensor_row("torque_resolution", "N m", "quantization step of the torque"),
@@ -108,6 +109,7 @@ SIM_PARAMETERS = (
             "offer state 0 once /joint_states has this many matched "
             "subscriptions and every other state topic one fewer (2 with a recorder)",
             (non_negative,),
+            high=1000,
         ),
         ParamSpec(
             "max_sim_time",
@@ -163,6 +165,7 @@ SIM_PARAMETERS = (
             0.0,
             "actual minus expected tumble rate [rad/s] (0.05 for the impact case, Fig. 7)",
             (finite,),
+            limit=10.0,
         ),
         *SENSOR_PARAMETERS,
         ParamSpec("sensor.seed", 0, "seed of the sensor noise", (non_negative,)),

@@ -34,12 +34,27 @@ def _default(spec: ParamSpec) -> str:
     return f'"{spec.default}"' if isinstance(spec.default, str) else str(spec.default)
 
 
+def _range(spec: ParamSpec) -> str:
+    """The bounds the start-up checks, where a spec has them (its rules say the rest)."""
+    bounds = []
+    if spec.low is not None or spec.high is not None:
+        low = "" if spec.low is None else f"{spec.low:g}"
+        high = "" if spec.high is None else f"{spec.high:g}"
+        bounds.append(f"[{low}, {high}]")
+    if spec.magnitude_limit is not None:
+        bounds.append(f"±{spec.magnitude_limit:g}")
+    return ", ".join(bounds)
+
+
 def parameter_table(specs: Sequence[ParamSpec]) -> str:
-    """A markdown table of ``specs``: name, default, live, description."""
-    rows = ["| parameter | default | live | description |", "|---|---|---|---|"]
+    """A markdown table of ``specs``: name, default, range, live, description."""
+    rows = ["| parameter | default | range | live | description |", "|---|---|---|---|---|"]
     for spec in specs:
         live = "yes" if spec.live else ""
-        rows.append(f"| `{spec.name}` | `{_default(spec)}` | {live} | {spec.description} |")
+        rows.append(
+            f"| `{spec.name}` | `{_default(spec)}` | {_range(spec)} | {live} | "
+            f"{spec.description} |"
+        )
     return "\n".join(rows)
 
 
