@@ -6,6 +6,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from space_robot_impedance.params.resources import config_path
 from space_robot_impedance.study.loop.verdict import VerdictBands, run_events
 from space_robot_impedance.study.pictures.figures import (
     NOTES_GID,
@@ -195,3 +196,43 @@ def test_the_identification_figure_draws_the_estimate_its_band_and_the_truth():
     assert heights == pytest.approx(140.0 + 3 * 0.5 - (50.0 - 3 * 2.0), rel=1e-6)
     izz = fig.axes[5].get_lines()
     np.testing.assert_allclose(izz[1].get_ydata()[0], truth.toDynamicParameters()[9])
+
+
+def test_no_tool_replaces_a_file_it_did_not_write(tmp_path, capsys):
+    """render and plot_figures replace an earlier output only with --overwrite, and even then
+    only a file of the kind they write (its first bytes, not its name); sweep --overwrite
+    only a results file a sweep wrote. Each refusal exits 2 naming the file, which is kept."""
+    from space_robot_impedance.tools import plot_figures, render, sweep
+    from space_robot_impedance.tools.cli import refusal_to_replace
+
+    notes = tmp_path / "fig4_ee_velocity.png"
+    notes.write_text("my notes, named like a figure")
+    gif = tmp_path / "capture.gif"
+    gif.write_text("not a GIF")
+    bag = str(tmp_path / "no_bag")
+    cases = [
+        (plot_figures.main, ["--case1", bag, "--out", str(tmp_path)], "holds figures already"),
+        (
+            plot_figures.main,
+            ["--case1", bag, "--out", str(tmp_path), "--overwrite"],
+            "it is no PNG file",
+        ),
+        (plot_figures.main, ["--case1", bag, "--out", str(gif)], "is a file"),
+        (render.main, [bag, "--out", str(gif)], "exists: give --overwrite"),
+        (render.main, [bag, "--out", str(gif), "--overwrite"], "it is no GIF file"),
+    ]
+    for tool, args, shown in cases:
+        with pytest.raises(SystemExit) as stop:
+            tool(args)
+        assert stop.value.code == 2 and shown in capsys.readouterr().err, (args, shown)
+    assert notes.read_text() == "my notes, named like a figure" and gif.read_text() == "not a GIF"
+    results = tmp_path / "sweep" / "results.csv"
+    results.parent.mkdir()
+    results.write_text("name,grade\nada,1\n")
+    sweep_file = config_path("sweeps/monte_carlo.yaml")
+    assert sweep.main([sweep_file, "--out", str(results.parent), "--overwrite"]) == 2
+    assert "it is no sweep's results file" in capsys.readouterr().err
+    assert results.read_text() == "name,grade\nada,1\n"
+    png = tmp_path / "real.png"
+    png.write_bytes(b"\x89PNG\r\n\x1a\n" + bytes(8))
+    assert refusal_to_replace(png) is None and "it is a folder" in refusal_to_replace(tmp_path)

@@ -1,7 +1,10 @@
 """``plot_figures``: the paper's Figs. 4–7 from recorded bags, as PNG files.
 
-plot_figures --case1 BAG --case2 BAG --impact BAG --out DIR [--title TEXT] [--contact-time S]
-             [--params-file FILE ...]
+plot_figures --case1 BAG --case2 BAG --impact BAG --out DIR [--overwrite] [--title TEXT]
+             [--contact-time S] [--params-file FILE ...]
+
+It never replaces the figures of an earlier plot in ``--out`` without ``--overwrite``, nor
+with it a ``fig*.png`` that is no PNG.
 
 Time counts from the contact: the pre-contact phase (``grasp.contact_time``) is left out.
 The parameter files (by default the package's common.yaml; a run folder of
@@ -26,7 +29,7 @@ from ..study.loop.closed_loop import configs_from_files
 from ..study.pictures.figures import NominalNote, plot_figures
 from ..study.runs.bag_analysis import RunData, judge_run, read_run
 from ..topics import SIM_NODE
-from .cli import tool_parser
+from .cli import refusal_to_replace, tool_parser
 
 
 def figures_of_runs(
@@ -71,6 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     for case in ("case1", "case2", "impact"):
         parser.add_argument(f"--{case}", help=f"rosbag2 directory of the {case} run")
     parser.add_argument("--out", required=True, help="folder for the PNG files")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace figures of an earlier plot in --out"
+    )
     parser.add_argument("--title", default="", help="prefix of the figure titles")
     parser.add_argument(
         "--contact-time",
@@ -88,6 +94,19 @@ def main(argv: list[str] | None = None) -> int:
         "common.yaml)",
     )
     args = parser.parse_args(argv)
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        parser.error(f"--out {args.out} is a file: give a folder for the figures")
+    earlier = sorted(out.glob("fig*.png")) if out.is_dir() else []
+    if earlier and not args.overwrite:
+        parser.error(
+            f"--out {args.out} holds figures already ({earlier[0].name}, ...): give "
+            "--overwrite to replace them, or another --out"
+        )
+    for path in earlier:
+        why = refusal_to_replace(path)
+        if why:
+            parser.error(f"--overwrite will not replace {path}: {why}")
     files = args.params_file or [config_path("common.yaml")]
     for path in files:
         if not Path(path).is_file():

@@ -4,7 +4,8 @@
         [--contact-time S]
 
 By default it writes ``capture.gif`` beside the bag (in the run's folder, as ``run_scenarios``
-does) and never replaces a file without ``--overwrite``.
+does) and never replaces a file without ``--overwrite``, nor with it a file that is no GIF or
+MP4.
 
 The chaser's base and the target as boxes of their mass and inertia, the arm through its
 joints, in ``world``, with the time from the contact and the end-effector's speed relative
@@ -25,7 +26,7 @@ from ..params.schema import load_parameter_files
 from ..study.pictures.animation import render_capture
 from ..study.runs.bag_analysis import read_description, read_run
 from ..topics import SIM_NODE
-from .cli import tool_parser
+from .cli import refusal_to_replace, tool_parser
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -51,8 +52,14 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--fps {args.fps} --frames {args.frames}: need fps >= 1, frames >= 2")
     if Path(args.out).suffix not in (".gif", ".mp4"):
         parser.error(f"--out {args.out}: must end in .gif or .mp4")
-    if Path(args.out).exists() and not args.overwrite:
-        parser.error(f"--out {args.out} exists: give --overwrite to replace it, or another --out")
+    if Path(args.out).exists():
+        if not args.overwrite:
+            parser.error(
+                f"--out {args.out} exists: give --overwrite to replace it, or another --out"
+            )
+        why = refusal_to_replace(args.out)
+        if why:
+            parser.error(f"--overwrite will not replace --out {args.out}: {why}")
     folder = Path(args.bag)
     if not (folder / "metadata.yaml").is_file():
         parser.error(f"{args.bag}: not a rosbag2 directory (no metadata.yaml)")

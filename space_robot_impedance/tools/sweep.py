@@ -19,6 +19,7 @@ sweep was interrupted, 2 for a bad sweep file.
 from __future__ import annotations
 
 import argparse
+import csv
 import shutil
 import sys
 from dataclasses import replace
@@ -26,7 +27,7 @@ from pathlib import Path
 
 from ..study.sweep.client import run_sweep
 from ..study.sweep.results import summary_table
-from ..study.sweep.spec import SweepError, load_sweep
+from ..study.sweep.spec import HEAD_COLUMNS, SweepError, load_sweep
 from .cli import tool_parser
 
 
@@ -85,6 +86,16 @@ def main(argv: list[str] | None = None) -> int:
             file=sys.stderr,
         )
         return 2
+    if out.exists() and not out.is_dir():
+        print(f"sweep: --out {out} is a file: give a folder for the results", file=sys.stderr)
+        return 2
+    if results.exists() and args.overwrite and not _is_results_file(results):
+        print(
+            f"sweep: --overwrite will not replace {results}: it is no sweep's results file "
+            f"(its first column is not '{HEAD_COLUMNS[0]}')",
+            file=sys.stderr,
+        )
+        return 2
     out.mkdir(parents=True, exist_ok=True)
     if Path(args.sweep_file).resolve() != (out / "sweep.yaml").resolve():
         shutil.copyfile(args.sweep_file, out / "sweep.yaml")
@@ -128,6 +139,16 @@ def main(argv: list[str] | None = None) -> int:
     errors = sum(r["outcome"] == "error" for r in rows)
     unfinished = len(rows) < len(points) and args.limit is None
     return 1 if errors or unfinished else 0
+
+
+def _is_results_file(path: Path) -> bool:
+    """A results file a sweep wrote: a text file whose header starts with its columns."""
+    try:
+        with path.open(newline="") as handle:
+            header = next(csv.reader(handle), [])
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return False
+    return header[: len(HEAD_COLUMNS)] == list(HEAD_COLUMNS)
 
 
 if __name__ == "__main__":
