@@ -27,7 +27,7 @@ from ..params.resources import config_path
 from ..params.schema import ParameterError, load_parameter_files
 from ..study.loop.closed_loop import configs_from_files
 from ..study.pictures.figures import NominalNote, plot_figures
-from ..study.runs.bag_analysis import RunData, judge_run, read_run
+from ..study.runs.bag_analysis import BagError, RunData, judge_run, read_run
 from ..topics import SIM_NODE
 from .cli import refusal_to_replace, tool_parser
 
@@ -133,6 +133,9 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"--{case} {path}: not a rosbag2 directory, no metadata.yaml{hint}")
         try:
             runs[case] = read_run(folder, contact_time)
+        except BagError as error:  # it names the file and the part that cannot be read
+            print(f"plot_figures: --{case}: {error}", file=sys.stderr)
+            return 2
         except (AnyReaderError, ReaderError, OSError, ValueError) as error:
             parser.error(f"--{case} {path}: cannot read the bag: {error}")
     try:

@@ -24,7 +24,7 @@ from rosbags.rosbag2 import ReaderError
 from ..params.resources import config_path
 from ..params.schema import load_parameter_files
 from ..study.pictures.animation import render_capture
-from ..study.runs.bag_analysis import read_description, read_run
+from ..study.runs.bag_analysis import BagError, read_description, read_run
 from ..topics import SIM_NODE
 from .cli import refusal_to_replace, tool_parser
 
@@ -71,6 +71,9 @@ def main(argv: list[str] | None = None) -> int:
         run = read_run(folder, contact_time)
         description = read_description(folder)
         print(render_capture(run, description, args.out, args.fps, args.frames, args.title))
+    except BagError as error:  # it names the file and the part that cannot be read
+        print(f"render: {error}", file=sys.stderr)
+        return 2
     except (AnyReaderError, ReaderError, OSError, ValueError) as error:
         parser.error(f"{args.bag}: {error}")
     return 0

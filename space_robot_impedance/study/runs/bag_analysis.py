@@ -10,6 +10,8 @@ deserialized: the same numbers, a third of the time.
 from __future__ import annotations
 
 import json
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import SimpleNamespace
@@ -25,6 +27,7 @@ from ...core.kinematics import relative_kinematics
 from ...core.model import Compound, RobotState, TargetParams
 from ...core.planner import task_pose_twist
 from ...protocol import templates
+from ...protocol.bags import damage, truncated
 from ...protocol.stamps import STAMP_TAG, parse_command_tag
 from ...protocol.stamps import stamp_ns as _ns
 from ..loop.identification import identification_error
@@ -217,13 +220,45 @@ def _series(kind: str, raws: list[bytes], deserialize) -> tuple[np.ndarray, np.n
     return stamps, rows
 
 
+#: the packages whose exceptions say that a bag cannot be read
+_BAG_LIBRARIES = {"rosbags", "mcap", "zstandard", "backports", "lz4", "yaml", "struct"}
+
+
+class BagError(ValueError):
+    """A bag that cannot be read: one line naming the file and what is wrong with it."""
+
+
+@contextmanager
+def _bag_reader(path: str | Path) -> Iterator[AnyReader]:
+    """``rosbags``' reader of the bag at ``path``; whatever it raises on a damaged bag (a
+    chunk that does not decompress, a file cut short, a missing metadata.yaml) becomes one
+    :class:`BagError` that names the file and the part of it that cannot be read."""
+    cut = truncated(path)
+    if cut:
+        raise BagError(cut)
+    try:
+        with AnyReader([Path(path)]) as reader:
+            yield reader
+    except BagError:
+        raise
+    except Exception as error:  # the bag library's errors, and what they let through
+        try:
+            where = damage(path)
+        except (OSError, ValueError):
+            where = None
+        library = type(error).__module__.split(".")[0] in _BAG_LIBRARIES
+        if where is None and not library:
+            raise  # not the bag: a fault of this code, with its traceback
+        raise BagError(where or f"{path}: cannot read the bag: {error}") from error
+
+
 def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
     """The series of the bag at ``path``, from the contact on: samples stamped before
     ``contact_time`` (the pre-contact phase) are left out and times count from the contact
-    (``counts`` stay the topics' message counts)."""
+    (``counts`` stay the topics' message counts). BagError names what cannot be read."""
     run = RunData(path=str(path))
     raws: dict[str, list[bytes]] = {}
-    with AnyReader([Path(path)]) as reader:
+    with _bag_reader(path) as reader:
         for connection in reader.connections:
             run.counts[connection.topic] = connection.msgcount
             run.msgtypes[connection.topic] = connection.msgtype
@@ -231,7 +266,8 @@ def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
             c for c in reader.connections if c.topic in SERIES or c.topic == topics.SIM_STATUS.name
         ]
         last_status = None
-        for connection, _, raw in reader.messages(connections=wanted):
+        # rosbags reads every connection when given none: a bag of no run's topics reads none
+        for connection, _, raw in reader.messages(connections=wanted) if wanted else ():
             if connection.topic == topics.SIM_STATUS.name:  # in log time: the last one wins
                 last_status = (raw, connection.msgtype)
                 continue
@@ -263,10 +299,10 @@ def read_run(path: str | Path, contact_time: float = 0.0) -> RunData:
 
 def read_description(path: str | Path) -> str:
     """The first ``/robot_description`` of the bag at ``path`` (the URDF simulated, with the
-    target as a link). Raises ValueError when the bag has none."""
-    with AnyReader([Path(path)]) as reader:
+    target as a link). Raises ValueError when the bag has none or cannot be read."""
+    with _bag_reader(path) as reader:
         wanted = [c for c in reader.connections if c.topic == topics.ROBOT_DESCRIPTION.name]
-        for connection, _, raw in reader.messages(connections=wanted):
+        for connection, _, raw in reader.messages(connections=wanted) if wanted else ():
             return reader.deserialize(raw, connection.msgtype).data
     raise ValueError(f"{path}: no {topics.ROBOT_DESCRIPTION.name} recorded")
 
