@@ -35,9 +35,10 @@ Until the first command ever arrives the sim holds state 0, published once a com
 publisher exists and ``wait_for_subscribers`` readers are matched (so a recorder sees
 state 0), and again to each reader that matches later (so a controller may start later).
 After that, with no controller matched (it died), no answer within ``command_timeout``
-(wall clock) means one period with zero torque (counted ``timeouts``, warned). A rejected command (wrong length, NaN/inf) answers
-its step with the last valid torque held (counted ``rejected_commands``); torques beyond
-the URDF effort limits are saturated (counted ``saturated_commands``).
+(wall clock) means one period with zero torque (counted ``timeouts``, warned). A rejected
+tagged answer (wrong length, NaN/inf) answers its step with the last valid torque held
+(counted ``rejected_commands``); torques beyond the URDF effort limits are saturated
+(counted ``saturated_commands``).
 
 Free-running: a wall-clock timer steps at the control period with the latest valid
 command held (zero-order hold).
