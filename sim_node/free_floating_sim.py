@@ -157,6 +157,7 @@ class FreeFloatingSimNode(Node):
         self.exit_code = 0
         self._other_plants: list[str] = []  # other publishers of /joint_states
         self._answer_sources: list[str] = []  # the publishers of commands, when not one
+        self._readers_left_said = False
         self._reset(offer=False)  # state 0 is offered once a controller is there
         # wall-clock timers: this node is the source of simulation time (use_sim_time would
         # make its timers wait on a /clock that only it publishes)
@@ -512,6 +513,9 @@ class FreeFloatingSimNode(Node):
             errors.append("the plant diverged: stepping stopped, call ~/reset")
         if self.pairing.stalled:
             errors.append(self._stalled_text())
+        left = self._readers_left()
+        if left:
+            errors.append(left)
         if self._other_plants:
             errors.append(
                 f"another plant on this graph: publishers of {topics.JOINT_STATES.name} "
@@ -540,7 +544,24 @@ class FreeFloatingSimNode(Node):
     def _on_status_timer(self) -> None:
         if self.pairing.first_command_seen:  # before it, the watchdog looks at the graph
             self._watch_graph()
+            left = self._readers_left()
+            if left and not self._readers_left_said:
+                self.get_logger().error(left)
+            self._readers_left_said = bool(left)
         self._publish_status()
+
+    def _readers_left(self) -> str | None:
+        """Said while a run steps with fewer readers of the states than it waited for (a
+        recorder that stopped on a full disk, a controller that died): what they miss is
+        lost to them."""
+        wanted = self.config.values["wait_for_subscribers"]
+        readers = self._state_pub.get_subscription_count()
+        if self.finished or not self.pairing.first_command_seen or readers >= wanted:
+            return None
+        return (
+            f"{readers} readers of {topics.JOINT_STATES.name} of the {wanted} the run waited "
+            "for (wait_for_subscribers): a reader left mid-run (a recorder that stopped?)"
+        )
 
     # --- services -----------------------------------------------------------------
 

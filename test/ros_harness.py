@@ -75,6 +75,7 @@ class NodeProcess:
         ros_args: list[str],
         name: str | None = None,
         env: Mapping[str, str] | None = None,
+        preexec_fn: Callable[[], None] | None = None,
     ) -> None:
         self.module, self.name = module, name or module
         self._log = tempfile.NamedTemporaryFile(
@@ -87,6 +88,7 @@ class NodeProcess:
             stdout=self._log,
             stderr=subprocess.STDOUT,
             start_new_session=True,
+            preexec_fn=preexec_fn,
         )
 
     def output(self) -> str:
@@ -110,10 +112,15 @@ class NodeProcess:
 
 @contextmanager
 def node_process(
-    module: str, *ros_args: str, name: str | None = None, env: Mapping[str, str] | None = None
+    module: str,
+    *ros_args: str,
+    name: str | None = None,
+    env: Mapping[str, str] | None = None,
+    preexec_fn: Callable[[], None] | None = None,
 ):
-    """``env``: variables set for this node on top of the tests' (a transport, say)."""
-    process = NodeProcess(module, list(ros_args), name, env)
+    """``env``: variables set for this node on top of the tests' (a transport, say);
+    ``preexec_fn``: run in the child before the node starts (a resource limit)."""
+    process = NodeProcess(module, list(ros_args), name, env, preexec_fn)
     try:
         yield process
     finally:

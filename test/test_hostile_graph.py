@@ -1,13 +1,17 @@
 """The nodes on a graph they share with strangers: stray publishers on every input and on the
-command topic, a second simulator, signals. The simulator and the controller run as their
-own processes in this worker's ROS domain; a stray node in this process reacts to the
-simulator's messages within a window of the run, where a stray can do the most harm (right
-after the state the simulator waits on). Each disturbed run must end identical to an
-undisturbed one, to the bit, with the counters naming what was dropped."""
+command topic, a second simulator, signals, a disk that refuses writes. The simulator and
+the controller run as their own processes in this worker's ROS domain; a stray node in this
+process reacts to the simulator's messages within a window of the run, where a stray can do
+the most harm (right after the state the simulator waits on). Each disturbed run must end
+identical to an undisturbed one, to the bit, with the counters naming what was dropped."""
 
 from __future__ import annotations
 
+import os
+import resource
 import signal
+import subprocess
+import sys
 import time
 from collections import deque
 
@@ -23,8 +27,10 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
+from space_robot_impedance.params.resources import recorder_environment
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.ros import conversions as conv
+from space_robot_impedance.study.runs.bag_analysis import read_run
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -343,3 +349,72 @@ def test_a_node_stopped_and_continued_counts_nothing_false(node, undisturbed, wh
     assert final["dropped_inputs"] == "0" and final["stale_inputs"] == "0", final
     # the simulator's silence is said; the controller's own stop is no silence of its inputs
     assert ("no joint state for" in output) is (which == "simulator"), output
+
+
+def _file_size_limit(limit: int):
+    def apply() -> None:  # Python ignores SIGXFSZ: a write beyond it fails with EFBIG
+        resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))
+
+    return apply
+
+
+@pytest.mark.timeout(300)
+def test_a_recorder_on_a_disk_that_refuses_writes_stops_cleanly_and_is_noticed(node, tmp_path):
+    """A disk that refuses a write (here a file-size limit: the same EFBIG/ENOSPC error
+    path as a full disk) ends the recorder with status 1 and one line naming the bag and
+    the free space, no traceback; the simulator says ERROR: a reader it waited for left;
+    bag_reindex --out rebuilds what reached the disk."""
+    bag = tmp_path / "bag"
+    diagnostics: list[DiagnosticStatus] = []
+    node.create_subscription(
+        DiagnosticArray,
+        "/diagnostics",
+        lambda m: diagnostics.extend(s for s in m.status if s.hardware_id == "free_floating_sim"),
+        QOS,
+    )
+    status = sim_status(node)
+    with node_process(
+        "space_robot_impedance.ros.bag_recorder",
+        "-p",
+        f"output:={bag}",
+        "-p",
+        "chunk_messages:=100",
+        env=recorder_environment(os.environ),
+        preexec_fn=_file_size_limit(200_000),
+    ) as recorder:
+        assert spin_until(node, lambda: "recording" in recorder.output(), 30.0), recorder.output()
+        with sim_and_controller(
+            node, "-p", "max_sim_time:=30.0", "-p", "wait_for_subscribers:=2"
+        ) as (sim, ctl):
+            deadline = time.monotonic() + 120.0
+            while recorder.alive() and time.monotonic() < deadline:
+                spin_until(node, lambda: False, 0.2)
+            assert recorder.process.returncode == 1, recorder.output()
+            output = recorder.output()
+            assert "cannot write the bag" in output and "MiB free on its disk" in output, output
+            assert str(bag) in output and "Traceback" not in output, output
+            assert spin_until(
+                node,
+                lambda: any(
+                    d.level == DiagnosticStatus.ERROR and "a reader left mid-run" in d.message
+                    for d in diagnostics
+                ),
+                10.0,
+            ), [(d.level, d.message) for d in diagnostics[-3:]]
+            assert not status.get("finished")
+    rescued = tmp_path / "rescued"
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "space_robot_impedance.tools.bag_reindex",
+            str(bag),
+            "--out",
+            str(rescued),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert read_run(rescued / bag.name).counts["/joint_states"] > 100

@@ -18,12 +18,16 @@ resend what it lost in transport: 3 s by Fast DDS's default, 0.1 s with the pack
 signal closes it at once. A recorder that is behind when it is stopped loses nothing.
 Crash safety: a chunk is written to disk every ``chunk_messages`` messages and every
 ``flush_period`` seconds, so a SIGKILL loses at most that much; ``bag_reindex`` makes such a
-bag readable again.
+bag readable again. A disk that refuses a write (full, a quota, an I/O error) stops the
+recording cleanly: one error line names the bag, the error and the free space left, the
+bag is closed with what reached the disk if it can be, and the recorder exits with status 1
+(the runner fails the run; the simulator sees a reader it waited for leave).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import struct
 import sys
 from pathlib import Path
@@ -103,6 +107,8 @@ class BagRecorderNode(Node):
         self.newest_stamp_ns = 0
         self.chunk_messages, self.unflushed = values["chunk_messages"], 0
         self.drain_time = values["drain_time"]
+        self.done, self.exit_code = False, 0  # set when the disk refuses a write
+        self._closed = False
         try:
             for topic in self.topics:  # the package's own at once: none missed in discovery
                 if (type_name := topics.topic_type(topic)) is not None:
@@ -170,9 +176,15 @@ class BagRecorderNode(Node):
         )
 
     def _write(self, topic: str, data: bytes) -> None:
+        if self.done:
+            return
         if self.stamped[topic] and len(data) >= 12:
             self.newest_stamp_ns = header_stamp_ns(data)
-        self.writer.write(self.connections[topic], self.newest_stamp_ns, data)
+        try:
+            self.writer.write(self.connections[topic], self.newest_stamp_ns, data)
+        except OSError as error:
+            self._disk_refused(error)
+            return
         self.counts[topic] += 1
         self.unflushed += 1
         if self.unflushed >= self.chunk_messages:
@@ -184,19 +196,51 @@ class BagRecorderNode(Node):
     def _flush(self) -> None:
         """Close the pending chunk and push it to the file (rosbags' MCAP writer keeps a chunk
         in memory up to 1 MiB otherwise)."""
+        if self.done:
+            return
         storage = self.writer.storage
-        if storage.chunk.bio.tell():
-            storage.close_chunk()
-        storage.bio.flush()
+        try:
+            if storage.chunk.bio.tell():
+                storage.close_chunk()
+            storage.bio.flush()
+        except OSError as error:
+            self._disk_refused(error)
+            return
         self.unflushed = 0
+
+    def _disk_refused(self, error: OSError) -> None:
+        """Stop recording: say so once, with the free space, close what can be closed, and
+        end the process with status 1."""
+        folder = Path(self.output).resolve().parent
+        free = shutil.disk_usage(folder).free if folder.exists() else 0
+        self.get_logger().error(
+            f"cannot write the bag {self.output}: {error.strerror or error} "
+            f"({free / 2**20:.1f} MiB free on its disk): recording stopped after "
+            f"{self.received()} messages; bag_reindex {self.output} --out DIR rebuilds what "
+            "reached the disk"
+        )
+        self.done, self.exit_code = True, 1
+        self._close_bag()
 
     def destroy_node(self) -> None:
         self._close_bag()
         super().destroy_node()
 
     def _close_bag(self) -> None:
-        self.writer.close()
-        mark_jazzy(Path(self.output))
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.writer.close()
+            mark_jazzy(Path(self.output))
+        except OSError as error:  # the disk that refused a write refuses the summary too
+            why = error.strerror or error
+            print(
+                f"[bag_recorder] the bag {self.output} could not be closed ({why}): "
+                f"bag_reindex {self.output} --out DIR rebuilds what reached the disk",
+                file=sys.stderr,
+            )
+            return
         # after SIGINT the context is gone, and with it /rosout: plain stderr
         print(
             f"[bag_recorder] bag closed: {self.received()} messages on "
