@@ -14,6 +14,11 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.*")),
         ("share/" + package_name + "/config/sweeps", glob("config/sweeps/*.yaml")),
+        # one folder per example robot: its URDF and its parameter file
+        *(
+            ("share/" + package_name + "/" + folder, glob(folder + "/*.*"))
+            for folder in sorted(glob("config/robots/*"))
+        ),
         ("share/" + package_name + "/launch", glob("launch/*.launch.py")),
     ],
     install_requires=["setuptools"],

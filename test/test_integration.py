@@ -1070,3 +1070,32 @@ def test_render_animates_the_recorded_capture(node, tmp_path_factory, tmp_path):
     assert done.returncode == 0 and beside.is_file(), done.stderr
     bad = _tool("render", str(tmp_path), "--out", str(tmp_path / "x.gif"))
     assert bad.returncode == 2 and "not a rosbag2 directory" in bad.stderr
+
+
+@pytest.mark.timeout(400)
+def test_the_example_second_robot_converges_over_dds(node, tmp_path):
+    """orbiter6 from run_scenarios' --params-file over DDS, with the realistic sensor: the
+    three processes load its URDF, the bag holds its six joints by name, and the run is
+    converged by every criterion (a 10 s plan, judged after 20 s, as in-process)."""
+    short_plan = tmp_path / "short_plan.yaml"
+    short_plan.write_text(
+        "impedance_controller:\n  ros__parameters:\n    planner:\n      duration: 10.0\n"
+    )
+    result, run = run_one(
+        "recommended/case1",
+        str(tmp_path / "out"),
+        20.0,
+        None,
+        True,
+        node,
+        sensor="realistic",
+        params_files=[config_path("robots/orbiter6/orbiter6.yaml"), str(short_plan)],
+    )
+    folder = tmp_path / "out" / "recommended_case1"
+    assert "robot 6 joints from" in (folder / "sim.log").read_text()
+    assert "orbiter6.urdf" in (folder / "controller.log").read_text()
+    verdict = result["verdict"]
+    assert verdict["converged"] and not result["failed"], verdict
+    assert all(result[counter] == 0 for counter in UNCLEAN), result
+    assert run.data["joints"].shape[1] == 3 * 6
+    assert abs(result["identification"]["mass_error"]) < 0.25, result["identification"]

@@ -70,6 +70,8 @@ def test_colcon_build_layout(tmp_path):
         "config/impact.yaml",
         "config/sweeps/target_uncertainty.yaml",
         "config/sweeps/monte_carlo.yaml",
+        "config/robots/orbiter6/orbiter6.urdf",
+        "config/robots/orbiter6/orbiter6.yaml",
         "launch/scenario.launch.py",
     ):
         assert (share / name).is_file(), name

@@ -9,6 +9,7 @@ import pytest
 from helpers import ParallelRuns, cached_scenario, scenario_run
 
 from space_robot_impedance.core.planner import expected_contact_state
+from space_robot_impedance.params.resources import config_path
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.study.loop.verdict import judge
 
@@ -192,3 +193,25 @@ def test_the_stability_along_the_plan_has_every_point_and_says_where_it_is_worst
     worst = along.worst()
     assert worst.largest_modulus == max(p.largest_modulus for p in along.points)
     assert not along.robust and worst.time == 0.0
+
+
+#: the example second robot (docs/own_arm.md), layered after a scenario's files as a user's
+ORBITER6 = config_path("robots/orbiter6/orbiter6.yaml")
+#: its runs here: a 10 s plan instead of 20 s, judged after 20 s (the plan and the window)
+SHORT_PLAN = {"planner.duration": 10.0}
+
+
+def test_the_example_second_robot_converges_in_process():
+    """orbiter6 -- six joints of other names, another base and tool frame, another bus -- from
+    its one parameter file, with the realistic sensor: converged by every criterion of the
+    verdict, the target identified, and the stability report's loop stable."""
+    files = [*scenario_files("recommended", "case1", "realistic"), ORBITER6]
+    scenario = cached_scenario(files, SHORT_PLAN)
+    robot = scenario.sim.robot
+    assert robot.n_joints == 6 and robot.joint_names[0] == "shoulder_pan"
+    assert robot.base_link == "bus" and scenario.sim.values["ee_frame"] == "tool0"
+    result = scenario.run(20.0)
+    verdict = judge(result, robot.velocity_limit, 20.0, plan_duration=scenario.plan.duration)
+    assert verdict.converged and not verdict.failed, verdict.table()
+    assert abs(result.estimated_mass[-1] / scenario.sim.target.mass - 1.0) < 0.25
+    assert scenario.stability().stable

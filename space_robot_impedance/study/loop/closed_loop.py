@@ -23,7 +23,7 @@ from ...core.planner import StabilizationPlan, predict_nominal, task_pose_twist
 from ...core.plant import FreeFloatingPlant, PlantDiverged
 from ...core.sensor import SensorModel
 from ...params.controller import CONTROLLER_PARAMETERS, ControllerConfig, PlanCache
-from ...params.schema import load_parameter_files, validate
+from ...params.schema import check_parameter_files, load_parameter_files, validate
 from ...params.sim import SIM_PARAMETERS, SimConfig
 from ...session.controller import ControllerSession
 from ...session.simulator import SimulatorSession
@@ -286,7 +286,10 @@ def configs_from_files(
 ) -> tuple[SimConfig, ControllerConfig]:
     """Each node's configuration from ``files`` (layered in order, each node reading its
     sections and ``/**``), then its overrides; validated by its table, another node's keys
-    warned about and ignored (as the nodes do)."""
+    warned about and ignored (as the nodes do). Each file is checked on its own first, so
+    that an unknown key or a wrong type is named with its file."""
+    check_parameter_files(files, SIM_NODE, SIM_PARAMETERS)
+    check_parameter_files(files, CONTROLLER_NODE, CONTROLLER_PARAMETERS)
     sim_names = [spec.name for spec in SIM_PARAMETERS]
     controller_names = [spec.name for spec in CONTROLLER_PARAMETERS]
     sim_values = {**load_parameter_files(files, SIM_NODE), **(sim_overrides or {})}
