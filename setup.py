@@ -14,6 +14,7 @@ setup(
         ("share/" + package_name, ["package.xml"]),
         ("share/" + package_name + "/config", glob("config/*.*")),
         ("share/" + package_name + "/config/sweeps", glob("config/sweeps/*.yaml")),
+        ("share/" + package_name + "/config/viewers", glob("config/viewers/*.*")),
         # one folder per example robot: its URDF and its parameter file
         *(
             ("share/" + package_name + "/" + folder, glob(folder + "/*.*"))

@@ -72,6 +72,8 @@ def test_colcon_build_layout(tmp_path):
         "config/sweeps/monte_carlo.yaml",
         "config/robots/orbiter6/orbiter6.urdf",
         "config/robots/orbiter6/orbiter6.yaml",
+        "config/viewers/space_robot_impedance.rviz",
+        "config/viewers/space_robot_impedance.foxglove.json",
         "launch/scenario.launch.py",
     ):
         assert (share / name).is_file(), name
