@@ -22,6 +22,7 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>robot_state_publisher</exec_depend>
   <!-- launch/scenario.launch.py, its ros2 bag record, and the sim's /tf -->
   <exec_depend>launch</exec_depend>

@@ -33,6 +33,7 @@ setup(
         "console_scripts": [
             "free_floating_sim = sim_node.free_floating_sim:main",
             "impedance_controller = space_robot_impedance.ros.impedance_controller:main",
+            "impedance_controller_managed = space_robot_impedance.ros.managed_controller:main",
             "bag_recorder = space_robot_impedance.ros.bag_recorder:main",
             "run_scenarios = space_robot_impedance.tools.run_scenarios:main",
             "stability_report = space_robot_impedance.tools.stability_report:main",

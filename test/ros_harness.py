@@ -158,9 +158,15 @@ SHORT_NOMINAL = ("-p", "nominal_horizon:=2.0")
 
 
 @contextmanager
-def sim_and_controller(node, *extra: str, scenario=("recommended", "case1"), controller_args=()):
+def sim_and_controller(
+    node,
+    *extra: str,
+    scenario=("recommended", "case1"),
+    controller_args=(),
+    controller="space_robot_impedance.ros.impedance_controller",
+):
     """The sim, then -- once ``node``'s readers have matched it, so that they see every
-    state from state 0 on -- the controller (SHORT_NOMINAL)."""
+    state from state 0 on -- the controller (module ``controller``, SHORT_NOMINAL)."""
     from space_robot_impedance.params.scenarios import scenario_files
 
     files = [arg for path in scenario_files(*scenario) for arg in ("--params-file", path)]
@@ -170,7 +176,7 @@ def sim_and_controller(node, *extra: str, scenario=("recommended", "case1"), con
         ), sim.output()
         spin_until(node, lambda: False, 0.5)
         with node_process(
-            "space_robot_impedance.ros.impedance_controller",
+            controller,
             *files,
             *SHORT_NOMINAL,
             *controller_args,

@@ -17,6 +17,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 EXECUTABLES = (
     "free_floating_sim",
     "impedance_controller",
+    "impedance_controller_managed",
     "bag_recorder",
     "run_scenarios",
     "plot_figures",

@@ -254,6 +254,21 @@ def test_exact_sync_answers_a_complete_stamp_once():
         sync.put("imu", 0, None)
 
 
+def test_a_cleared_sync_answers_only_what_comes_after():
+    """clear() (a managed controller's activation): nothing taken before is answered, and
+    the last answered state no longer bounds the stamps (the plant ran on meanwhile)."""
+    sync = ExactStampSync(stale_ns=100_000_000, max_jump_ns=1_000_000_000)
+    sync.put("joints", 5_000_000, "j5")
+    sync.answered(4_000_000)
+    sync.clear()
+    sync.put("base", 5_000_000, "b5")
+    assert sync.ready(needs_wrench=False) == (None, [])  # j5 came before the clear
+    assert sync.latest == dict.fromkeys(sync.KINDS) | {"base": (5_000_000, "b5")}
+    assert sync.put("joints", 9_000_000_000, "j9000") is None  # no jump bound: none answered
+    sync.put("base", 9_000_000_000, "b9000")
+    assert sync.ready(needs_wrench=False) == (9_000_000_000, [])
+
+
 def test_exact_sync_keeps_the_awaited_state_whatever_else_comes():
     """A stray message of another stamp, far ahead, or different at the same stamp never
     displaces the sample the simulator waits on; a flood of old copies neither."""

@@ -49,6 +49,11 @@ class ExactStampSync:
 
     def __init__(self, stale_ns: int, max_jump_ns: int = 10**10) -> None:
         self.stale_ns, self.max_jump_ns = int(stale_ns), int(max_jump_ns)
+        self.clear()
+
+    def clear(self) -> None:
+        """Forget every sample and the last state answered: only what comes next counts (a
+        controller that starts commanding answers no input it took before)."""
         #: the newest sample of each kind by arrival (diagnostics; 'latest' uses only these)
         self.latest: dict[str, tuple[int, Any] | None] = dict.fromkeys(self.KINDS)
         self.entries: dict[int, dict[str, Any]] = {}

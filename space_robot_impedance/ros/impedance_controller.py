@@ -64,7 +64,7 @@ from . import conversions as conv
 from .diagnostics import Diagnostics, Health
 from .inputs import InputReader
 from .node_main import ThrottledWarnings, run_node
-from .params import declare_and_read, live_update_validator
+from .params import current_values, declare_and_read, live_update_validator
 from .qos import INPUT_QOS, publisher, subscription
 
 NOMINAL_DT = 0.02
@@ -78,16 +78,24 @@ DIAGNOSTIC_WARNINGS = (
 )
 
 
-class ImpedanceControllerNode(Node):
-    """The controller node. ``**kwargs`` go to ``rclpy.node.Node``."""
+class _ControllerNodeBase:
+    """What both controller nodes do, on a ``rclpy`` Node (``self``): the parameters
+    declared at construction; :meth:`_configure` builds the model, the plan and the
+    inputs; :meth:`_start_commanding` and :meth:`_stop_commanding` open and close the
+    command publisher (a simulator sees a controller only while it commands)."""
 
     NODE_NAME = topics.CONTROLLER_NODE
     PARAMETERS = CONTROLLER_PARAMETERS
 
-    def __init__(self, **kwargs) -> None:
-        super().__init__(self.NODE_NAME, **kwargs)
+    def _declare(self) -> None:
         self._warn = ThrottledWarnings(self.get_logger())
         self.values = declare_and_read(self, self.PARAMETERS, foreign=SIM_PARAMETERS)
+        self.config: ControllerConfig | None = None
+        self._command_pub = None
+
+    def _configure(self) -> None:
+        """Raises ParameterError (or RobotModelError) for a configuration it cannot use."""
+        self.values = current_values(self, self.PARAMETERS)
         self.config = ControllerConfig.from_params(self.values)
         self.robot = self.config.robot
         self.controller = self.config.make_controller()
@@ -164,10 +172,7 @@ class ImpedanceControllerNode(Node):
         self._world_pose = templates.pose_stamped_template(self.world_frame)
         self._world_wrench = templates.wrench_template(self.world_frame)
         self._ee_wrench = templates.wrench_template(self.ee_frame)
-        # the command publisher last: the simulator offers its first state once it sees it
-        self._command_pub = publisher(self, topics.COMMANDS)
         self._command_template = templates.command_template(self.robot.n_joints)
-        self._matched = False
         self.counts = dict.fromkeys(topics.CONTROLLER_COUNTERS, 0)
         self._nonfinite_state = False
         self._watched_at = time.monotonic()
@@ -178,14 +183,10 @@ class ImpedanceControllerNode(Node):
         else:
             self.create_timer(0.01, self._try_answer, clock=steady)
         self.create_timer(0.5, self._watch_inputs, clock=steady)
-        self.add_on_set_parameters_callback(
-            live_update_validator(
-                CONTROLLER_PARAMETERS,
-                cross_check=self._check_settings,
-                current=lambda: self.values,
-            )
-        )
-        self.add_post_set_parameters_callback(self._apply_parameters)
+        if not self._parameter_callbacks_added:  # once a node, however often configured
+            self._parameter_callbacks_added = True
+            self.add_on_set_parameters_callback(self._validate_update)
+            self.add_post_set_parameters_callback(self._apply_parameters)
         s = self.config.settings
         self.get_logger().info(
             f"task frame {s.task_frame}, force feedback {s.force_feedback}, wrench prediction "
@@ -197,7 +198,28 @@ class ImpedanceControllerNode(Node):
             f"{urdf_file(self.values)}"
         )
 
+    def _start_commanding(self) -> None:
+        """Open the command publisher: the simulator offers its state once it sees it. Only
+        inputs that come from now on are answered (none held from before)."""
+        self.sync.clear()
+        self._matched = False
+        self._command_pub = publisher(self, topics.COMMANDS)
+
+    def _stop_commanding(self) -> None:
+        """Close the command publisher: the simulator sees no controller (and does what it
+        does with none); the inputs are still taken and checked."""
+        if self._command_pub is not None:
+            self.destroy_publisher(self._command_pub)
+            self._command_pub = None
+
     # --- live parameters ----------------------------------------------------------
+
+    _parameter_callbacks_added = False
+
+    def _validate_update(self, parameters):
+        return live_update_validator(
+            CONTROLLER_PARAMETERS, cross_check=self._check_settings, current=lambda: self.values
+        )(parameters)
 
     @staticmethod
     def _check_settings(values: dict) -> str | None:
@@ -213,7 +235,8 @@ class ImpedanceControllerNode(Node):
             self.values[parameter.name] = (
                 list(value) if not isinstance(value, (bool, int, float, str)) else value
             )
-        self.controller.settings = settings_from_params(self.values)
+        if self.config is not None:  # else the next configure reads them
+            self.controller.settings = settings_from_params(self.values)
         self.get_logger().info(
             "parameters set: " + ", ".join(f"{p.name} = {self.values[p.name]}" for p in parameters)
         )
@@ -282,7 +305,10 @@ class ImpedanceControllerNode(Node):
             self._put("wrench", ns, wrench)
 
     def _ready_to_publish(self) -> bool:
-        """The simulator and everyone who records the telemetry are matched (checked once)."""
+        """Commanding, and the simulator and everyone who records the telemetry are matched
+        (checked once per activation)."""
+        if self._command_pub is None:
+            return False
         if not self._matched:
             wanted = self.values["wait_for_subscribers"]
             self._matched = self._command_pub.get_subscription_count() >= 1 and all(
@@ -310,6 +336,8 @@ class ImpedanceControllerNode(Node):
                 f"{len(self._state_publishers)} publishers of {topics.JOINT_STATES.name}: "
                 f"{', '.join(self._state_publishers)}"
             )
+        if self._command_pub is None:
+            warnings.append("inactive: the inputs are taken, no command is published")
         if not self._last_state_wall:
             warnings.append("waiting for the first joint state")
         elif self._silence_reported:
@@ -476,6 +504,17 @@ class ImpedanceControllerNode(Node):
         pubs[topics.BASE_POSE_NOMINAL.name].publish(
             self._world_pose.serialize(t_ns, pose=pin.SE3ToXYZQUAT(base))
         )
+
+
+class ImpedanceControllerNode(_ControllerNodeBase, Node):
+    """The controller node, configured and commanding from its construction (the default).
+    ``**kwargs`` go to ``rclpy.node.Node``."""
+
+    def __init__(self, **kwargs) -> None:
+        Node.__init__(self, self.NODE_NAME, **kwargs)
+        self._declare()
+        self._configure()
+        self._start_commanding()
 
 
 def main(args: list[str] | None = None) -> None:

@@ -42,9 +42,10 @@ def usage(node_class) -> str:
     """``--help``: what the node is, how to start it, and its parameter table."""
     doc = sys.modules[node_class.__module__].__doc__ or ""
     ros_args = "[--ros-args [--params-file FILE] [-p NAME:=VALUE] ...]"
+    executable = getattr(node_class, "EXECUTABLE", node_class.NODE_NAME)
     lines = [
-        f"usage: ros2 run space_robot_impedance {node_class.NODE_NAME} {ros_args}",
-        f"   or: .venv/bin/{node_class.NODE_NAME} {ros_args}   (the pip venv of make setup)",
+        f"usage: ros2 run space_robot_impedance {executable} {ros_args}",
+        f"   or: .venv/bin/{executable} {ros_args}   (the pip venv of make setup)",
         "",
         doc.strip(),
         "",

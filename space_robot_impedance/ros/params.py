@@ -84,6 +84,13 @@ def declare_and_read(
     return validate(specs, {**values, **overrides}, node.get_name(), others)
 
 
+def current_values(node: Node, specs: Iterable[ParamSpec]) -> dict[str, Any]:
+    """The declared parameters' current values (live updates included), validated."""
+    specs = list(specs)
+    values = {spec.name: _plain(node.get_parameter(spec.name).value) for spec in specs}
+    return validate(specs, values, node.get_name())
+
+
 def live_update_validator(
     specs: Iterable[ParamSpec],
     cross_check: Callable[[dict[str, Any]], str | None] | None = None,
