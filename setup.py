@@ -31,10 +31,11 @@ setup(
     tests_require=["pytest"],
     entry_points={
         "console_scripts": [
-            "free_floating_sim = sim_node.free_floating_sim:main",
-            "impedance_controller = space_robot_impedance.ros.impedance_controller:main",
-            "impedance_controller_managed = space_robot_impedance.ros.managed_controller:main",
-            "bag_recorder = space_robot_impedance.ros.bag_recorder:main",
+            "free_floating_sim = space_robot_impedance.ros.executables:free_floating_sim",
+            "impedance_controller = space_robot_impedance.ros.executables:impedance_controller",
+            "impedance_controller_managed = "
+            "space_robot_impedance.ros.executables:impedance_controller_managed",
+            "bag_recorder = space_robot_impedance.ros.executables:bag_recorder",
             "run_scenarios = space_robot_impedance.tools.run_scenarios:main",
             "stability_report = space_robot_impedance.tools.stability_report:main",
             "envelope_report = space_robot_impedance.tools.envelope_report:main",

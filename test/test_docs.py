@@ -108,7 +108,7 @@ def test_the_readme_commands_are_the_packages():
     """The executables, parameter files and make targets the README tells a user to run."""
     readme = (ROOT / "README.md").read_text()
     setup = (ROOT / "setup.py").read_text()
-    executables = set(re.findall(r'"(\w+) = [\w.]+:main"', setup))
+    executables = set(re.findall(r'"(\w+) = [\w.]+:\w+"', setup))
     named = set(re.findall(r"\.venv/bin/(\w+)", readme))
     named |= set(re.findall(r"ros2 run space_robot_impedance (\w+)", readme))
     assert named and named <= executables, named - executables

@@ -18,6 +18,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from ..params.schema import ParameterError, check_parameter_files, parameter_files_in
 from .cpu_latency import hold_cpu_latency
+from .executables import STOP_REQUESTS
 
 
 class ThrottledWarnings:
@@ -118,6 +119,8 @@ def _drained_stop(draining: Callable[[], Draining]) -> Callable[[], bool]:
 
     def stop() -> bool:
         nonlocal count, since
+        if STOP_REQUESTS and not requests:  # one that came while the handlers changed
+            requests.extend(STOP_REQUESTS)
         if not requests:
             return False
         node = draining()
@@ -166,10 +169,13 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
         print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
         return 2
     node = None
+    if STOP_REQUESTS:  # SIGINT or SIGTERM while the executable was starting: it is not started
+        return 0
     try:
         if not drains:
-            rclpy.init(args=[sys.argv[0], *argv])  # rclpy's handlers shut the context down
-            stop = _never
+            # rclpy's handlers shut the context down (and call the executable's, if installed)
+            rclpy.init(args=[sys.argv[0], *argv])
+            stop = lambda: bool(STOP_REQUESTS)  # noqa: E731 (the executable's handler)
         else:  # installed before the node is made: a stop request during start-up is kept
             rclpy.init(args=[sys.argv[0], *argv], signal_handler_options=SignalHandlerOptions.NO)
             stop = _drained_stop(lambda: node)
