@@ -27,3 +27,24 @@ def pytest_ignore_collect(collection_path: Path, config) -> bool | None:
 @pytest.fixture(scope="session")
 def robot() -> FreeFloatingRobot:
     return FreeFloatingRobot.from_urdf(CHASER_URDF)
+
+
+@pytest.fixture(scope="module")
+def ros():
+    """rclpy initialized for one test module."""
+    import rclpy
+
+    rclpy.init()
+    yield
+    rclpy.try_shutdown()
+
+
+@pytest.fixture
+def node(ros, request):
+    """A node of this test only, named after its module: no subscription of another test
+    slows it down."""
+    import rclpy
+
+    made = rclpy.create_node(request.module.__name__.rpartition(".")[2])
+    yield made
+    made.destroy_node()

@@ -216,3 +216,25 @@ def sim_status(node) -> dict:
         READER_QOS,
     )
     return status
+
+
+def node_diagnostics(node, hardware_id: str = "free_floating_sim") -> list:
+    """Every /diagnostics status of the node ``hardware_id`` that ``node`` receives."""
+    from diagnostic_msgs.msg import DiagnosticArray
+
+    statuses: list = []
+    node.create_subscription(
+        DiagnosticArray,
+        "/diagnostics",
+        lambda m: statuses.extend(s for s in m.status if s.hardware_id == hardware_id),
+        READER_QOS,
+    )
+    return statuses
+
+
+def diagnosed(node, statuses: list, level: int, text: str, timeout: float) -> bool:
+    """A status of ``level`` whose message has ``text`` is among ``statuses``
+    (:func:`node_diagnostics`) within ``timeout`` s of spinning ``node``."""
+    return spin_until(
+        node, lambda: any(s.level == level and text in s.message for s in statuses), timeout
+    )

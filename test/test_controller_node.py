@@ -24,18 +24,11 @@ from std_msgs.msg import Float64MultiArray
 from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.ros import conversions as conv
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.usefixtures("ros")]
 
 CONTROLLER = "space_robot_impedance.ros.impedance_controller"
 CONTROLLER_NAME = "impedance_controller"
 FILES = scenario_files("recommended", "case1")
-
-
-@pytest.fixture(scope="module", autouse=True)
-def ros():
-    rclpy.init()
-    yield
-    rclpy.try_shutdown()
 
 
 @pytest.fixture(scope="module")

@@ -18,11 +18,19 @@ from collections import deque
 import numpy as np
 import pytest
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from ros_harness import READER_QOS as QOS
-from ros_harness import collect_joints, node_process, sim_and_controller, sim_status, spin_until
+from ros_harness import (
+    collect_joints,
+    diagnosed,
+    node_diagnostics,
+    node_process,
+    sim_and_controller,
+    sim_status,
+    spin_until,
+)
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -40,20 +48,6 @@ MAX_SIM_TIME = 0.45
 STEPS = int(round(MAX_SIM_TIME * 1e3))
 WINDOW = range(250 * MS, 350 * MS)
 SIM_ARGS = ("-p", f"max_sim_time:={MAX_SIM_TIME}", "-p", "command_timeout:=0.2")
-
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.try_shutdown()
-
-
-@pytest.fixture
-def node(ros):
-    made = rclpy.create_node("test_hostile_graph")
-    yield made
-    made.destroy_node()
 
 
 class Stray:
@@ -162,17 +156,6 @@ DISTURBANCES = {
 }
 
 
-def _controller_diagnostics(node) -> list[DiagnosticStatus]:
-    seen: list[DiagnosticStatus] = []
-    node.create_subscription(
-        DiagnosticArray,
-        "/diagnostics",
-        lambda m: seen.extend(s for s in m.status if s.hardware_id == "impedance_controller"),
-        QOS,
-    )
-    return seen
-
-
 def _values(status: DiagnosticStatus) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
 
@@ -183,7 +166,7 @@ def _run(node, disturb=None) -> tuple[dict, dict, list, int]:
     seen, status, diagnostics = (
         collect_joints(node),
         sim_status(node),
-        _controller_diagnostics(node),
+        node_diagnostics(node, "impedance_controller"),
     )
     stray = Stray(node)
     with sim_and_controller(node, *SIM_ARGS) as (sim, ctl):
@@ -243,13 +226,7 @@ def test_a_second_simulator_refuses_to_start_and_a_running_one_says_so(node):
     files = [
         arg for path in scenario_files("recommended", "case1") for arg in ("--params-file", path)
     ]
-    diagnostics: list[DiagnosticStatus] = []
-    node.create_subscription(
-        DiagnosticArray,
-        "/diagnostics",
-        lambda m: diagnostics.extend(s for s in m.status if s.hardware_id == "free_floating_sim"),
-        QOS,
-    )
+    diagnostics = node_diagnostics(node)
     status = sim_status(node)
     with sim_and_controller(node, "-p", "max_sim_time:=60.0") as (first, ctl):
         assert spin_until(node, lambda: status.get("step", 0) > 10, 60.0), first.output()
@@ -264,14 +241,9 @@ def test_a_second_simulator_refuses_to_start_and_a_running_one_says_so(node):
         assert spin_until(node, lambda: status["step"] > step + 10, 30.0), first.output()
         clock = node.create_publisher(Clock, "/clock", QOS)
         states = node.create_publisher(JointState, "/joint_states", QOS)
-        assert spin_until(
-            node,
-            lambda: any(
-                d.level == DiagnosticStatus.ERROR and "another plant" in d.message
-                for d in diagnostics
-            ),
-            10.0,
-        ), [(d.level, d.message) for d in diagnostics[-3:]]
+        assert diagnosed(node, diagnostics, DiagnosticStatus.ERROR, "another plant", 10.0), [
+            (d.level, d.message) for d in diagnostics[-3:]
+        ]
         assert "another simulator on this graph" in first.output()
         node.destroy_publisher(clock)
         node.destroy_publisher(states)
@@ -296,7 +268,7 @@ def test_a_plant_other_than_the_first_is_an_error_on_the_controller(node):
             msg.position = [p + 20.0 for p in msg.position]
             stray.publish(stray.joints, msg)
 
-    diagnostics = _controller_diagnostics(node)
+    diagnostics = node_diagnostics(node, "impedance_controller")
     status = sim_status(node)
     with sim_and_controller(node, "-p", "max_sim_time:=60.0", "-p", "command_timeout:=0.2") as (
         sim,
@@ -304,13 +276,8 @@ def test_a_plant_other_than_the_first_is_an_error_on_the_controller(node):
     ):
         assert spin_until(node, lambda: status.get("step", 0) > 250, 60.0), sim.output()
         node.create_subscription(JointState, "/joint_states", other_plant, QOS)
-        assert spin_until(
-            node,
-            lambda: any(
-                d.level == DiagnosticStatus.ERROR and "two sources of states" in d.message
-                for d in diagnostics
-            ),
-            20.0,
+        assert diagnosed(
+            node, diagnostics, DiagnosticStatus.ERROR, "two sources of states", 20.0
         ), ctl.output()[-2000:]
         spin_until(node, lambda: False, 1.5)  # the status is 1 Hz: one from after the error
         step = status["step"]
@@ -327,7 +294,7 @@ def test_a_node_stopped_and_continued_counts_nothing_false(node, undisturbed, wh
     stepped with zero torque, and the controller does not take its own stop for a silence of
     its inputs."""
     seen, status = collect_joints(node), sim_status(node)
-    diagnostics = _controller_diagnostics(node)
+    diagnostics = node_diagnostics(node, "impedance_controller")
     with sim_and_controller(node, *SIM_ARGS) as (sim, ctl):
         target = sim if which == "simulator" else ctl
         assert spin_until(node, lambda: 300 * MS in seen, 120.0), sim.output()
@@ -365,13 +332,7 @@ def test_a_recorder_on_a_disk_that_refuses_writes_stops_cleanly_and_is_noticed(n
     the free space, no traceback; the simulator says ERROR: a reader it waited for left;
     bag_reindex --out rebuilds what reached the disk."""
     bag = tmp_path / "bag"
-    diagnostics: list[DiagnosticStatus] = []
-    node.create_subscription(
-        DiagnosticArray,
-        "/diagnostics",
-        lambda m: diagnostics.extend(s for s in m.status if s.hardware_id == "free_floating_sim"),
-        QOS,
-    )
+    diagnostics = node_diagnostics(node)
     status = sim_status(node)
     with node_process(
         "space_robot_impedance.ros.bag_recorder",
@@ -393,13 +354,8 @@ def test_a_recorder_on_a_disk_that_refuses_writes_stops_cleanly_and_is_noticed(n
             output = recorder.output()
             assert "cannot write the bag" in output and "MiB free on its disk" in output, output
             assert str(bag) in output and "Traceback" not in output, output
-            assert spin_until(
-                node,
-                lambda: any(
-                    d.level == DiagnosticStatus.ERROR and "a reader left mid-run" in d.message
-                    for d in diagnostics
-                ),
-                10.0,
+            assert diagnosed(
+                node, diagnostics, DiagnosticStatus.ERROR, "a reader left mid-run", 10.0
             ), [(d.level, d.message) for d in diagnostics[-3:]]
             assert not status.get("finished")
     rescued = tmp_path / "rescued"

@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-import rclpy
 import yaml
 from helpers import assert_rel_close, cached_scenario
 from ros_harness import READER_QOS as QOS
@@ -62,21 +61,6 @@ CONTACT_STEPS = pre_contact_steps(
     load_parameter_files([config_path("common.yaml")], "free_floating_sim")["grasp.contact_time"],
     1e-3,
 )
-
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.try_shutdown()
-
-
-@pytest.fixture
-def node(ros):
-    """A node of this test only: no subscription of another test slows it down."""
-    made = rclpy.create_node("test_integration")
-    yield made
-    made.destroy_node()
 
 
 def _drain(node, *collections, quiet: float = 1.0, timeout: float = 30.0) -> None:
@@ -1099,3 +1083,20 @@ def test_the_example_second_robot_converges_over_dds(node, tmp_path):
     assert all(result[counter] == 0 for counter in UNCLEAN), result
     assert run.data["joints"].shape[1] == 3 * 6
     assert abs(result["identification"]["mass_error"]) < 0.25, result["identification"]
+    # Fig. 4 of it draws the plant's twist over the encoders' (faint) and the desired on top:
+    # the plant's own motion lies closer to the plan than the noisy measurement of it
+    from space_robot_impedance.core.model import FreeFloatingRobot
+    from space_robot_impedance.study.pictures.figures import velocity_figure
+
+    robot = FreeFloatingRobot.from_urdf(config_path("robots/orbiter6/orbiter6.urdf"), "tool0")
+    fig = velocity_figure({"case1": run}, ("case1",), "Fig. 4", robot)
+    assert "from the plant's state" in fig.axes[0].get_ylabel()
+    desired, plant, measured = fig.axes[0].get_lines()
+    assert measured.get_label() == "case (1) as measured"
+    assert desired.get_zorder() > plant.get_zorder() > measured.get_zorder()
+
+    def off_plan(line) -> float:
+        on_plan = np.interp(line.get_xdata(), desired.get_xdata(), desired.get_ydata())
+        return float(np.sqrt(np.mean((line.get_ydata() - on_plan)[-1000:] ** 2)))
+
+    assert off_plan(plant) < 0.5 * off_plan(measured), (off_plan(plant), off_plan(measured))

@@ -6,7 +6,6 @@ configure that leaves it unconfigured, and a shutdown that ends the process clea
 from __future__ import annotations
 
 import pytest
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from lifecycle_msgs.msg import State, Transition
 from lifecycle_msgs.srv import ChangeState, GetState
@@ -20,20 +19,6 @@ pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
 MANAGED = "space_robot_impedance.ros.managed_controller"
 SERVICE = f"/{topics.CONTROLLER_NODE}"
-
-
-@pytest.fixture(scope="module")
-def ros():
-    rclpy.init()
-    yield
-    rclpy.try_shutdown()
-
-
-@pytest.fixture
-def node(ros):
-    made = rclpy.create_node("test_managed_controller")
-    yield made
-    made.destroy_node()
 
 
 class Manager:

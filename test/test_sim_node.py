@@ -16,11 +16,11 @@ import pinocchio as pin
 import pytest
 import rclpy
 import rclpy.executors
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from ros_harness import READER_QOS as QOS
-from ros_harness import REPO, node_process, params, spin_until
+from ros_harness import REPO, node_diagnostics, node_process, params, spin_until
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, String
@@ -31,17 +31,10 @@ from space_robot_impedance.core.model import TargetParams
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.cpu_latency import DEVICE
 
-pytestmark = pytest.mark.ros
+pytestmark = [pytest.mark.ros, pytest.mark.usefixtures("ros")]
 
 SIM = "sim_node.free_floating_sim"
 RECORDER = "space_robot_impedance.ros.bag_recorder"
-
-
-@pytest.fixture(scope="module", autouse=True)
-def ros():
-    rclpy.init()
-    yield
-    rclpy.try_shutdown()
 
 
 class Controller:
@@ -69,15 +62,7 @@ class Controller:
                 kind, topic, lambda m, n=name: self.msgs[n].append(m), QOS
             )
         self.node.create_subscription(String, "/free_floating_sim/status", self._on_status, QOS)
-        self.diagnostics: list[DiagnosticStatus] = []
-        self.node.create_subscription(
-            DiagnosticArray,
-            "/diagnostics",
-            lambda m: self.diagnostics.extend(
-                s for s in m.status if s.hardware_id == "free_floating_sim"
-            ),
-            QOS,
-        )
+        self.diagnostics = node_diagnostics(self.node)
 
     def diagnosed(self, level, text, timeout=5.0) -> bool:
         """A /diagnostics status of this level whose message has ``text`` comes."""

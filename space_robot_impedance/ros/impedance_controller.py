@@ -78,7 +78,7 @@ DIAGNOSTIC_WARNINGS = (
 )
 
 
-class _ControllerNodeBase:
+class ImpedanceControllerBase:
     """What both controller nodes do, on a ``rclpy`` Node (``self``): the parameters
     declared at construction; :meth:`_configure` builds the model, the plan and the
     inputs; :meth:`_start_commanding` and :meth:`_stop_commanding` open and close the
@@ -506,7 +506,7 @@ class _ControllerNodeBase:
         )
 
 
-class ImpedanceControllerNode(_ControllerNodeBase, Node):
+class ImpedanceControllerNode(ImpedanceControllerBase, Node):
     """The controller node, configured and commanding from its construction (the default).
     ``**kwargs`` go to ``rclpy.node.Node``."""
 

@@ -32,11 +32,11 @@ from rclpy.subscription import Subscription
 from rclpy.timer import Timer
 
 from ..params.schema import ParameterError
-from .impedance_controller import _ControllerNodeBase
+from .impedance_controller import ImpedanceControllerBase
 from .node_main import run_node
 
 
-class ManagedImpedanceControllerNode(_ControllerNodeBase, LifecycleNode):
+class ManagedImpedanceControllerNode(ImpedanceControllerBase, LifecycleNode):
     """The controller as a lifecycle node. ``**kwargs`` go to ``rclpy.node.Node``."""
 
     EXECUTABLE = "impedance_controller_managed"
