@@ -62,16 +62,43 @@ def test_the_error_panel_is_actual_minus_desired_on_a_log_scale():
         2e-3 * np.exp(-T),
     )
     bands = VerdictBands()
+    tail = T >= T[-1] - bands.window  # the verdict's window: the last 10 s
     for col, (values, band) in enumerate(
         zip(expected, (bands.twist_linear, bands.twist_angular, bands.pose_linear), strict=True)
     ):
         ax = fig.axes[6 + col]
         assert ax.get_yscale() == "log"
-        case, band_line = ax.get_lines()
+        case, judged, band_line = ax.get_lines()
         np.testing.assert_allclose(case.get_ydata(), values, rtol=1e-12, atol=1e-15)
         assert np.all(values > 0)  # an exact zero would be left out (nan) on the log scale
-        assert band_line.get_ydata()[0] == band
+        # the run's judged value over the window: the RMS of a twist error, the largest pose one
+        value = np.sqrt(np.mean(values[tail] ** 2)) if col < 2 else values[tail].max()
+        assert judged.get_ydata() == pytest.approx([value, value], rel=1e-12)
+        assert list(band_line.get_ydata()) == [band, band]
+        assert list(band_line.get_xdata()) == list(judged.get_xdata()) == [10.0, 20.0]
+        (shade,) = ax.patches  # the window, shaded
+        assert shade.get_label() == "verdict window (10 s)"
+        assert shade.get_extents().width > 0
     assert "as the controller measured it" in fig.axes[6].get_ylabel()
+    assert "as the controller measured it" in fig.axes[0].get_ylabel()
+
+
+def test_the_velocity_caption_states_every_criterion_of_the_verdict():
+    bands = VerdictBands(window=5.0, twist_linear=2e-3)
+    fig = velocity_figure({"case1": _run()}, ("case1",), "Fig. 4", bands=bands)
+    caption = _note(fig).get_text()
+    for said in (
+        "over the last 5 s",
+        "‖v − v_d‖ ≤ 0.002 m/s",
+        f"‖ω − ω_d‖ ≤ {bands.twist_angular:g} rad/s",
+        f"‖p − p_d‖ ≤ {bands.pose_linear:g} m",
+        f"rotation error ≤ {bands.pose_angular:g} rad",
+        "no joint stop, speed-limit event, saturated command or damped step",
+        f"σ_min/σ_max ≥ {bands.sigma_ratio_margin:g}",
+        f"momentum drift ≤ {bands.momentum_drift:g}",
+    ):
+        assert said in caption, (said, caption)
+    assert list(fig.axes[6].get_lines()[-1].get_xdata()) == [15.0, 20.0]
 
 
 def test_one_colour_and_style_per_case_in_every_figure():
@@ -114,13 +141,14 @@ def test_an_unclean_run_is_named_under_its_figure_with_its_counts():
         {"case1": clean, "case2": dirty}, ("case1", "case2"), "Fig. 4", verdicts=verdicts
     )
     note = _note(fig)
-    assert note.get_text().splitlines() == [
+    assert note.get_text().splitlines()[:2] == [
         "case (1): converged",
         "case (2): NOT converged; unclean: 3 saturated commands, 12 stop contacts, 4 damped steps",
     ]
     assert note.get_color() == "tab:red"
     quiet = velocity_figure({"case1": clean}, ("case1",), "Fig. 4")
-    assert _note(quiet).get_text() == "case (1): clean" and _note(quiet).get_color() == "0.2"
+    assert _note(quiet).get_text().splitlines()[0] == "case (1): clean"
+    assert _note(quiet).get_color() == "0.2"
 
 
 def test_run_events_names_every_counter_that_is_not_zero():

@@ -20,6 +20,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pinocchio as pin  # noqa: E402
 from matplotlib.animation import FFMpegWriter, PillowWriter  # noqa: E402
+from matplotlib.lines import Line2D  # noqa: E402
 
 from ...core.visual import TARGET_LINK, equivalent_box, principal_frame  # noqa: E402
 from ..runs.bag_analysis import RunData  # noqa: E402
@@ -124,10 +125,22 @@ def render_capture(
         getattr(ax, f"set_{axis}lim")(c - half, c + half)
         getattr(ax, f"set_{axis}label")(f"{axis} [m]")
     ax.set_title(title or Path(run.path).name, fontsize=10)
-    # the axes (panes, ticks, labels, title) are the same in every frame and most of a
-    # frame's drawing: drawn once into the figure's background, then only the lines move
+    key = fig.legend(
+        handles=[
+            Line2D([], [], color="tab:blue", label="chaser base (box of its mass and inertia)"),
+            Line2D([], [], color="tab:orange", label="grasped target (box of its mass, inertia)"),
+            Line2D([], [], color="0.2", marker="o", markersize=3, label="arm, through its joints"),
+        ],
+        loc="lower center",
+        fontsize=8,
+        frameon=False,
+    )
+    # the axes (panes, ticks, labels, title) and the key are the same in every frame and
+    # most of a frame's drawing: drawn once into the figure's background, then only the
+    # lines move
     fig.canvas.draw()
     fig.figimage(np.asarray(fig.canvas.buffer_rgba()).copy(), zorder=-1)
+    key.remove()
     ax.set_axis_off()
     ax.patch.set_visible(False)
     ax.set_title("")

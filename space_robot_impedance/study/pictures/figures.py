@@ -1,8 +1,11 @@
 """The paper's Figs. 4–7 from recorded runs, as PNG files (the ``plot_figures`` tool).
 
 * Fig. 4: end-effector linear and angular velocity in the task frame (relative to the
-  base): desired (solid), case 1 (dashed), case 2 (dotted); below them the tracking error
-  (actual − desired, norms, log scale) with the verdict's bands.
+  base): desired (solid, on top), case 1 (dashed), case 2 (dotted) -- the plant's own motion
+  where the bag has its ground truth, the measured one faint behind it; below them the
+  tracking error (actual − desired, norms, log scale) with the verdict's window shaded, its
+  bands drawn over it and each run's judged value (RMS or max) there; the caption says
+  what the verdict checks.
 * Fig. 5: base position and orientation (roll, pitch, yaw): the planner's nominal
   (solid), case 1, case 2.
 * Fig. 6: internal force and torque at the wrist (ee frame), as the sensor read them (its
@@ -136,15 +139,47 @@ def _grid(title: str, rows: tuple[str, ...]):
     return fig, axes
 
 
-def _plot6(axes, series: dict[str, tuple[np.ndarray, np.ndarray]], names: list[str]) -> None:
+def _plot6(
+    axes,
+    series: dict[str, tuple[np.ndarray, np.ndarray]],
+    names: list[str],
+    measured: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+) -> None:
+    """Six panels of ``series``; the desired and nominal lines on top of the cases, so
+    that they stay visible; ``measured`` (a case's readings, where ``series`` holds the
+    plant's own motion) thin and faint behind them."""
     labels = _labels(series)
     for kind, (t, rows) in series.items():
+        on_top = {"zorder": 3} if kind in ("desired", "nominal") else {}
         for k in range(6):
             ax = axes[k // 3, k % 3]
-            ax.plot(t, rows[:, k], label=labels[kind], **STYLES[kind])
+            ax.plot(t, rows[:, k], label=labels[kind], **STYLES[kind], **on_top)
             ax.set_title(names[k])
             ax.grid(True, alpha=0.3)
+    for kind, (t, rows) in (measured or {}).items():
+        for k in range(6):
+            axes[k // 3, k % 3].plot(
+                t,
+                rows[:, k],
+                label=f"{LABELS[kind]} as measured",
+                color=STYLES[kind]["color"],
+                linewidth=0.6,
+                alpha=0.3,
+                zorder=1,
+            )
     axes[0, 0].legend(loc="best", fontsize=8)
+
+
+def verdict_caption(bands: VerdictBands, source: str) -> str:
+    """What a verdict checks, in words, for the figures' captions."""
+    return (
+        f"Verdict, judged {source} over the last {bands.window:g} s of the run (shaded): "
+        f"converged when the RMS of ‖v − v_d‖ ≤ {bands.twist_linear:g} m/s and of ‖ω − ω_d‖ ≤ "
+        f"{bands.twist_angular:g} rad/s (the short thick lines are each run's RMS), the largest "
+        f"‖p − p_d‖ ≤ {bands.pose_linear:g} m and rotation error ≤ {bands.pose_angular:g} rad, "
+        "no joint stop, speed-limit event, saturated command or damped step, σ_min/σ_max ≥ "
+        f"{bands.sigma_ratio_margin:g} throughout and momentum drift ≤ {bands.momentum_drift:g}."
+    )
 
 
 def _notes(
@@ -211,36 +246,69 @@ def velocity_figure(
     fig, axes = _grid(
         title,
         (
-            "linear velocity [m/s]\n(as the controller measured it)",
-            "angular velocity [rad/s]\n(as the controller measured it)",
+            f"linear velocity [m/s]\n({source})",
+            f"angular velocity [rad/s]\n({source})",
             f"tracking error\n({source})",
         ),
     )
     first = runs[present[0]]
     series = {"desired": (first.time["twist_desired"], first.data["twist_desired"])}
-    series.update({c: (runs[c].time["twist"], runs[c].data["twist"]) for c in present})
-    _plot6(axes, series, [f"v_{a}" for a in AXES] + [f"omega_{a}" for a in AXES])
-    error_axes = {
-        "‖v − v_d‖ [m/s]": (0, bands.twist_linear, "RMS band"),
-        "‖ω − ω_d‖ [rad/s]": (1, bands.twist_angular, "RMS band"),
-        "‖p − p_d‖ [m]": (2, bands.pose_linear, "max band"),
-    }
-    for case in present:
-        t, twist_error, pose_error = task_errors(runs[case], robot if truth else None, task_frame)
+    errors = {c: task_errors(runs[c], robot if truth else None, task_frame) for c in present}
+    measured = {c: (runs[c].time["twist"], runs[c].data["twist"]) for c in present}
+    if truth:  # the plant's twist: its error plus the desired twist of the same stamps
+        for c, (t, twist_error, _) in errors.items():
+            desired = runs[c].data["twist_desired"]
+            on_t = np.column_stack(
+                [np.interp(t, runs[c].time["twist_desired"], desired[:, k]) for k in range(6)]
+            )
+            series[c] = (t, twist_error + on_t)
+    else:
+        series.update(measured)
+    _plot6(
+        axes,
+        series,
+        [f"v_{a}" for a in AXES] + [f"omega_{a}" for a in AXES],
+        measured if truth else None,
+    )
+    error_axes = (
+        ("‖v − v_d‖ [m/s]", bands.twist_linear, "RMS"),
+        ("‖ω − ω_d‖ [rad/s]", bands.twist_angular, "RMS"),
+        ("‖p − p_d‖ [m]", bands.pose_linear, "max"),
+    )
+    end = max(errors[c][0][-1] for c in present)
+    window = (max(end - bands.window, 0.0), end)
+    for case, (t, twist_error, pose_error) in errors.items():
         values = (
             np.linalg.norm(twist_error[:, :3], axis=1),
             np.linalg.norm(twist_error[:, 3:], axis=1),
             np.linalg.norm(pose_error[:, :3], axis=1),
         )
-        for ax, y in zip(axes[2], values, strict=True):
+        tail = t >= window[0]
+        for ax, y, (_, _, what) in zip(axes[2], values, error_axes, strict=True):
             ax.semilogy(t, np.where(y > 0, y, np.nan), label=LABELS[case], **STYLES[case])
-    for name, (j, band, what) in error_axes.items():
-        ax = axes[2, j]
-        ax.axhline(band, color="0.4", linestyle="-.", linewidth=0.8, label=f"verdict {what}")
+            judged = np.sqrt(np.mean(y[tail] ** 2)) if what == "RMS" else np.max(y[tail])
+            ax.plot(
+                window,
+                (judged, judged),
+                color=STYLES[case]["color"],
+                linewidth=3.0,
+                solid_capstyle="butt",
+                label=f"{LABELS[case]}: its {what} in the window",
+            )
+    for ax, (name, band, what) in zip(axes[2], error_axes, strict=True):
+        ax.axvspan(*window, color="0.92", zorder=0, label=f"verdict window ({bands.window:g} s)")
+        ax.plot(
+            window,
+            (band, band),
+            color="0.3",
+            linestyle="-.",
+            linewidth=1.0,
+            label=f"verdict band ({what} ≤ {band:g})",
+        )
         ax.set_title(name)
         ax.grid(True, which="both", alpha=0.3)
-    axes[2, 0].legend(loc="best", fontsize=8)
-    _notes(fig, present, runs, verdicts)
+    axes[2, 0].legend(loc="best", fontsize=7)
+    _notes(fig, present, runs, verdicts, verdict_caption(bands, source))
     return fig
 
 
