@@ -234,20 +234,26 @@ def main() -> int:
         f"wall (real-time factor {result['real_time_factor']:.2f}), recorder on, "
         f"sampled every {SAMPLE_PERIOD:g} s"
     )
-    print("| process | RSS first / last / max [MiB] | CPU s per simulated s |")
+    # RSS at the start, then at each quarter of the wall time: a leak grows in every quarter,
+    # a queue that fills to its depth (DDS histories) only in the first
+    print("| process | RSS first / 1/4 / 1/2 / 3/4 / last [MiB] | CPU s per simulated s |")
     print("|---|---:|---:|")
     for name, rows in sorted(samples.items()):
         rss = [r[1] for r in rows]
+        quarters = [rss[min(len(rss) - 1, len(rss) * k // 4)] for k in (1, 2, 3)]
         cpu = (rows[-1][2] - rows[0][2]) / max(
             args.duration * (rows[-1][0] - rows[0][0]) / result["wall_time"], 1e-9
         )
-        print(f"| {name} | {rss[0]:.0f} / {rss[-1]:.0f} / {max(rss):.0f} | {cpu:.2f} |")
+        shown = " / ".join(f"{value:.0f}" for value in (rss[0], *quarters, rss[-1]))
+        print(f"| {name} | {shown} | {cpu:.2f} |")
     checks = {
-        f"state messages = {steps} on every per-step topic, {every_10_ms} on /clock and "
-        "/target/odom (every 10 ms)": all(
-            c == (every_10_ms if topic in ("/clock", "/target/odom") else steps)
+        f"state messages = {steps} on every per-step topic, {every_10_ms} on /target/odom "
+        "(every 10 ms), on /clock as many and the states published again": all(
+            c == (every_10_ms if topic == "/target/odom" else steps)
             for topic, c in counts.items()
-        ),
+            if topic != "/clock"
+        )
+        and every_10_ms <= counts["/clock"] <= every_10_ms + result["repeated_states"],
         "no mis-paired step": mispaired == 0,
         "no zero-torque step": result["timeouts"] == 0,
         "no rejected command": result["rejected_commands"] == 0,
@@ -265,7 +271,8 @@ def main() -> int:
         )
     print(
         f"\nmessages: {counts}; mis-paired steps: {mispaired}; timeouts "
-        f"{result['timeouts']}, late answers {result.get('late_answers', 0)}"
+        f"{result['timeouts']}, late answers {result.get('late_answers', 0)}, states published "
+        f"again {result['repeated_states']}"
     )
     for text, ok in checks.items():
         print(f"{'PASS' if ok else 'FAIL'}  {text}")
@@ -281,6 +288,7 @@ def _simulators_only(run) -> None:
         ("joints", "/joint_states"),
         ("wrench", "/ft_sensor/wrench"),
         ("base", "/base/odom"),
+        ("target", "/target/odom"),
     ):
         time_, data = run.time[kind], run.data[kind]
         keep = np.isfinite(data).all(axis=1) & (time_ <= end) & (np.abs(data) < 1e299).all(axis=1)
