@@ -163,8 +163,8 @@ def _plot6(
                 rows[:, k],
                 label=f"{LABELS[kind]} as measured",
                 color=STYLES[kind]["color"],
-                linewidth=0.6,
-                alpha=0.3,
+                linewidth=0.5,
+                alpha=0.2,
                 zorder=1,
             )
     axes[0, 0].legend(loc="best", fontsize=8)
@@ -175,7 +175,8 @@ def verdict_caption(bands: VerdictBands, source: str) -> str:
     return (
         f"Verdict, judged {source} over the last {bands.window:g} s of the run (shaded): "
         f"converged when the RMS of ‖v − v_d‖ ≤ {bands.twist_linear:g} m/s and of ‖ω − ω_d‖ ≤ "
-        f"{bands.twist_angular:g} rad/s (the short thick lines are each run's RMS), the largest "
+        f"{bands.twist_angular:g} rad/s (the short thick lines: each run's RMS there, its largest "
+        f"value for ‖p − p_d‖), the largest "
         f"‖p − p_d‖ ≤ {bands.pose_linear:g} m and rotation error ≤ {bands.pose_angular:g} rad, "
         "no joint stop, speed-limit event, saturated command or damped step, σ_min/σ_max ≥ "
         f"{bands.sigma_ratio_margin:g} throughout and momentum drift ≤ {bands.momentum_drift:g}."
