@@ -160,9 +160,20 @@ def _values(status: DiagnosticStatus) -> dict[str, str]:
     return {kv.key: kv.value for kv in status.values}
 
 
-def _run(node, disturb=None) -> tuple[dict, dict, list, int]:
+def _counted(counted_by: str | None, status: dict, diagnostics: list, sent: int) -> bool:
+    """The node that drops the stray's messages has counted every one of them."""
+    if counted_by == "controller":
+        return bool(diagnostics) and int(_values(diagnostics[-1])["dropped_inputs"]) == sent
+    if counted_by == "simulator":
+        return status.get("foreign_commands") == sent
+    return True
+
+
+def _run(node, disturb=None, counted_by: str | None = None) -> tuple[dict, dict, list, int]:
     """(the states by stamp, the simulator's last status, the controller's diagnostics,
-    what the stray sent)."""
+    what the stray sent). The stray reacts from this process, which a loaded machine may
+    run late: the run is over once the stray has sent nothing for a second and the node
+    that drops its messages has reported them (both bounded in time)."""
     seen, status, diagnostics = (
         collect_joints(node),
         sim_status(node),
@@ -175,6 +186,16 @@ def _run(node, disturb=None) -> tuple[dict, dict, list, int]:
         assert spin_until(node, lambda: status.get("finished"), 120.0), (
             sim.output()[-3000:] + ctl.output()[-3000:]
         )
+        sent = [-1]
+
+        def stray_done() -> bool:
+            done = stray.sent == sent[0]
+            sent[0] = stray.sent
+            return done
+
+        while not stray_done():
+            spin_until(node, lambda: False, 1.0)
+        spin_until(node, lambda: _counted(counted_by, status, diagnostics, stray.sent), 20.0)
         # the controller's report after its last answer
         spin_until(node, lambda: False, 2.5)
         assert ctl.stop(signal.SIGTERM) == 0 and "Traceback" not in ctl.output(), ctl.output()
@@ -204,7 +225,7 @@ def test_a_stray_publisher_neither_freezes_nor_drives_a_run(node, undisturbed, n
     """The run ends (it used to wait forever, or step on a stranger's torque), equal to the
     undisturbed run; what the stray sent is counted by the node that dropped it."""
     disturb, counted_by = DISTURBANCES[name]
-    states, status, diagnostics, sent = _run(node, disturb)
+    states, status, diagnostics, sent = _run(node, disturb, counted_by)
     _assert_identical(undisturbed[0], states)
     assert sent >= 50, sent  # the stray acted on most states of its window
     assert status["timeouts"] == 0 and status["duplicate_answers"] == 0, status
