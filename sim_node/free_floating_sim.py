@@ -275,8 +275,8 @@ class FreeFloatingSimNode(Node):
         if self.mode == "free_running":
             self._warn(self.pairing.on_free_running_command(tau, answers_ns, self.sim_ns))
             return
-        if self.diverged or self.finished:
-            return
+        if (self.diverged or self.finished) and answers_ns is not None:
+            return  # nothing more to answer; an untagged command is still counted as foreign
         tau, warning = self.pairing.on_command(tau, answers_ns, self.sim_ns)
         self._warn(warning)
         if tau is None:

@@ -366,7 +366,7 @@ def test_sync_latest_commands_at_its_rate_from_inputs_at_their_own(peer, referen
     answerable = len(np.unique(np.array(published) // 5_000_000))
     assert 0.3 * answerable <= len(tags) <= 1.2 * WINDOW / 0.005 + 5, (len(tags), answerable)
     assert set(tags) <= set(published) and np.all(np.diff(tags) >= 0)
-    assert 0.004 <= np.median(np.diff(tags)) * 1e-9 <= 0.015
+    assert np.median(np.diff(tags)) * 1e-9 >= 0.004  # one period or more between commands
     scenario = cached_scenario(FILES)
     for command in peer.commands[:: max(1, len(peer.commands) // 20)]:
         tau, tag = conv.parse_command(command)

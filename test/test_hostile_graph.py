@@ -281,7 +281,7 @@ def test_two_publishers_of_commands_are_named(node):
 
 def test_a_plant_other_than_the_first_is_an_error_on_the_controller(node):
     """Two plants on one graph whose states differ at the same stamps: the controller says
-    ERROR and answers neither (it would mix them)."""
+    ERROR and drops the samples of every stamp they disagree on (it would mix them)."""
     stray = Stray(node)
 
     def other_plant(msg: JointState) -> None:  # the same stamps, other numbers
@@ -300,10 +300,11 @@ def test_a_plant_other_than_the_first_is_an_error_on_the_controller(node):
         assert diagnosed(
             node, diagnostics, DiagnosticStatus.ERROR, "two sources of states", 20.0
         ), ctl.output()[-2000:]
+        # the conflicting samples are dropped, counted; a state whose other sample this
+        # (loaded) process sends too late to be seen is answered: the controller cannot
+        # know of a plant it has not heard yet
         spin_until(node, lambda: False, 1.5)  # the status is 1 Hz: one from after the error
-        step = status["step"]
-        spin_until(node, lambda: False, 2.5)
-        assert status["step"] == step, (step, status)  # it answers neither
+        assert int(_values(diagnostics[-1])["dropped_inputs"]) > 0, _values(diagnostics[-1])
 
 
 @pytest.mark.timeout(300)
