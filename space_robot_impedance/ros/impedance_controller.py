@@ -92,6 +92,15 @@ class ImpedanceControllerBase:
         self.values = declare_and_read(self, self.PARAMETERS, foreign=SIM_PARAMETERS)
         self.config: ControllerConfig | None = None
         self._command_pub = None
+        # once a node, however often it is configured
+        self.add_on_set_parameters_callback(
+            live_update_validator(
+                CONTROLLER_PARAMETERS,
+                cross_check=self._check_settings,
+                current=lambda: self.values,
+            )
+        )
+        self.add_post_set_parameters_callback(self._apply_parameters)
 
     def _configure(self) -> None:
         """Raises ParameterError (or RobotModelError) for a configuration it cannot use."""
@@ -183,10 +192,6 @@ class ImpedanceControllerBase:
         else:
             self.create_timer(0.01, self._try_answer, clock=steady)
         self.create_timer(0.5, self._watch_inputs, clock=steady)
-        if not self._parameter_callbacks_added:  # once a node, however often configured
-            self._parameter_callbacks_added = True
-            self.add_on_set_parameters_callback(self._validate_update)
-            self.add_post_set_parameters_callback(self._apply_parameters)
         s = self.config.settings
         self.get_logger().info(
             f"task frame {s.task_frame}, force feedback {s.force_feedback}, wrench prediction "
@@ -213,13 +218,6 @@ class ImpedanceControllerBase:
             self._command_pub = None
 
     # --- live parameters ----------------------------------------------------------
-
-    _parameter_callbacks_added = False
-
-    def _validate_update(self, parameters):
-        return live_update_validator(
-            CONTROLLER_PARAMETERS, cross_check=self._check_settings, current=lambda: self.values
-        )(parameters)
 
     @staticmethod
     def _check_settings(values: dict) -> str | None:
