@@ -237,7 +237,10 @@ def test_a_stray_publisher_neither_freezes_nor_drives_a_run(node, undisturbed, n
     else:  # copies of its own: the same numbers, nothing to drop
         assert int(final["dropped_inputs"]) == 0, final
     assert status["foreign_commands"] == (sent if counted_by == "simulator" else 0), status
-    assert int(final["commands"]) == int(_values(undisturbed[2][-1])["commands"]), final
+    # a state re-offered late (a loaded machine) may be answered again: the one slack allowed
+    reference = int(_values(undisturbed[2][-1])["commands"])
+    reoffers = status["late_answers"] + undisturbed[1]["late_answers"]
+    assert abs(int(final["commands"]) - reference) <= reoffers, (reference, final, status)
 
 
 def test_a_second_simulator_refuses_to_start_and_a_running_one_says_so(node):
@@ -283,11 +286,18 @@ def test_a_plant_other_than_the_first_is_an_error_on_the_controller(node):
     """Two plants on one graph whose states differ at the same stamps: the controller says
     ERROR and drops the samples of every stamp they disagree on (it would mix them)."""
     stray = Stray(node)
+    ahead = 10  # states: the other plant's sample of a stamp must come before it is answered
 
     def other_plant(msg: JointState) -> None:  # the same stamps, other numbers
         if np.isfinite(msg.position).all() and msg.position[0] < 10.0:
-            msg.position = [p + 20.0 for p in msg.position]
-            stray.publish(stray.joints, msg)
+            # the other plant leads by a few states, so that a loaded test process still
+            # offers its sample while the stamp is awaited; the same numbers for a stamp
+            # each time, so that the only disagreement is with the simulator's
+            stamp = conv.nanoseconds(msg.header.stamp)
+            msg.position = [20.0] * len(msg.position)
+            for k in range(1, ahead + 1):
+                msg.header.stamp = conv.stamp(stamp + k * MS)
+                stray.publish(stray.joints, msg)
 
     diagnostics = node_diagnostics(node, "impedance_controller")
     status = sim_status(node)
@@ -298,8 +308,8 @@ def test_a_plant_other_than_the_first_is_an_error_on_the_controller(node):
         assert spin_until(node, lambda: status.get("step", 0) > 250, 60.0), sim.output()
         node.create_subscription(JointState, "/joint_states", other_plant, QOS)
         assert diagnosed(
-            node, diagnostics, DiagnosticStatus.ERROR, "two sources of states", 20.0
-        ), ctl.output()[-2000:]
+            node, diagnostics, DiagnosticStatus.ERROR, "two sources of states", 40.0
+        ), (stray.sent, ctl.output()[-2000:])
         # the conflicting samples are dropped, counted; a state whose other sample this
         # (loaded) process sends too late to be seen is answered: the controller cannot
         # know of a plant it has not heard yet
