@@ -237,10 +237,9 @@ def test_a_stray_publisher_neither_freezes_nor_drives_a_run(node, undisturbed, n
     else:  # copies of its own: the same numbers, nothing to drop
         assert int(final["dropped_inputs"]) == 0, final
     assert status["foreign_commands"] == (sent if counted_by == "simulator" else 0), status
-    # a state re-offered late (a loaded machine) may be answered again: the one slack allowed
-    reference = int(_values(undisturbed[2][-1])["commands"])
-    reoffers = status["late_answers"] + undisturbed[1]["late_answers"]
-    assert abs(int(final["commands"]) - reference) <= reoffers, (reference, final, status)
+    # a stray's samples that come after the run's last state are no plant running on: the
+    # last state is never answered again
+    assert int(final["commands"]) == int(_values(undisturbed[2][-1])["commands"]), final
 
 
 def test_a_second_simulator_refuses_to_start_and_a_running_one_says_so(node):

@@ -302,6 +302,7 @@ def test_exact_sync_keeps_the_awaited_state_whatever_else_comes():
     sync.refused(0)  # the law refused it: gone, tried again only if offered again
     assert sync.ready(needs_wrench=True) == (None, [])
     sync.resync()  # a plant that ran on: the far stamp is taken now
+    assert sync.ready(needs_wrench=True) == (None, [])  # the state kept is not answered again
     assert sync.put("joints", 10**15, "far") is None
 
 

@@ -155,8 +155,10 @@ class ExactStampSync:
 
     def resync(self) -> None:
         """Forget the last answered state: the next complete one is answered, however far
-        ahead (a free-running plant that ran on while this node did not)."""
+        ahead (a free-running plant that ran on while this node did not); the states kept
+        are the old ones, never answered again."""
         self.answered_ns = None
+        self.entries = {}
         self._resent = set()
 
 
