@@ -1,6 +1,8 @@
 """The identification of the grasped body (core/estimation.py): the relations it rests on,
 checked against Pinocchio, and what it identifies from exact and from bad data."""
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -66,7 +68,23 @@ def test_the_momentum_relation_holds_on_random_states(case1):
         assert_rel_close(inv.momentum + np.r_[R @ h_target[:3], R @ h_target[3:]], about_ee, 1e-10)
 
 
-def _run(case, target, estimator, seconds, noise_std=0.0, dead=False, seed=3):
+def _measured(state: RobotState, rng, velocity_noise_std: float) -> RobotState:
+    """The state with white noise on the joint rates [rad/s] and the base's velocity [m/s]
+    (the realistic profile's encoders and relative navigation), and a gyro's 1e-5 rad/s."""
+    if velocity_noise_std == 0.0:
+        return state
+    std = np.r_[np.full(3, velocity_noise_std), np.full(3, 1e-5)]
+    return dataclasses.replace(
+        state,
+        base_twist=state.base_twist + std * rng.normal(size=6),
+        joint_velocities=state.joint_velocities
+        + velocity_noise_std * rng.normal(size=len(state.joint_velocities)),
+    )
+
+
+def _run(
+    case, target, estimator, seconds, noise_std=0.0, dead=False, seed=3, velocity_noise_std=0.0
+):
     """Smooth torques on a plant with ``target``; the estimator fed what the controller has:
     the chaser's inverted chain at the measured state and the reading under the torque
     held over the period that ended at this state."""
@@ -77,11 +95,13 @@ def _run(case, target, estimator, seconds, noise_std=0.0, dead=False, seed=3):
     phases = rng.uniform(0, 2 * np.pi, 7)
     held = np.zeros(7)
     for k in range(int(round(seconds / plant.dt))):
-        inv = inverted_chain(robot, plant.state())
+        inv = inverted_chain(robot, _measured(plant.state(), rng, velocity_noise_std))
         reading = np.zeros(6) if dead else plant.internal_wrench(held, frame="ee")
         reading = reading + noise_std * rng.normal(size=6)
         p = inv.ee_placement[:3, 3]
-        estimator.update(inv.R_world_ee, inv.x_e_dot, inv.momentum, p, reading, plant.dt)
+        estimator.update(
+            inv.R_world_ee, inv.x_e_dot, inv.phi_dot, inv.H_e, inv.H_em, p, reading, plant.dt
+        )
         assert estimator.physical
         held = 3.0 * np.sin(2 * np.pi * 0.7 * k * plant.dt + phases)
         plant.step(held)
@@ -104,6 +124,23 @@ def test_exact_data_identify_the_target(case1, mass, offset):
     assert estimator.mass == pytest.approx(mass, rel=1e-3)
     assert np.allclose(estimator.parameters[1:4] / estimator.mass, offset, atol=1e-3)
     assert_rel_close(estimator.parameters[4:], truth[4:], 1e-2, "inertia about the ee origin")
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_velocity_noise_does_not_make_a_heavy_body_lighter(case1, seed):
+    """Errors in variables: the realistic encoders' and navigation's velocity noise (1e-3
+    rad/s, 1e-3 m/s) on both sides of the momentum relation biases least squares towards a
+    lighter body, most for a heavy one that barely moves. The maximum-likelihood fit
+    weighs each window by the noise the velocities carry at its pi: a 2000 kg body comes
+    out within 5 % and within its own covariance (NEES below chi2(10)'s 99.9 % point)."""
+    target = TargetParams(2000.0, (800.0, 800.0, 400.0), (0.5, 0.0, 0.5))
+    prior = case1.controller_config.estimated_target.inertia_in_ee()
+    estimator = GraspedInertiaEstimator(prior, window=0.2)
+    _run(case1, target, estimator, 12.0, noise_std=0.1, seed=seed, velocity_noise_std=1e-3)
+    truth = target.inertia_in_ee().toDynamicParameters()
+    error = estimator.parameters - truth
+    assert estimator.mass == pytest.approx(2000.0, rel=0.05)
+    assert error @ np.linalg.solve(estimator.covariance, error) < 29.6
 
 
 def test_the_estimate_stays_physical_under_noise_and_a_dead_sensor(case1):
@@ -138,8 +175,9 @@ def test_a_frozen_estimate_is_the_prior(case1):
 def test_the_estimator_refuses_a_non_finite_sample(case1):
     estimator = GraspedInertiaEstimator(case1.sim.target.inertia_in_ee())
     before = estimator.parameters.copy()
-    R, zero = np.eye(3), np.zeros(6)
+    R, zero, H_e, H_em = np.eye(3), np.zeros(6), np.eye(6), np.zeros((6, 7))
+    bad = np.r_[np.nan, np.zeros(5)]
     with pytest.raises(ValueError, match="non-finite"):
-        estimator.update(R, zero, zero, np.zeros(3), np.r_[np.nan, np.zeros(5)], 1e-3)
+        estimator.update(R, zero, np.zeros(7), H_e, H_em, np.zeros(3), bad, 1e-3)
     assert estimator.samples == 0 and np.array_equal(estimator.parameters, before)
-    assert not estimator._window.regressor.any()
+    assert estimator._window is None and estimator._last_velocities is None

@@ -590,7 +590,14 @@ class ImpedanceController:
             raise ValueError("non-finite torque: the sample is refused, the estimate kept")
         if adapt:
             self.estimator.update(
-                R, inv.x_e_dot, inv.momentum, inv.ee_placement[:3, 3], reading, period
+                R,
+                inv.x_e_dot,
+                inv.phi_dot,
+                inv.H_e,
+                inv.H_em,
+                inv.ee_placement[:3, 3],
+                reading,
+                period,
             )
         return tau, F_used
 

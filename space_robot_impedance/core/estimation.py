@@ -19,21 +19,30 @@ ee twist in ee axes (:func:`momentum_regressor`). Two relations follow, both in 
   consecutive windows (a triangular weight over both) it needs the reading's integral, not
   a derivative of anything.
 
-Samples are averaged over windows of ``window`` seconds. A window's momentum rows are
-instrumented by the previous window's regressor, its impulse rows by the impulse regressor
-two windows back (instrumental variables): encoder noise is on both sides of each relation,
-so least squares would be biased towards a lighter target (errors-in-variables, about 9 %
-for Table I's target), whereas a window's noise is independent of an earlier one's. Each
-kind of row and half (linear, angular) is weighted by its own residuals' variance; the
-covariance of the fit is the instrumental-variable sandwich.
+**Errors in variables, by maximum likelihood.** Samples are averaged over windows of
+``window`` seconds. The measured velocities u = (x_e_dot, phi_dot) carry the encoders' and
+the navigation's noise into both sides of each relation, so least squares is biased towards
+a lighter body, the more the heavier the body and the less it moves. The
+noise of one period's u is white: its covariance Sigma_u is half the mean outer product of
+consecutive differences (:meth:`GraspedInertiaEstimator.velocity_noise`; over 1 ms the
+motion itself changes u by far less). A window's momentum residual
+``r = z - C(p) h0 + X Y_h(v) pi`` then has the covariance ``B Sigma_u B^T / N`` with ``B =
+[H_e + K(pi), H_em]`` (the compound's momentum matrix, K the body's spatial inertia in world
+axes), an impulse residual ``K (Sigma_x / N1 + Sigma_x / N2) K^T``, each plus an extra
+variance per kind of row and half (linear, angular) that the residuals show beyond it (the
+wrist's noise, the navigation's pose errors, model errors). Whitening each residual by its
+covariance at the current pi and minimizing the sum of squares is the maximum-likelihood
+estimate of the errors-in-variables model (its dependence of the weights on pi is what
+removes the bias); the covariance is the inverse of its Gauss-Newton information.
 
 **Physically consistent.** The estimate is the maximum a posteriori body in Pinocchio's
 log-Cholesky parameters theta (``pin.LogCholeskyParameters``: every theta is a body with
 positive mass and a positive-definite inertia that satisfies the triangle inequalities),
-from the prior (``estimated_target``, a Gaussian in theta of ``prior_std``) and the fit
-with its covariance. The prior is a starting point, not a bound: where the data carry
-information they outweigh it as their covariance says; where they carry none (an axis the
-tumble never turns about) the prior holds.
+from the prior (``estimated_target``, a Gaussian in theta of ``prior_std``) and every window
+so far, by Levenberg-Marquardt in (h0, theta) from the last estimate. The prior is a
+starting point, not a bound: where the data carry information they outweigh it as their
+covariance says; where they carry none (an axis the tumble never turns about) the prior
+holds.
 
 Nothing here uses the true target.
 """
@@ -46,7 +55,7 @@ import pinocchio as pin
 from .frames import block_rotation, rotate6
 from .kernels import all_finite, kernel, matmul, matvec
 
-ITERATIONS = 20  # Gauss-Newton steps, at most, of the posterior per window
+ITERATIONS = 20  # Levenberg-Marquardt steps, at most, of the posterior per window
 
 
 def log_cholesky(inertia: pin.Inertia) -> np.ndarray:
@@ -114,25 +123,31 @@ def momentum_regressor(twist: np.ndarray) -> np.ndarray:
 def _add_sample(
     regressor: np.ndarray,
     chaser: np.ndarray,
+    momentum_matrix: np.ndarray,
     impulse: np.ndarray,
     transport: np.ndarray,
     R: np.ndarray,
     x_e_dot: np.ndarray,
-    momentum: np.ndarray,
+    phi_dot: np.ndarray,
+    H_e: np.ndarray,
+    H_em: np.ndarray,
     p: np.ndarray,
     reading: np.ndarray,
     dt: float,
     s: float,
 ) -> None:
     """One period into a window's sums: ``regressor`` += X Y_h (the target's momentum
-    regressor, world axes, about the ee origin); ``chaser`` += (z, p); ``impulse`` (2, 6)
-    += the wrench on the target (minus the reading, world) times dt and s dt; ``transport``
-    (2, 6, 10) += the regressor of (0, p_dot x L) times dt and s dt (s: the window's elapsed
-    fraction, for the triangular weights)."""
+    regressor, world axes, about the ee origin); ``chaser`` += (z, p), z = H_e x_e_dot +
+    H_em phi_dot (eq 7); ``momentum_matrix`` += [H_e, H_em] (z's map from the velocities,
+    for their noise); ``impulse`` (2, 6) += the wrench on the target (minus the reading,
+    world) times dt and s dt; ``transport`` (2, 6, 10) += the regressor of (0, p_dot x L)
+    times dt and s dt (s: the window's elapsed fraction, for the triangular weights)."""
     A = matmul(block_rotation(R), momentum_regressor(rotate6(R.T, x_e_dot)))
     regressor += A
-    chaser[:6] += momentum
+    chaser[:6] += matvec(H_e, x_e_dot) + matvec(H_em, phi_dot)
     chaser[6:] += p
+    momentum_matrix[:, :6] += H_e
+    momentum_matrix[:, 6:] += H_em
     u = -rotate6(R, reading) * dt
     impulse[0] += u
     impulse[1] += s * u
@@ -142,14 +157,28 @@ def _add_sample(
         transport[1, 3:, j] += s * B
 
 
+@kernel
+def _add_difference(noise: np.ndarray, previous: np.ndarray, velocities: np.ndarray) -> None:
+    """``noise`` += d d^T with d the velocities minus the previous period's, which become
+    ``previous``: over 1 ms the motion changes them by far less than white noise does."""
+    n = len(velocities)
+    for i in range(n):
+        d_i = velocities[i] - previous[i]
+        for j in range(n):
+            noise[i, j] += d_i * (velocities[j] - previous[j])
+    previous[:] = velocities
+
+
 class _Window:
     """The sums of one window (:func:`_add_sample`)."""
 
-    def __init__(self) -> None:
+    def __init__(self, n_velocities: int) -> None:
         self.regressor = np.zeros((6, 10))
         self.chaser = np.zeros(9)
+        self.momentum_matrix = np.zeros((6, n_velocities))
         self.impulse = np.zeros((2, 6))
         self.transport = np.zeros((2, 6, 10))
+        self.R = np.eye(3)
         self.count = 0
 
 
@@ -160,10 +189,19 @@ def _translation(p: np.ndarray) -> np.ndarray:
     return C
 
 
-#: the kinds of rows and their halves, in the order of the weights
+#: the kinds of rows and their halves, in the order of their extra variances
 BLOCKS = ("momentum linear", "momentum angular", "impulse linear", "impulse angular")
-UNKNOWNS = 16  # h0 (6) and pi (10)
 VARIANCE_FLOOR = 1e-12  # of a block's starting variance
+DIFFERENCE_STEP = 1e-6  # of theta, for the Jacobian of the whitened residuals
+#: Pinocchio's spatial inertia (linear first) is linear in pi: I(pi)[:, c] = Y_h(e_c) pi
+INERTIA_BASIS = np.stack([momentum_regressor(e) for e in np.eye(6)], axis=1).transpose(2, 0, 1)
+
+
+def _block_rotations(R: np.ndarray) -> np.ndarray:
+    """(n, 6, 6) diag(R, R) of each of (n, 3, 3) rotations."""
+    X = np.zeros((len(R), 6, 6))
+    X[:, :3, :3] = X[:, 3:, 3:] = R
+    return X
 
 
 class GraspedInertiaEstimator:
@@ -177,7 +215,8 @@ class GraspedInertiaEstimator:
             ratios).
         window: [s] of the windows over which samples are averaged; an update per window.
         momentum_std: (linear [N s], angular [N m s]) starting noise of a window's mean
-            momentum (the weights are then the residuals' own).
+            momentum beyond what the velocities' noise explains (then the residuals show
+            it).
         impulse_std: (linear [N s], angular [N m s]) the same for the wrist impulse rows.
         wrist_impulse: use the wrist impulse rows (False: momentum conservation only, no
             wrist sensor).
@@ -221,18 +260,14 @@ class GraspedInertiaEstimator:
         self.parameters = self._dynamic_parameters(self.theta)
         J = pin.LogCholeskyParameters(self.theta).calculateJacobian()
         self.covariance = J @ self.theta_covariance @ J.T
-        self._window, self._previous = _Window(), None
-        self._rows: list[dict[str, tuple[np.ndarray, np.ndarray]]] = []  # the last two windows'
-        n = UNKNOWNS
-        self._sums = {
-            "ZM": np.zeros((4, n, n)),
-            "Zy": np.zeros((4, n)),
-            "ZZ": np.zeros((4, n, n)),
-            "MM": np.zeros((4, n, n)),
-            "My": np.zeros((4, n)),
-            "yy": np.zeros(4),
-            "rows": np.zeros(4),
-        }
+        self.h0: np.ndarray | None = None  # the compound's momentum, once fitted
+        self._window: _Window | None = None
+        self._previous: _Window | None = None
+        self._momentum_rows: list[tuple[np.ndarray, ...]] = []
+        self._impulse_rows: list[tuple[np.ndarray, ...]] = []
+        self._difference_sum: np.ndarray | None = None  # sum of d d^T
+        self._last_velocities: np.ndarray | None = None
+        self._differences = 0
         self.variance = self.start_variance.copy()
         self.samples = self.windows = self.updates = 0
         self.identified = False
@@ -245,43 +280,54 @@ class GraspedInertiaEstimator:
         self,
         R_world_ee: np.ndarray,
         x_e_dot: np.ndarray,
-        momentum: np.ndarray,
+        phi_dot: np.ndarray,
+        H_e: np.ndarray,
+        H_em: np.ndarray,
         ee_position: np.ndarray,
         reading: np.ndarray,
         period: float,
     ) -> bool:
-        """Add one control period: the ee orientation and twist (world) and the chaser's
-        momentum about the ee origin (eq 7), all from the measured state, the ee position
-        (world) and the tared wrist reading (sensor frame ``ee``). Returns whether the
-        estimate was updated (at the end of a window).
+        """Add one control period: the ee orientation and twist (world), the joint rates and
+        the chaser's momentum matrices of eq (7) (``H_e``, ``H_em``: the inverted chain at
+        the measured state), the ee position (world) and the tared wrist reading (sensor
+        frame ``ee``). Returns whether the estimate was updated (at the end of a window).
 
         Raises ValueError, with the estimate and the window unchanged, for a non-finite
         sample: a bad sample never poisons the ones after it.
         """
         if self.frozen:
             return False
-        if not (
-            all_finite(x_e_dot)
-            and all_finite(momentum)
-            and all_finite(ee_position)
-            and all_finite(reading)
-            and all_finite(R_world_ee)
+        if not all(
+            all_finite(x) for x in (x_e_dot, phi_dot, H_e, H_em, ee_position, reading, R_world_ee)
         ):
             raise ValueError("inertia estimator: non-finite sample refused")
+        velocities = np.concatenate((x_e_dot, phi_dot))
+        if self._window is None:
+            self._window = _Window(len(velocities))
         w = self._window
         _add_sample(
             w.regressor,
             w.chaser,
+            w.momentum_matrix,
             w.impulse,
             w.transport,
             R_world_ee,
             x_e_dot,
-            momentum,
+            phi_dot,
+            H_e,
+            H_em,
             ee_position,
             reading,
             period,
             w.count * period / self.window,
         )
+        if self._last_velocities is None:
+            self._difference_sum = np.zeros((len(velocities), len(velocities)))
+            self._last_velocities = velocities
+        else:
+            _add_difference(self._difference_sum, self._last_velocities, velocities)
+            self._differences += 1
+        w.R = R_world_ee
         w.count += 1
         self.samples += 1
         if w.count * period < self.window - 1e-12:
@@ -290,124 +336,196 @@ class GraspedInertiaEstimator:
         return self._solve()
 
     def _close_window(self) -> None:
-        """The window's rows, instrumented by earlier windows' rows, into the sums."""
-        w, self._window = self._window, _Window()
+        """The window's momentum row and, with the one before, its impulse row."""
+        w, self._window = self._window, None
         w.regressor /= w.count
         w.chaser /= w.count
+        w.momentum_matrix /= w.count
         self.windows += 1
-        rows = {"momentum": (np.hstack([_translation(w.chaser[6:]), -w.regressor]), w.chaser[:6])}
+        C = _translation(w.chaser[6:])
+        self._momentum_rows.append((w.chaser[:6], C, w.regressor, w.momentum_matrix, w.R, w.count))
         if self._previous is not None and self.wrist_impulse:
-            rows["impulse"] = self._impulse_row(self._previous, w)
+            M, y = self._impulse_row(self._previous, w)
+            inverse_counts = 1.0 / self._previous.count + 1.0 / w.count
+            self._impulse_rows.append((y, M, w.R, inverse_counts))
         self._previous = w
-        # momentum: the previous window's regressor; impulse (two windows): two rows back
-        history = self._rows
-        instruments = {
-            "momentum": history[-1].get("momentum") if history else None,
-            "impulse": history[-2].get("impulse") if len(history) >= 2 else None,
-        }
-        self._rows = [*history[-1:], rows]
-        sums = self._sums
-        for kind, (M, y) in rows.items():
-            if instruments[kind] is None:
-                continue
-            Z = instruments[kind][0]
-            for half, name in enumerate(("linear", "angular")):
-                b, h = BLOCKS.index(f"{kind} {name}"), slice(3 * half, 3 * half + 3)
-                sums["ZM"][b] += Z[h].T @ M[h]
-                sums["Zy"][b] += Z[h].T @ y[h]
-                sums["ZZ"][b] += Z[h].T @ Z[h]
-                sums["MM"][b] += M[h].T @ M[h]
-                sums["My"][b] += M[h].T @ y[h]
-                sums["yy"][b] += y[h] @ y[h]
-                sums["rows"][b] += 3
 
     @staticmethod
     def _impulse_row(first: _Window, second: _Window) -> tuple[np.ndarray, np.ndarray]:
-        """(M, y) of the wrist impulse between the centres of two consecutive windows:
-        the difference of the momentum's window means is the rate integrated with weight s
-        over the first window and 1 - s over the second."""
-        transport = first.transport[1] + second.transport[0] - second.transport[1]
-        M = np.zeros((6, UNKNOWNS))
-        M[:, 6:] = second.regressor - first.regressor + transport
+        """(M, y), ``y = M pi``, of the wrist impulse between the centres of two consecutive
+        windows: the difference of the momentum's window means is the rate integrated with
+        weight s over the first window and 1 - s over the second."""
+        M = second.regressor - first.regressor + first.transport[1]
+        M += second.transport[0] - second.transport[1]
         y = first.impulse[1] + second.impulse[0] - second.impulse[1]
         return M, y
 
-    def _identified(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """(pi, covariance) of the instrumental-variable fit of the rows so far, each block
-        weighted by its residuals' variance; None while they do not determine it."""
-        if self.windows < self.min_windows:
-            return None
-        try:
-            x, covariance, variance = self._fit(self.variance)
-        except np.linalg.LinAlgError:  # the rows do not determine the unknowns yet
-            return None
-        if not (np.isfinite(x).all() and np.isfinite(covariance).all()):
-            return None
-        self.variance = variance
-        P = 0.5 * (covariance[6:, 6:] + covariance[6:, 6:].T)
-        return x[6:], P
+    def velocity_noise(self) -> np.ndarray:
+        """(13, 13) covariance of one period's measured velocities (x_e_dot, phi_dot): half
+        the mean outer product of consecutive differences (white noise; the motion's own
+        change over a period is far smaller)."""
+        Sigma = 0.5 * self._difference_sum / max(self._differences, 1)
+        # exact data: the differences are the motion's, possibly rank-deficient
+        return Sigma + np.eye(len(Sigma)) * (1e-12 * np.trace(Sigma) / len(Sigma) + 1e-30)
 
-    def _fit(self, variance: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(x, covariance, variance): the fit reweighted by its blocks' residuals."""
-        sums, used = self._sums, self._sums["rows"] > 0
-        # a block's variance stays above VARIANCE_FLOOR of its starting value: exact data
-        # would otherwise weigh one block 1e30 times another and drown it in round-off
+    def _stacked(self) -> dict[str, np.ndarray]:
+        rows = {"momentum": self._momentum_rows, "impulse": self._impulse_rows}
+        names = {"momentum": ("z", "C", "A", "G", "R", "count"), "impulse": ("y", "M", "R", "w")}
+        data = {}
+        for kind, kept in rows.items():
+            for i, name in enumerate(names[kind]):
+                data[f"{kind} {name}"] = np.array([row[i] for row in kept])
+        for kind in rows:  # d K / d pi_j = X E_j X^T, K the body's inertia in world axes
+            X = _block_rotations(data[f"{kind} R"].reshape(-1, 3, 3))
+            data[f"{kind} Kj"] = np.einsum("nab,jbc,ndc->njad", X, INERTIA_BASIS, X)
+        return data
+
+    def _noise(
+        self, data: dict, Sigma: np.ndarray, kind: str, pi: np.ndarray, derivatives: bool
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """(S0, dS0/dpi): the covariance of each row that the velocities' noise explains,
+        (n, 6, 6), and its derivatives (n, 10, 6, 6). The velocities' noise moves the body's
+        momentum K(pi) x_e_dot (K: its spatial inertia in world axes) and, in a momentum row,
+        the chaser's too: B = [H_e + K, H_em], the compound's momentum matrix."""
+        Kj = data[f"{kind} Kj"]
+        K = np.einsum("njab,j->nab", Kj, pi)
+        if kind == "momentum":
+            B = data["momentum G"].copy()
+            B[:, :, :6] += K
+            P = Sigma[:6, :] @ B.transpose(0, 2, 1)
+            scale = 1.0 / data["momentum count"][:, None, None]
+            S0 = B @ Sigma @ B.transpose(0, 2, 1) * scale
+        else:
+            P = Sigma[:6, :6] @ K.transpose(0, 2, 1)
+            scale = data["impulse w"][:, None, None]
+            S0 = K @ P * scale
+        if not derivatives:
+            return S0, None
+        KP = Kj @ P[:, None]
+        return S0, (KP + KP.transpose(0, 1, 3, 2)) * scale[:, None]
+
+    def _evaluate(
+        self, data: dict, Sigma: np.ndarray, theta: np.ndarray, h0: np.ndarray, jacobian: bool
+    ) -> tuple[np.ndarray, np.ndarray | None, list[tuple[np.ndarray, np.ndarray]]]:
+        """(e, de/d(h0, theta), [(residuals, explained covariance) of each kind]): every row's
+        residual whitened by the Cholesky factor L of its noise covariance at this pi, and
+        the prior's; e @ e is twice the negative log-posterior, up to a constant. With L
+        depending on pi, de = L^-1 (dr - dL e) and dL = L Phi(L^-1 dS L^-T) (Phi: the lower
+        triangle, half the diagonal)."""
+        lc = pin.LogCholeskyParameters(theta)
+        pi = np.asarray(lc.toDynamicParameters(), dtype=float)
+        parts, jacobians, blocks = [], [], []
+        kinds = ["momentum"] + (["impulse"] if len(data["impulse y"]) else [])
+        for kind, v in zip(kinds, (self.variance[:2], self.variance[2:]), strict=False):
+            S0, dS = self._noise(data, Sigma, kind, pi, jacobian)
+            L_inv = np.linalg.inv(np.linalg.cholesky(S0 + np.diag(np.repeat(v, 3))))
+            if kind == "momentum":
+                r = data["momentum z"] - data["momentum C"] @ h0 + data["momentum A"] @ pi
+                dr_dpi, dr_dh0 = data["momentum A"], -data["momentum C"]
+            else:
+                r = data["impulse y"] - data["impulse M"] @ pi
+                dr_dpi, dr_dh0 = -data["impulse M"], None
+            e = np.einsum("nij,nj->ni", L_inv, r)
+            parts.append(e.ravel())
+            blocks.append((r, S0))
+            if not jacobian:
+                continue
+            n = len(r)
+            J = np.zeros((n, 6, 16))
+            if dr_dh0 is not None:
+                J[:, :, :6] = L_inv @ dr_dh0
+            M = L_inv[:, None] @ dS @ L_inv.transpose(0, 2, 1)[:, None]
+            phi = np.tril(M) - 0.5 * np.einsum("njii->nji", M)[..., None] * np.eye(6)
+            de_dpi = L_inv @ dr_dpi - np.einsum("njab,nb->naj", phi, e)
+            J[:, :, 6:] = de_dpi @ lc.calculateJacobian()
+            jacobians.append(J.reshape(6 * n, 16))
+        parts.append((theta - self.theta_prior) / self.prior_std)
+        if not jacobian:
+            return np.concatenate(parts), None, blocks
+        prior = np.zeros((10, 16))
+        prior[:, 6:] = np.eye(10) / self.prior_std
+        return np.concatenate(parts), np.vstack([*jacobians, prior]), blocks
+
+    def _fit(self, data: dict, Sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(theta, h0, covariance of (h0, theta)): the maximum a posteriori body, by
+        Levenberg-Marquardt from the last estimate."""
+        theta = self.theta.copy()
+        h0 = np.zeros(6) if self.h0 is None else self.h0.copy()
+        e, J, _ = self._evaluate(data, Sigma, theta, h0, True)
+        if self.h0 is None:  # linear in h0: one Gauss-Newton step in it alone is exact
+            h0 = h0 - np.linalg.lstsq(J[:, :6], e, rcond=None)[0]
+            e, J, _ = self._evaluate(data, Sigma, theta, h0, True)
+        damping = 1e-3
+        for _ in range(ITERATIONS):
+            H, g, cost = J.T @ J, J.T @ e, e @ e
+            while damping < 1e12:
+                step = np.linalg.solve(H + damping * np.diag(np.diag(H) + 1e-12), g)
+                trial = self._trial(data, Sigma, theta - step[6:], h0 - step[:6])
+                if trial @ trial <= cost:
+                    break
+                damping *= 10.0
+            else:
+                break
+            theta, h0, damping = theta - step[6:], h0 - step[:6], max(damping / 10.0, 1e-9)
+            e, J, _ = self._evaluate(data, Sigma, theta, h0, True)
+            if cost - e @ e <= 1e-9 * cost or np.abs(step[6:]).max() < 1e-7:
+                break
+        return theta, h0, np.linalg.inv(J.T @ J)
+
+    def _trial(self, data: dict, Sigma: np.ndarray, theta: np.ndarray, h0: np.ndarray):
+        """e at a trial step; infinite where the step leaves every body behind (a
+        covariance that is no longer one, a non-finite body)."""
+        try:
+            e = self._evaluate(data, Sigma, theta, h0, False)[0]
+        except np.linalg.LinAlgError:
+            return np.full(1, np.inf)
+        return e if np.isfinite(e).all() else np.full(1, np.inf)
+
+    def _reweight(self, blocks: list[tuple[np.ndarray, np.ndarray]]) -> None:
+        """Each block's extra variance v: what its residuals show beyond the velocities'
+        noise (model errors, the wrist's noise and saturation, the navigation's pose errors).
+        v is the one at which the residuals, whitened by their half's covariance S0 + v I,
+        have unit variance (bisection in log v: the statistic falls as v grows); the
+        diagonal of the residuals would miss an excess along a direction S0 calls quiet."""
         floor = VARIANCE_FLOOR * self.start_variance
-        for _ in range(3):
-            weight = np.where(used, 1.0 / variance, 0.0)
-            S = np.einsum("b,bij->ij", weight, sums["ZM"])
-            x = np.linalg.solve(S, np.einsum("b,bi->i", weight, sums["Zy"]))
-            residual = sums["yy"] - 2 * sums["My"] @ x + np.einsum("i,bij,j->b", x, sums["MM"], x)
-            per_row = residual / np.maximum(sums["rows"], 1)
-            variance = np.where(used, np.maximum(per_row, floor), variance)
-        weight = np.where(used, 1.0 / variance, 0.0)
-        S = np.einsum("b,bij->ij", weight, sums["ZM"])
-        S_inv = np.linalg.inv(S)
-        x = S_inv @ np.einsum("b,bi->i", weight, sums["Zy"])
-        return x, S_inv @ np.einsum("b,bij->ij", weight, sums["ZZ"]) @ S_inv.T, variance
+        for b, (r, S0) in zip((0, 2), blocks, strict=False):
+            for half in range(2):
+                h = slice(3 * half, 3 * half + 3)
+                S_h, r_h = S0[:, h, h], r[:, h]
+
+                def excess(v: float, S_h=S_h, r_h=r_h) -> float:
+                    whitened = np.linalg.solve(S_h + v * np.eye(3), r_h[..., None])[..., 0]
+                    return float(np.mean(np.einsum("ni,ni->n", r_h, whitened))) - 3.0
+
+                low, high = np.log(floor[b + half]), np.log(max(np.mean(r_h**2), floor[b + half]))
+                if excess(np.exp(low)) <= 0.0:
+                    self.variance[b + half] = floor[b + half]
+                    continue
+                for _ in range(40):
+                    middle = 0.5 * (low + high)
+                    low, high = (middle, high) if excess(np.exp(middle)) > 0.0 else (low, middle)
+                self.variance[b + half] = np.exp(high)
 
     def _solve(self) -> bool:
-        """The posterior of the prior and the identified pi (Gauss-Newton in theta)."""
-        identified = self._identified()
-        if identified is None:
+        """The posterior of the prior and every window so far, with the blocks' extra
+        variances re-estimated from its residuals in turn (twice; three times at first)."""
+        if self.windows < self.min_windows:
             return False
-        pi_hat, P = identified
-        eigenvalues, vectors = np.linalg.eigh(P)
-        # the sandwich is positive semi-definite; a negative eigenvalue is round-off
-        eigenvalues = np.maximum(eigenvalues, 1e-12 * eigenvalues[-1])
-        information = (vectors / eigenvalues) @ vectors.T
-        prior_information = 1.0 / self.prior_std**2
-
-        def cost(theta: np.ndarray) -> float:
-            r = self._dynamic_parameters(theta) - pi_hat
-            d = theta - self.theta_prior
-            return float(r @ information @ r + prior_information * d @ d)
-
-        theta = self.theta.copy()
-        current = cost(theta)
-        for _ in range(ITERATIONS):
-            lc = pin.LogCholeskyParameters(theta)
-            J = lc.calculateJacobian()
-            r = np.asarray(lc.toDynamicParameters()) - pi_hat
-            H = J.T @ information @ J + prior_information * np.eye(10)
-            g = J.T @ information @ r + prior_information * (theta - self.theta_prior)
-            step = np.linalg.solve(H, g)
-            t = 1.0
-            while t > 1e-6 and not cost(theta - t * step) <= current:
-                t *= 0.5
-            if t <= 1e-6:
-                break
-            theta = theta - t * step
-            current = cost(theta)
-            if np.abs(t * step).max() < 1e-10:
-                break
-        J = pin.LogCholeskyParameters(theta).calculateJacobian()
-        H = J.T @ information @ J + prior_information * np.eye(10)
-        theta_covariance = np.linalg.inv(H)
+        data, Sigma = self._stacked(), self.velocity_noise()
+        try:
+            for _ in range(2 if self.identified else 3):
+                theta, h0, covariance = self._fit(data, Sigma)
+                self._reweight(self._evaluate(data, Sigma, theta, h0, False)[2])
+            theta, h0, covariance = self._fit(data, Sigma)
+        except np.linalg.LinAlgError:  # the rows do not determine the unknowns yet
+            return False
+        theta_covariance = 0.5 * (covariance[6:, 6:] + covariance[6:, 6:].T)
         parameters = self._dynamic_parameters(theta)
         if not (np.isfinite(parameters).all() and np.isfinite(theta_covariance).all()):
             return False
-        self.theta, self.theta_covariance, self.parameters = theta, theta_covariance, parameters
+        self.theta, self.h0, self.theta_covariance = theta, h0, theta_covariance
+        self.parameters = parameters
+        J = pin.LogCholeskyParameters(theta).calculateJacobian()
         self.covariance = J @ theta_covariance @ J.T
         self.updates += 1
         self.identified = True

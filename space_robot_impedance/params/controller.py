@@ -152,15 +152,15 @@ CONTROLLER_PARAMETERS = (
         ParamSpec(
             "estimator.momentum_std",
             [0.01, 0.01],
-            "starting noise of a window's mean momentum [N s, N m s]; the weights then come "
-            "from the residuals",
+            "starting noise of a window's mean momentum beyond the velocities' own [N s, "
+            "N m s]; the residuals then show it",
             (length(2), finite, _positive_each),
         ),
         ParamSpec(
             "estimator.impulse_std",
             [0.01, 0.01],
-            "starting noise of a window pair's wrist impulse [N s, N m s]; the weights then "
-            "come from the residuals",
+            "starting noise of a window pair's wrist impulse beyond the velocities' [N s, "
+            "N m s]; the residuals then show it",
             (length(2), finite, _positive_each),
         ),
         ParamSpec(
