@@ -22,18 +22,18 @@ ee twist in ee axes (:func:`momentum_regressor`). Two relations follow, both in 
 **Errors in variables, by maximum likelihood.** Samples are averaged over windows of
 ``window`` seconds. The measured velocities u = (x_e_dot, phi_dot) carry the encoders' and
 the navigation's noise into both sides of each relation, so least squares is biased towards
-a lighter body, the more the heavier the body and the less it moves. The
-noise of one period's u is white: its covariance Sigma_u is half the mean outer product of
-consecutive differences (:meth:`GraspedInertiaEstimator.velocity_noise`; over 1 ms the
-motion itself changes u by far less). A window's momentum residual
-``r = z - C(p) h0 + X Y_h(v) pi`` then has the covariance ``B Sigma_u B^T / N`` with ``B =
-[H_e + K(pi), H_em]`` (the compound's momentum matrix, K the body's spatial inertia in world
-axes), an impulse residual ``K (Sigma_x / N1 + Sigma_x / N2) K^T``, each plus an extra
-variance per kind of row and half (linear, angular) that the residuals show beyond it (the
-wrist's noise, the navigation's pose errors, model errors). Whitening each residual by its
-covariance at the current pi and minimizing the sum of squares is the maximum-likelihood
-estimate of the errors-in-variables model (its dependence of the weights on pi is what
-removes the bias); the covariance is the inverse of its Gauss-Newton information.
+a lighter body, the more the heavier the body and the less it moves. The noise of one
+period's u is white: its covariance Sigma_u is half the mean outer product of consecutive
+differences (:meth:`GraspedInertiaEstimator.velocity_noise`; over 1 ms the motion itself
+changes u by far less). A window's momentum residual ``r = z - C(p) h0 + X Y_h(v) pi`` then
+has the covariance ``B Sigma_u B^T / N`` with ``B = [H_e + K(pi), H_em]`` (the compound's
+momentum matrix, K the body's spatial inertia in world axes), an impulse residual ``K
+(Sigma_x / N1 + Sigma_x / N2) K^T``, each plus an extra variance per kind of row and half
+(linear, angular) that the residuals show beyond it (the wrist's noise, the navigation's
+pose errors, model errors). Whitening each residual by its covariance at the current pi and
+minimizing the sum of squares is the maximum-likelihood estimate of the errors-in-variables
+model (the weights' dependence on pi is what removes the bias); the covariance is the
+inverse of its Gauss-Newton information.
 
 **Physically consistent.** The estimate is the maximum a posteriori body in Pinocchio's
 log-Cholesky parameters theta (``pin.LogCholeskyParameters``: every theta is a body with
