@@ -189,10 +189,7 @@ def _translation(p: np.ndarray) -> np.ndarray:
     return C
 
 
-#: the kinds of rows and their halves, in the order of their extra variances
-BLOCKS = ("momentum linear", "momentum angular", "impulse linear", "impulse angular")
 VARIANCE_FLOOR = 1e-12  # of a block's starting variance
-DIFFERENCE_STEP = 1e-6  # of theta, for the Jacobian of the whitened residuals
 #: Pinocchio's spatial inertia (linear first) is linear in pi: I(pi)[:, c] = Y_h(e_c) pi
 INERTIA_BASIS = np.stack([momentum_regressor(e) for e in np.eye(6)], axis=1).transpose(2, 0, 1)
 
@@ -268,6 +265,7 @@ class GraspedInertiaEstimator:
         self._difference_sum: np.ndarray | None = None  # sum of d d^T
         self._last_velocities: np.ndarray | None = None
         self._differences = 0
+        #: extra variances of the momentum rows (linear, angular), the impulse rows (same)
         self.variance = self.start_variance.copy()
         self.samples = self.windows = self.updates = 0
         self.identified = False
