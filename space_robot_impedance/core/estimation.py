@@ -194,13 +194,6 @@ VARIANCE_FLOOR = 1e-12  # of a block's starting variance
 INERTIA_BASIS = np.stack([momentum_regressor(e) for e in np.eye(6)], axis=1).transpose(2, 0, 1)
 
 
-def _block_rotations(R: np.ndarray) -> np.ndarray:
-    """(n, 6, 6) diag(R, R) of each of (n, 3, 3) rotations."""
-    X = np.zeros((len(R), 6, 6))
-    X[:, :3, :3] = X[:, 3:, 3:] = R
-    return X
-
-
 class GraspedInertiaEstimator:
     """Identification of the grasped body from momentum conservation and the wrist impulse.
 
@@ -341,11 +334,13 @@ class GraspedInertiaEstimator:
         w.momentum_matrix /= w.count
         self.windows += 1
         C = _translation(w.chaser[6:])
-        self._momentum_rows.append((w.chaser[:6], C, w.regressor, w.momentum_matrix, w.R, w.count))
+        X = block_rotation(w.R)  # d K / d pi_j = X E_j X^T, K the body's inertia in world axes
+        Kj = np.einsum("ab,jbc,dc->jad", X, INERTIA_BASIS, X)
+        self._momentum_rows.append((w.chaser[:6], C, w.regressor, w.momentum_matrix, Kj, w.count))
         if self._previous is not None and self.wrist_impulse:
             M, y = self._impulse_row(self._previous, w)
             inverse_counts = 1.0 / self._previous.count + 1.0 / w.count
-            self._impulse_rows.append((y, M, w.R, inverse_counts))
+            self._impulse_rows.append((y, M, Kj, inverse_counts))
         self._previous = w
 
     @staticmethod
@@ -368,15 +363,12 @@ class GraspedInertiaEstimator:
 
     def _stacked(self) -> dict[str, np.ndarray]:
         rows = {"momentum": self._momentum_rows, "impulse": self._impulse_rows}
-        names = {"momentum": ("z", "C", "A", "G", "R", "count"), "impulse": ("y", "M", "R", "w")}
-        data = {}
-        for kind, kept in rows.items():
-            for i, name in enumerate(names[kind]):
-                data[f"{kind} {name}"] = np.array([row[i] for row in kept])
-        for kind in rows:  # d K / d pi_j = X E_j X^T, K the body's inertia in world axes
-            X = _block_rotations(data[f"{kind} R"].reshape(-1, 3, 3))
-            data[f"{kind} Kj"] = np.einsum("nab,jbc,ndc->njad", X, INERTIA_BASIS, X)
-        return data
+        names = {"momentum": ("z", "C", "A", "G", "Kj", "count"), "impulse": ("y", "M", "Kj", "w")}
+        return {
+            f"{kind} {name}": np.array([row[i] for row in kept])
+            for kind, kept in rows.items()
+            for i, name in enumerate(names[kind])
+        }
 
     def _noise(
         self, data: dict, Sigma: np.ndarray, kind: str, pi: np.ndarray, derivatives: bool
