@@ -404,6 +404,7 @@ class GraspedInertiaEstimator:
         triangle, half the diagonal)."""
         lc = pin.LogCholeskyParameters(theta)
         pi = np.asarray(lc.toDynamicParameters(), dtype=float)
+        dpi_dtheta = lc.calculateJacobian() if jacobian else None
         parts, jacobians, blocks = [], [], []
         kinds = ["momentum"] + (["impulse"] if len(data["impulse y"]) else [])
         for kind, v in zip(kinds, (self.variance[:2], self.variance[2:]), strict=False):
@@ -427,7 +428,7 @@ class GraspedInertiaEstimator:
             M = L_inv[:, None] @ dS @ L_inv.transpose(0, 2, 1)[:, None]
             phi = np.tril(M) - 0.5 * np.einsum("njii->nji", M)[..., None] * np.eye(6)
             de_dpi = L_inv @ dr_dpi - np.einsum("njab,nb->naj", phi, e)
-            J[:, :, 6:] = de_dpi @ lc.calculateJacobian()
+            J[:, :, 6:] = de_dpi @ dpi_dtheta
             jacobians.append(J.reshape(6 * n, 16))
         parts.append((theta - self.theta_prior) / self.prior_std)
         if not jacobian:
@@ -436,15 +437,17 @@ class GraspedInertiaEstimator:
         prior[:, 6:] = np.eye(10) / self.prior_std
         return np.concatenate(parts), np.vstack([*jacobians, prior]), blocks
 
-    def _fit(self, data: dict, Sigma: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(theta, h0, covariance of (h0, theta)): the maximum a posteriori body, by
-        Levenberg-Marquardt from the last estimate."""
+    def _fit(
+        self, data: dict, Sigma: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
+        """(theta, h0, covariance of (h0, theta), the blocks of :meth:`_evaluate` there): the
+        maximum a posteriori body, by Levenberg-Marquardt from the last estimate."""
         theta = self.theta.copy()
         h0 = np.zeros(6) if self.h0 is None else self.h0.copy()
-        e, J, _ = self._evaluate(data, Sigma, theta, h0, True)
+        e, J, blocks = self._evaluate(data, Sigma, theta, h0, True)
         if self.h0 is None:  # linear in h0: one Gauss-Newton step in it alone is exact
             h0 = h0 - np.linalg.lstsq(J[:, :6], e, rcond=None)[0]
-            e, J, _ = self._evaluate(data, Sigma, theta, h0, True)
+            e, J, blocks = self._evaluate(data, Sigma, theta, h0, True)
         damping = 1e-3
         for _ in range(ITERATIONS):
             H, g, cost = J.T @ J, J.T @ e, e @ e
@@ -457,10 +460,10 @@ class GraspedInertiaEstimator:
             else:
                 break
             theta, h0, damping = theta - step[6:], h0 - step[:6], max(damping / 10.0, 1e-9)
-            e, J, _ = self._evaluate(data, Sigma, theta, h0, True)
+            e, J, blocks = self._evaluate(data, Sigma, theta, h0, True)
             if cost - e @ e <= 1e-9 * cost or np.abs(step[6:]).max() < 1e-7:
                 break
-        return theta, h0, np.linalg.inv(J.T @ J)
+        return theta, h0, np.linalg.inv(J.T @ J), blocks
 
     def _trial(self, data: dict, Sigma: np.ndarray, theta: np.ndarray, h0: np.ndarray):
         """e at a trial step; infinite where the step leaves every body behind (a
@@ -504,9 +507,8 @@ class GraspedInertiaEstimator:
         data, Sigma = self._stacked(), self.velocity_noise()
         try:
             for _ in range(2 if self.identified else 3):
-                theta, h0, covariance = self._fit(data, Sigma)
-                self._reweight(self._evaluate(data, Sigma, theta, h0, False)[2])
-            theta, h0, covariance = self._fit(data, Sigma)
+                self._reweight(self._fit(data, Sigma)[3])
+            theta, h0, covariance, _ = self._fit(data, Sigma)
         except np.linalg.LinAlgError:  # the rows do not determine the unknowns yet
             return False
         theta_covariance = 0.5 * (covariance[6:, 6:] + covariance[6:, 6:].T)
