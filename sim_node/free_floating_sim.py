@@ -275,6 +275,12 @@ class FreeFloatingSimNode(Node):
         if self.mode == "free_running":
             self._warn(self.pairing.on_free_running_command(tau, answers_ns, self.sim_ns))
             return
+        if self.pairing.answers_another_plant(answers_ns, self.sim_ns):
+            self._refuse_to_start(
+                f"a controller answers t = {answers_ns * 1e-9:.3f} s, a state this one never "
+                "published"
+            )
+            return
         if (self.diverged or self.finished) and answers_ns is not None:
             return  # nothing more to answer; an untagged command is still counted as foreign
         tau, warning = self.pairing.on_command(tau, answers_ns, self.sim_ns)
@@ -304,13 +310,10 @@ class FreeFloatingSimNode(Node):
         states = self._publishing_nodes(topics.JOINT_STATES)
         others = sorted(set(clocks) | set(states)) if len(clocks) > 1 and len(states) > 1 else []
         if others and not self.pairing.first_command_seen:
-            self.get_logger().error(
-                f"another simulator on this graph: {len(states)} publishers of "
-                f"{topics.JOINT_STATES.name} and {len(clocks)} of {topics.CLOCK.name} "
-                f"({', '.join(others)}); one plant per graph: start this one in another "
-                "ROS_DOMAIN_ID or namespace. Not starting"
+            self._refuse_to_start(
+                f"{len(states)} publishers of {topics.JOINT_STATES.name} and {len(clocks)} of "
+                f"{topics.CLOCK.name} ({', '.join(others)})"
             )
-            self.exit_code, self.done = 2, True
         elif others and others != self._other_plants:
             self.get_logger().error(
                 f"another simulator on this graph ({', '.join(others)}): its states and this "
@@ -325,6 +328,15 @@ class FreeFloatingSimNode(Node):
                 "only a command tagged with the awaited state's stamp takes a step"
             )
         self._answer_sources = sources
+
+    def _refuse_to_start(self, evidence: str) -> None:
+        if self.done:
+            return
+        self.get_logger().error(
+            f"another simulator on this graph: {evidence}; one plant per graph: start this "
+            "one in another ROS_DOMAIN_ID or namespace. Not starting"
+        )
+        self.exit_code, self.done = 2, True
 
     def _watchdog(self) -> None:
         if not self._can_step():

@@ -53,6 +53,7 @@ class CommandPairing:
         self.max_command_age_ns = int(max_command_age_ns)
         self.clock = clock
         self.counters = dict.fromkeys(COUNTERS, 0)
+        self.ever_stepped = False  # a reset does not clear it: it is about this process
         self.reset()
 
     @property
@@ -132,6 +133,14 @@ class CommandPairing:
         self.first_command_seen = True
         return tau, warning
 
+    def answers_another_plant(self, answers_ns: int | None, waiting_ns: int) -> bool:
+        """Before this simulator's first step (a reset does not count: in-flight answers to
+        the states before it may still come), a command tagged with a stamp other than the
+        awaited one answers states this simulator never published: a controller on the graph
+        follows another plant (a simulator, a bag played with its commands). This is evidence
+        even when discovery has not yet shown the other plant's publishers."""
+        return not self.ever_stepped and answers_ns is not None and answers_ns != waiting_ns
+
     def offered_again(self, ns: int) -> None:
         """The state of ``ns`` was published again (late answer, late reader, resume)."""
         self.offered_again_ns = ns
@@ -139,6 +148,7 @@ class CommandPairing:
     def stepped(self, answered_ns: int) -> None:
         """The state of stamp ``answered_ns`` was answered and the plant stepped."""
         self.answered_ns = answered_ns
+        self.ever_stepped = True
 
     def state_published(self, readers: int = 0) -> None:
         """A state was published to ``readers`` matched readers: its answer is due within

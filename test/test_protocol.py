@@ -208,6 +208,19 @@ def test_a_second_answer_to_the_same_state_is_flagged(pairing):
     assert pairing.counters["duplicate_answers"] == 1 and pairing.counters["stale_commands"] == 1
 
 
+def test_an_answer_to_a_state_never_published_is_another_plant_until_the_first_step(pairing):
+    """Before its first step a simulator has published only the awaited state: an answer to
+    any other stamp follows another plant. After a step (and after a reset: in-flight
+    answers to the states before it) such an answer is merely stale."""
+    assert pairing.answers_another_plant(5_123_000_000, 0)
+    assert not pairing.answers_another_plant(0, 0) and not pairing.answers_another_plant(None, 0)
+    tau, _ = pairing.on_command(np.zeros(3), 0, 0)
+    pairing.stepped(0)
+    assert tau is not None and not pairing.answers_another_plant(5_123_000_000, 1_000_000)
+    pairing.reset()
+    assert not pairing.answers_another_plant(5_123_000_000, 0)
+
+
 def test_free_running_applies_the_newest_fresh_command(pairing):
     np.testing.assert_array_equal(pairing.free_running_torque(0), np.zeros(3))
     assert pairing.counters["unanswered_steps"] == 1
