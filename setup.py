@@ -36,6 +36,7 @@ setup(
             "impedance_controller_managed = "
             "space_robot_impedance.ros.executables:impedance_controller_managed",
             "bag_recorder = space_robot_impedance.ros.executables:bag_recorder",
+            "composed = space_robot_impedance.ros.executables:composed",
             "run_scenarios = space_robot_impedance.tools.run_scenarios:main",
             "stability_report = space_robot_impedance.tools.stability_report:main",
             "envelope_report = space_robot_impedance.tools.envelope_report:main",

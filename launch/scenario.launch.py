@@ -1,10 +1,11 @@
 """One scenario of the paper's study, as ``run_scenarios`` runs it: the simulator, the
-controller, robot_state_publisher and ``ros2 bag record``, with the same parameter files and
+controller (or both in one process: ``composed:=true``), robot_state_publisher and
+``ros2 bag record``, with the same parameter files and
 start-up matching (``space_robot_impedance.study.runs.scenario_launch``).
 
     ros2 launch space_robot_impedance scenario.launch.py family:=recommended case:=case1 \
         sensor:=realistic force_feedback:=family duration:=60.0 record:=true bag:=case1 \
-        params_file:=my_arm.yaml
+        params_file:=my_arm.yaml [composed:=true]
 
 The arguments are ``LAUNCH_ARGUMENTS`` (``ros2 launch ... --show-args`` lists them); the
 runner's options match them (``test/test_launch.py``). The simulator exits at the end of the
@@ -37,7 +38,7 @@ from space_robot_impedance.params.resources import (
 from space_robot_impedance.params.schema import load_parameter_files, validate
 from space_robot_impedance.params.sim import SIM_PARAMETERS, SimConfig
 from space_robot_impedance.study.runs.scenario_launch import LAUNCH_ARGUMENTS, scenario_launch
-from space_robot_impedance.topics import CONTROLLER_NODE, SIM_NODE
+from space_robot_impedance.topics import COMPOSED_EXECUTABLE, CONTROLLER_NODE, SIM_NODE
 
 PACKAGE = "space_robot_impedance"
 
@@ -70,9 +71,10 @@ def _processes(context):
     )
     # the package's Fast DDS profile (config/fastdds.xml) unless the user names one
     dds = {PROFILES_VARIABLE: profiles_file(os.environ)}
+    composed = given["composed"] == "true"  # the controller in the simulator's process
     simulator = Node(
         package=PACKAGE,
-        executable=SIM_NODE,
+        executable=COMPOSED_EXECUTABLE if composed else SIM_NODE,
         parameters=files,
         additional_env=dds,
         output="screen",
@@ -87,12 +89,18 @@ def _processes(context):
                 on_exit=[EmitEvent(event=Shutdown(reason="the run is over"))],
             )
         ),
-        Node(
-            package=PACKAGE,
-            executable=CONTROLLER_NODE,
-            parameters=files,
-            additional_env=dds,
-            output="screen",
+        *(
+            []
+            if composed
+            else [
+                Node(
+                    package=PACKAGE,
+                    executable=CONTROLLER_NODE,
+                    parameters=files,
+                    additional_env=dds,
+                    output="screen",
+                )
+            ]
         ),
         # the arm's transforms from /joint_states; the simulator publishes /robot_description
         Node(

@@ -29,7 +29,8 @@ An answer late by ``command_timeout`` is warned and the state offered again (aft
 ... that, at most 6 times: ``late_answers``; /diagnostics WARN while it waits, ERROR once
 the offers are spent). Another simulator on the graph (a second publisher of both
 ``/joint_states`` and ``/clock``) before the first command makes the sim refuse to start
-(exit 2); during a run it is an ERROR on /diagnostics.
+(exit 2), and so does, before its first step, a command answering a stamp it never
+published; during a run another simulator is an ERROR on /diagnostics.
 
 Until the first command ever arrives the sim holds state 0, published once a command
 publisher exists and ``wait_for_subscribers`` readers are matched (so a recorder sees
@@ -582,6 +583,11 @@ class FreeFloatingSimNode(Node):
         self._publish_status()
         response.success, response.message = True, "reset to the contact state, t = 0"
         return response
+
+    def hold(self) -> None:
+        """Step no more, for good (a composed process is being stopped): an answer that
+        comes is kept, as while paused."""
+        self.paused = True
 
     def _set_paused(self, paused: bool, response: Trigger.Response) -> Trigger.Response:
         was_paused, self.paused = self.paused, paused

@@ -15,6 +15,8 @@ SIM_NODE = "free_floating_sim"
 CONTROLLER_NODE = "impedance_controller"
 RECORDER_NODE = "bag_recorder"
 RUNNER_NODE = "run_scenarios"
+#: the executable of the simulator and the controller (and a recorder) in one process
+COMPOSED_EXECUTABLE = "composed"
 
 #: Depth of the reliable queues of every package topic: 10 s of a 1 kHz topic, so that a
 #: recorder that stalls for seconds (a loaded machine, a disk that blocks its writes) loses

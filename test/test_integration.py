@@ -77,12 +77,16 @@ def _drain(node, *collections, quiet: float = 1.0, timeout: float = 30.0) -> Non
 _recorded: dict = {}
 
 
-def recorded(node, tmp_path_factory, scenario: str, force_feedback: bool, tag: str = ""):
-    key = (scenario, force_feedback, tag)
+def recorded(
+    node, tmp_path_factory, scenario: str, force_feedback: bool, tag: str = "", composed=False
+):
+    key = (scenario, force_feedback, tag, composed)
     if key not in _recorded:
         out = str(tmp_path_factory.mktemp("runs"))
         started = time.monotonic()
-        result, run = run_one(scenario, out, DURATION, force_feedback, True, node)
+        result, run = run_one(
+            scenario, out, DURATION, force_feedback, True, node, composed=composed
+        )
         # the real-time factor is the simulator's own clock of its stepping: all the
         # simulated time (the pre-contact phase, then the run) over less than the runner's
         # whole wait
@@ -292,6 +296,22 @@ def test_two_lockstep_runs_give_identical_payloads(node, tmp_path_factory):
         result, _ = recorded(node, tmp_path_factory, "recommended/case2", True, tag)
         runs.append(_decoded(result["bag"], topics))
     assert len(runs[0]) == 4 * (CONTACT_STEPS + int(DURATION * 1000) + 1)
+    assert runs[0] == runs[1]
+
+
+def test_a_composed_run_records_what_separate_processes_record(node, tmp_path_factory):
+    """The three nodes in one process (``composed``): every series the bag has -- states,
+    wrench, odometry, commands, telemetry, the estimate -- equals the separate processes'
+    to the bit, stamp for stamp, the answer to the last state too."""
+    separate, _ = recorded(node, tmp_path_factory, "recommended/case2", True, "first")
+    composed, _ = recorded(node, tmp_path_factory, "recommended/case2", True, composed=True)
+    assert os.path.exists(os.path.join(composed["folder"], "composed.log"))
+    assert not os.path.exists(os.path.join(composed["folder"], "sim.log"))
+    kinds = [set(read_run(result["bag"]).data) for result in (separate, composed)]
+    assert kinds[0] == kinds[1] and {"joints", "command", "estimate"} <= kinds[0], kinds
+    every = tuple(topic for topic, kind in SERIES.items() if kind in kinds[0])
+    runs = [_decoded(result["bag"], every) for result in (separate, composed)]
+    assert len(runs[0]) > 4 * (CONTACT_STEPS + int(DURATION * 1000) + 1)
     assert runs[0] == runs[1]
 
 

@@ -39,6 +39,7 @@ def test_the_launch_arguments_are_the_runners_options():
         "bag",
         "cpu_dma_latency",
         "params_file",
+        "composed",
     }
     # --scenarios FAMILY/CASE: the launch's family x case, with the runner's choices
     assert ARGUMENTS["family"].choices == FAMILIES and ARGUMENTS["case"].choices == tuple(CASES)
@@ -54,6 +55,7 @@ def test_the_launch_arguments_are_the_runners_options():
     assert int(ARGUMENTS["cpu_dma_latency"].default) == options["cpu_dma_latency"].default == 0
     # one file of the user's in the launch, any number (repeated) in the runner
     assert ARGUMENTS["params_file"].default == "" and options["params_files"].default == []
+    assert ARGUMENTS["composed"].default == "false" and options["composed"].default is False
 
 
 def test_the_launch_plan_is_the_runners():
@@ -112,13 +114,18 @@ def test_the_launch_file_declares_every_argument_and_starts_the_four_processes()
     }
     assert {"robot_state_publisher", "ros2", "bag", "record", "mcap", "--use-sim-time"} <= strings
     executables = {
-        kw.value.id if isinstance(kw.value, ast.Name) else kw.value.value
+        value.id if isinstance(value, ast.Name) else value.value
         for node in ast.walk(tree)
         if isinstance(node, ast.Call) and getattr(node.func, "id", "") == "Node"
         for kw in node.keywords
         if kw.arg == "executable"
+        # composed:=true: one executable or the other
+        for value in (
+            (kw.value.body, kw.value.orelse) if isinstance(kw.value, ast.IfExp) else (kw.value,)
+        )
     }
-    assert executables == {"SIM_NODE", "CONTROLLER_NODE", "robot_state_publisher"}
+    expected = {"SIM_NODE", "CONTROLLER_NODE", "robot_state_publisher", "COMPOSED_EXECUTABLE"}
+    assert executables == expected
     # the launch ends with the simulator, which exits at the run's end (exit_at_end)
     calls = {getattr(n.func, "id", "") for n in ast.walk(tree) if isinstance(n, ast.Call)}
     assert {"RegisterEventHandler", "OnProcessExit", "EmitEvent", "Shutdown"} <= calls

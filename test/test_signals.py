@@ -35,6 +35,7 @@ PEERS = {
     "impedance_controller": ["free_floating_sim"],
     "impedance_controller_managed": ["free_floating_sim"],
     "bag_recorder": ["free_floating_sim", "impedance_controller"],
+    "composed": [],  # the three in one process
 }
 TRIALS = 4
 LATEST_MOMENT = 4.0  # s after the executable's first line: start-up, waiting, running
@@ -43,6 +44,8 @@ LATEST_MOMENT = 4.0  # s after the executable's first line: start-up, waiting, r
 def _args(name: str, folder: Path) -> list[str]:
     if name == "bag_recorder":
         return ["--ros-args", "-p", f"output:={folder / 'bag'}"]
+    if name == "composed":
+        return ["--record", str(folder / "bag"), "--ros-args", *SCENARIO, *SHORT_NOMINAL]
     return ["--ros-args", *SCENARIO, *(SHORT_NOMINAL if "controller" in name else [])]
 
 

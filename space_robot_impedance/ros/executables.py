@@ -1,5 +1,5 @@
 """The node executables' entry points (``free_floating_sim``, ``impedance_controller``,
-``impedance_controller_managed``, ``bag_recorder``).
+``impedance_controller_managed``, ``bag_recorder``, ``composed``).
 
 A node's module takes a second or more to import (numpy, Pinocchio, numba, rclpy); a SIGINT
 in that time would end the process with a ``KeyboardInterrupt`` traceback, a SIGTERM with a
@@ -43,3 +43,7 @@ def impedance_controller_managed() -> None:
 
 def bag_recorder() -> None:
     _run("space_robot_impedance.ros.bag_recorder")
+
+
+def composed() -> None:
+    _run("sim_node.composed")

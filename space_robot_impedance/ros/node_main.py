@@ -6,7 +6,7 @@ import re
 import signal
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import rclpy
@@ -66,8 +66,9 @@ def _never() -> bool:
     return False
 
 
-def spin(node: Node, stop: Callable[[], bool] = _never) -> None:
-    """Run the node's callbacks until the context shuts down (SIGINT, SIGTERM) or ``stop()``.
+def spin(nodes: Node | Sequence[Node], stop: Callable[[], bool] = _never) -> None:
+    """Run the callbacks of ``nodes`` (one node, or several composed in one process) until
+    the context shuts down (SIGINT, SIGTERM) or ``stop()``.
 
     rclpy's C++ ``EventsExecutor`` dispatches a message for about a sixth of what the
     ``SingleThreadedExecutor`` costs (which rebuilds its wait set in Python on every
@@ -75,10 +76,12 @@ def spin(node: Node, stop: Callable[[], bool] = _never) -> None:
     timeout: its ``spin()`` runs none, and ``spin_once()`` without one never returns
     (``test_node_main.py`` pins both).
     """
-    executor = EventsExecutor(context=node.context)
-    executor.add_node(node)
+    nodes = [nodes] if isinstance(nodes, Node) else list(nodes)
+    executor = EventsExecutor(context=nodes[0].context)
+    for node in nodes:
+        executor.add_node(node)
     try:
-        while node.context.ok() and not stop():
+        while nodes[0].context.ok() and not stop():
             executor.spin_once(timeout_sec=SPIN_TIMEOUT)
     except ExternalShutdownException:
         pass  # the context shut down while waiting: that is the end, not an error
@@ -103,24 +106,29 @@ class Draining(Protocol):
         """How many messages the node has taken so far."""
 
 
-def _drained_stop(draining: Callable[[], Draining]) -> Callable[[], bool]:
+def _stop_requests() -> list[float]:
     """Python's handlers for SIGINT and SIGTERM instead of rclpy's (which shut the context
-    down at once): the first asks the node ``draining()`` to stop once it has taken what is
-    still coming to it (see DRAIN_QUIET); a second stops it at once. Returns the ``stop``
-    of :func:`spin`."""
+    down at once): the returned list gets the time of each request (one that came while the
+    handlers changed among them)."""
     requests: list[float] = []
-    count, since = -1, 0.0  # what received() said last, and since when
 
     def request(signum, frame) -> None:
         requests.append(time.monotonic())
 
     for signum in (signal.SIGINT, signal.SIGTERM):
         signal.signal(signum, request)
+    requests.extend(STOP_REQUESTS)
+    return requests
+
+
+def _drained_stop(draining: Callable[[], Draining], requests: list[float]) -> Callable[[], bool]:
+    """The ``stop`` of :func:`spin` for a node ``draining()`` that takes what is still
+    coming to it: the first of ``requests`` starts the drain (see DRAIN_QUIET), a second
+    stops it at once."""
+    count, since = -1, 0.0  # what received() said last, and since when
 
     def stop() -> bool:
         nonlocal count, since
-        if STOP_REQUESTS and not requests:  # one that came while the handlers changed
-            requests.extend(STOP_REQUESTS)
         if not requests:
             return False
         node = draining()
@@ -136,6 +144,10 @@ def _drained_stop(draining: Callable[[], Draining]) -> Callable[[], bool]:
         )
 
     return stop
+
+
+def _done(nodes: Sequence[Node]) -> bool:
+    return any(getattr(node, "done", False) for node in nodes)
 
 
 def run_node(node_class, args: list[str] | None = None, drains: bool = False) -> int:
@@ -161,35 +173,75 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
     if "-h" in own or "--help" in own:
         print(usage(node_class))
         return 0
-    try:
-        check_parameter_files(
-            parameter_files_in(argv), node_class.NODE_NAME, node_class.PARAMETERS
-        )
-    except ParameterError as error:
-        print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
-        return 2
-    node = None
+    return run_nodes([node_class], argv, node_class if drains else None)
+
+
+def run_nodes(
+    node_classes: Sequence[type],
+    argv: list[str],
+    drains: type | None = None,
+    node_kwargs: dict[type, dict] | None = None,
+    on_stop: Callable[[list[Node]], None] | None = None,
+) -> int:
+    """:func:`run_node` for one node or several composed in one process, on one executor,
+    made in the order given (a recorder first: subscribed before anything is published).
+    ``node_kwargs`` go to a class's constructor. The first ``done`` node, or a signal, ends
+    the process; with a ``drains`` node among others, the others' end (or a signal) starts
+    its drain instead: ``on_stop(nodes)`` is called once then (a composition stops its
+    stepping there) and every node spins on until the drain is over, so that what is
+    queued for any of them is still taken. The exit status is the first non-zero
+    ``exit_code``."""
+    node_kwargs = node_kwargs or {}
+    for node_class in node_classes:
+        try:
+            check_parameter_files(
+                parameter_files_in(argv), node_class.NODE_NAME, node_class.PARAMETERS
+            )
+        except ParameterError as error:
+            print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
+            return 2
     if STOP_REQUESTS:  # SIGINT or SIGTERM while the executable was starting: it is not started
         return 0
+    nodes: list[Node] = []
+    drainer = None
     try:
-        if not drains:
+        if drains is None:
             # rclpy's handlers shut the context down (and call the executable's, if installed)
             rclpy.init(args=[sys.argv[0], *argv])
-            stop = lambda: bool(STOP_REQUESTS)  # noqa: E731 (the executable's handler)
-        else:  # installed before the node is made: a stop request during start-up is kept
+            requests = STOP_REQUESTS
+        else:  # installed before the nodes are made: a stop request during start-up is kept
             rclpy.init(args=[sys.argv[0], *argv], signal_handler_options=SignalHandlerOptions.NO)
-            stop = _drained_stop(lambda: node)
+            requests = _stop_requests()
     except RCLError as error:  # rcl refused the command line (e.g. `-p name:=` with no value)
-        print(f"[{node_class.NODE_NAME}] the ROS arguments are refused: {error}", file=sys.stderr)
+        name = node_classes[0].NODE_NAME
+        print(f"[{name}] the ROS arguments are refused: {error}", file=sys.stderr)
         return 2
     latency = None
+    node_class = node_classes[0]
     try:
-        node = node_class()
-        if node.has_parameter("cpu_dma_latency"):  # held for the process's life
-            latency = hold_cpu_latency(
-                node.get_logger(), node.get_parameter("cpu_dma_latency").value
-            )
-        spin(node, lambda: stop() or getattr(node, "done", False))
+        for node_class in node_classes:
+            nodes.append(node_class(**node_kwargs.get(node_class, {})))
+            if nodes[-1].has_parameter("cpu_dma_latency") and latency is None:
+                latency = hold_cpu_latency(  # held for the process's life
+                    nodes[-1].get_logger(), nodes[-1].get_parameter("cpu_dma_latency").value
+                )
+        if drains is None:
+            spin(nodes, lambda: bool(requests) or _done(nodes))
+        else:
+            (drainer,) = (node for node in nodes if isinstance(node, drains))
+            others = [node for node in nodes if node is not drainer]
+            drained = _drained_stop(lambda: drainer, requests)
+            stopping: list[bool] = []
+
+            def stop() -> bool:
+                if not requests and _done(others):  # their run is over: that starts the drain
+                    requests.append(time.monotonic())
+                if requests and on_stop is not None and not stopping:
+                    stopping.append(True)
+                    on_stop(nodes)
+                return drained() or drainer.done
+
+            spin(nodes, stop)
     except ParameterError as error:
         print(f"[{node_class.NODE_NAME}] configuration error: {error}", file=sys.stderr)
         return 2
@@ -203,7 +255,7 @@ def run_node(node_class, args: list[str] | None = None, drains: bool = False) ->
     finally:
         if latency is not None:
             latency.close()
-        if node is not None:
+        for node in reversed(nodes):
             node.destroy_node()
         rclpy.try_shutdown()
-    return getattr(node, "exit_code", 0)
+    return next((code for node in nodes if (code := getattr(node, "exit_code", 0))), 0)

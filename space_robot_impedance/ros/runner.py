@@ -53,10 +53,12 @@ from ..study.runs.scenario_launch import RUN_CPU_DMA_LATENCY, scenario_launch
 from ..topics import PLANT_COUNTERS
 from ..topics import SIM_COUNTERS as COUNTERS
 
+COMPOSED = topics.COMPOSED_EXECUTABLE  # the three nodes in one process (sim_node.composed)
 EXECUTABLES = {
     topics.SIM_NODE: "sim_node.free_floating_sim",
     topics.CONTROLLER_NODE: "space_robot_impedance.ros.impedance_controller",
     topics.RECORDER_NODE: "space_robot_impedance.ros.bag_recorder",
+    COMPOSED: "sim_node.composed",
 }
 # a faithful lock-step run has none of these (late answers were waited for: the bag is the
 # same whatever the load, so they are listed in the table but do not fail the job)
@@ -96,11 +98,14 @@ def _die_with_parent() -> None:
 
 
 class Child:
-    def __init__(self, name: str, args: list[str], log_path: str, env: dict) -> None:
+    def __init__(
+        self, name: str, args: list[str], log_path: str, env: dict, own: Sequence[str] = ()
+    ) -> None:
+        """``own``: the executable's arguments, before ``--ros-args args``."""
         self.name, self.log_path = name, log_path
         self._log = open(log_path, "w")
         self.process = subprocess.Popen(
-            executable(name) + ["--ros-args", *args],
+            executable(name) + [*own, "--ros-args", *args],
             stdout=self._log,
             stderr=subprocess.STDOUT,
             env=env,
@@ -146,13 +151,15 @@ def run_one(
     judge: bool = True,
     cpu_dma_latency: int = RUN_CPU_DMA_LATENCY,
     params_files: Sequence[str] = (),
+    composed: bool = False,
 ) -> tuple[dict, RunData | None]:
     """One scenario: its three nodes started in ``status_node``'s ROS domain (the children
     inherit ``ROS_DOMAIN_ID`` = that node's domain), run to the end, stopped, judged, and its
     capture rendered (``capture_frames`` frames, 0 = none) while the other runs go on.
     ``stop``, when set, ends the run as an interrupt does (another run of the same job
     failed). ``judge=False``: the bag is recorded but not read (a benchmark of the run).
-    ``params_files`` are the user's, layered after the scenario's."""
+    ``params_files`` are the user's, layered after the scenario's. ``composed``: the nodes as
+    one process (``composed``), the same messages."""
     family, case = parse_scenario(scenario)
     folder = os.path.join(out, f"{family}_{case}")
     os.makedirs(folder, exist_ok=True)
@@ -204,7 +211,12 @@ def run_one(
 
     progress = Progress(duration, "s", desc=scenario, position=progress_position)
     try:
-        if record:
+        if composed:
+            own = ["--record", bag] if record else []
+            log = os.path.join(folder, "composed.log")
+            env = recorder_environment(env) if record else env
+            children.append(Child(COMPOSED, params, log, env, own))
+        if record and not composed:
             children.append(
                 Child(
                     topics.RECORDER_NODE,
@@ -221,10 +233,11 @@ def run_one(
                 if time.monotonic() > start + 60.0:
                     raise RunFailed(f"{scenario}: the recorder did not subscribe within 60 s")
                 time.sleep(0.05)
-        children.append(Child(topics.SIM_NODE, params, os.path.join(folder, "sim.log"), env))
-        children.append(
-            Child(topics.CONTROLLER_NODE, params, os.path.join(folder, "controller.log"), env)
-        )
+        if not composed:
+            children.append(Child(topics.SIM_NODE, params, os.path.join(folder, "sim.log"), env))
+            children.append(
+                Child(topics.CONTROLLER_NODE, params, os.path.join(folder, "controller.log"), env)
+            )
         deadline = start + 60.0 + timeout_factor * duration
         while not status.get("finished"):
             rclpy.spin_once(status_node, executor=executor, timeout_sec=0.2)
@@ -372,7 +385,8 @@ class StudyRequest:
 
     ``force_feedback`` None keeps the family file's; ``cpu_dma_latency`` [µs] is the CPUs'
     wake-up latency both nodes hold (-1 leaves the system alone); ``params_files`` are the
-    user's, layered after each scenario's files."""
+    user's, layered after each scenario's files; ``composed`` runs each scenario's nodes as
+    one process."""
 
     scenarios: tuple[str, ...]
     out: str
@@ -384,6 +398,7 @@ class StudyRequest:
     cpu_dma_latency: int = RUN_CPU_DMA_LATENCY
     jobs: int = DEFAULT_JOBS
     params_files: tuple[str, ...] = ()
+    composed: bool = False
 
 
 class Domain:
@@ -433,6 +448,7 @@ def run_all(request: StudyRequest) -> tuple[list[dict], dict]:
                 capture_frames=request.capture_frames,
                 cpu_dma_latency=request.cpu_dma_latency,
                 params_files=request.params_files,
+                composed=request.composed,
             )
         finally:
             with lock:

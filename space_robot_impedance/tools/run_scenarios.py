@@ -139,6 +139,13 @@ def build_parser() -> argparse.ArgumentParser:
         "-1 = leave the system alone (default: %(default)s)",
     )
     parser.add_argument(
+        "--composed",
+        action="store_true",
+        help="each scenario's simulator, controller and recorder as nodes of one process "
+        "(the composed executable): the same topics and bags, no wake-up of another process "
+        "per message",
+    )
+    parser.add_argument(
         "--jobs",
         type=int,
         default=DEFAULT_JOBS,
@@ -161,6 +168,7 @@ def request_from_args(args: argparse.Namespace) -> StudyRequest:
         cpu_dma_latency=args.cpu_dma_latency,
         jobs=args.jobs,
         params_files=tuple(args.params_files),
+        composed=args.composed,
     )
 
 

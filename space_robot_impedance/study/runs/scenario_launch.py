@@ -49,6 +49,12 @@ LAUNCH_ARGUMENTS = (
         "a parameter file of yours (your arm, your target), layered after the scenario's",
     ),
     LaunchArgument(
+        "composed",
+        "false",
+        "the simulator and the controller as nodes of one process (the composed executable)",
+        ("true", "false"),
+    ),
+    LaunchArgument(
         "cpu_dma_latency",
         str(RUN_CPU_DMA_LATENCY),
         "the CPUs' wake-up latency both nodes hold [µs]: 0 keeps idle CPUs polling between "
