@@ -3,7 +3,8 @@
     python bench/bench_dds.py [--seconds 8] [--rounds 3] [--baseline REV]
 
 recommended/case1, the simulator, the controller and the recorder as processes started by
-the runner (``ros.runner.run_one``). The nodes of the baseline (its ``git archive`` first on
+the runner (``ros.runner.run_one``), and this tree's three composed in one process
+(``composed``). The nodes of the baseline (its ``git archive`` first on
 the children's ``PYTHONPATH``; the runner and the parameter files are this tree's) and of this
 tree are alternated ``--rounds`` times after one warm-up run of each: each run's real-time
 factor and the three processes' CPU per simulated step. The machine's real-time factor moves
@@ -46,14 +47,18 @@ def main() -> None:
             }
         )
         print(f"| {name} | {listed} | {rtf:.2f} | {1e3 * cpu:.2f} |")
-    ratio = found[1]["median real-time factor"] / found[0]["median real-time factor"]
+    median = [row["median real-time factor"] for row in found]
+    ratio, composed = median[1] / median[0], median[2] / median[1]
     print(f"\nthis tree / {args.baseline}: real-time factor {ratio:.2f}x")
+    print(f"composed / separate processes: real-time factor {composed:.2f}x")
     write_result(
         "lockstep",
         "Lock-step over DDS with the recorder",
         f"recommended/case1, {args.seconds:g} s runs, the simulator, the controller and the "
-        f"recorder as processes; the baseline is `{commit_of(args.baseline)}`. This tree's "
-        f"real-time factor is {ratio:.2f}x the baseline's.",
+        f"recorder as processes, and this tree's composed in one process (`composed`, "
+        f"`run_scenarios --composed`); the baseline is `{commit_of(args.baseline)}`. This "
+        f"tree's real-time factor is {ratio:.2f}x the baseline's; composed, it is "
+        f"{composed:.2f}x this tree's as separate processes.",
         f"python bench/bench_dds.py --seconds {args.seconds:g} --rounds {args.rounds} "
         f"--baseline {args.baseline}",
         list(found[0]),

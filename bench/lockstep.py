@@ -81,9 +81,14 @@ def rounds_cell(runs: list[float]) -> str:
     return f"{' / '.join(f'{rtf:.2f}' for rtf in runs)} | {median:.2f} | {1e3 / median:.0f} |"
 
 
+#: the row of this tree's nodes composed in one process (``composed``)
+COMPOSED_ROW = "this tree, composed"
+
+
 def against(baseline: str, seconds: float, rounds: int) -> dict[str, list[tuple[float, float]]]:
-    """The nodes of ``baseline`` and of this tree, alternated ``rounds`` times after one
-    warm-up run each, with the recorder: {tree: [(real-time factor, CPU s per step)]}."""
+    """The nodes of ``baseline`` and of this tree as separate processes, and this tree's
+    composed in one (:data:`COMPOSED_ROW`), alternated ``rounds`` times after one warm-up
+    run each, with the recorder: {row: [(real-time factor, CPU s per step)]}."""
     import resource
 
     import rclpy
@@ -112,7 +117,7 @@ def against(baseline: str, seconds: float, rounds: int) -> dict[str, list[tuple[
         sim, controller = json.loads(output)
         return {topics.SIM_NODE: set(sim), topics.CONTROLLER_NODE: set(controller)}
 
-    def one_run(tree, out) -> tuple[float, float]:
+    def one_run(tree, out, composed: bool = False) -> tuple[float, float]:
         os.environ["PYTHONPATH"] = str(tree)  # the children's imports come from ``tree``
         declared = known[tree]
         launch.runner_overrides = lambda *a, **k: {
@@ -124,7 +129,9 @@ def against(baseline: str, seconds: float, rounds: int) -> dict[str, list[tuple[
             for node, section in this_trees_overrides(*a, **k).items()
         }
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        result, _ = run_one("recommended/case1", out, seconds, True, True, status_node)
+        result, _ = run_one(
+            "recommended/case1", out, seconds, True, True, status_node, composed=composed
+        )
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime
         return result["real_time_factor"], cpu / ((seconds + result["contact_time"]) * 1e3)
@@ -143,13 +150,15 @@ def against(baseline: str, seconds: float, rounds: int) -> dict[str, list[tuple[
         # ``python -m`` puts the working directory first on a child's path: not the repository
         os.chdir(folder)
         known = {tree: known_parameters(tree) for tree in trees.values()}
-        rows: dict[str, list[tuple[float, float]]] = {name: [] for name in trees}
+        runs = {name: (tree, False) for name, tree in trees.items()}
+        runs[COMPOSED_ROW] = (REPO, True)
+        rows: dict[str, list[tuple[float, float]]] = {name: [] for name in runs}
         with tempfile.TemporaryDirectory() as out:
             for tree in trees.values():
                 one_run(tree, out)  # warm-up: the kernels' caches
             for _ in range(rounds):
-                for name, tree in trees.items():
-                    rows[name].append(one_run(tree, out))
+                for name, (tree, composed) in runs.items():
+                    rows[name].append(one_run(tree, out, composed))
     finally:
         shutil.rmtree(folder)
         if latency is not None:
