@@ -51,7 +51,11 @@ def main(args: list[str] | None = None) -> None:
     argv = list(sys.argv[1:] if args is None else args)
     split = argv.index("--ros-args") if "--ros-args" in argv else len(argv)
     parser = argparse.ArgumentParser(
-        prog="composed", description=__doc__.splitlines()[0].strip("`")
+        prog="composed",
+        usage="composed [--record BAG] --ros-args [--params-file FILE] [-p NAME:=VALUE] ...",
+        description="The simulator, the controller and (with --record) the recorder as "
+        "nodes of one process, with the parameters of the separate executables (their "
+        "tables: free_floating_sim --help, impedance_controller --help).",
     )
     parser.add_argument("--record", metavar="BAG", help="record to this rosbag2 directory")
     options = parser.parse_args(argv[:split])

@@ -28,6 +28,7 @@ from std_srvs.srv import Trigger
 
 from sim_node import FreeFloatingPlant
 from space_robot_impedance.core.model import TargetParams
+from space_robot_impedance.params.scenarios import scenario_files
 from space_robot_impedance.ros import conversions as conv
 from space_robot_impedance.ros.cpu_latency import DEVICE
 
@@ -699,6 +700,32 @@ def test_help_prints_the_usage_and_the_parameters(module, node):
     assert (
         "parameters (name = default: description):" in out.stdout and "Traceback" not in out.stderr
     )
+
+
+def test_composed_says_its_option_and_refuses_a_bad_configuration_with_status_2(tmp_path):
+    """``composed --help`` names ``--record`` and where the parameter tables are; a bag
+    folder that exists is the recorder's configuration error, exit 2, no traceback, and no
+    other node of the process is left running."""
+    command = [sys.executable, "-m", "sim_node.composed"]
+    out = subprocess.run(
+        [*command, "--help"], cwd=REPO, capture_output=True, text=True, timeout=60
+    )
+    assert out.returncode == 0 and "--record BAG" in out.stdout, out
+    assert "free_floating_sim --help" in out.stdout
+    files = [
+        arg for path in scenario_files("recommended", "case1") for arg in ("--params-file", path)
+    ]
+    out = subprocess.run(
+        [*command, "--record", str(tmp_path), "--ros-args", *files],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert out.returncode == 2, out
+    text = out.stdout + out.stderr
+    assert "[bag_recorder] configuration error: parameter 'output'" in text
+    assert "already exists" in text and "Traceback" not in text
 
 
 def test_use_sim_time_on_the_simulator_does_not_deadlock_it(controller):
