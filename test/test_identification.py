@@ -1,7 +1,10 @@
 """The identification of the grasped body (core/estimation.py): the relations it rests on,
 checked against Pinocchio, and what it identifies from exact and from bad data."""
 
+import copy
 import dataclasses
+import itertools
+import threading
 
 import numpy as np
 import pinocchio as pin
@@ -13,6 +16,7 @@ from space_robot_impedance.core.dynamics import inverted_chain
 from space_robot_impedance.core.estimation import GraspedInertiaEstimator, momentum_regressor
 from space_robot_impedance.core.model import RobotState, TargetParams
 from space_robot_impedance.core.plant import FreeFloatingPlant
+from space_robot_impedance.study.loop.closed_loop import configs_from_files
 
 
 @pytest.fixture(scope="module")
@@ -181,3 +185,88 @@ def test_the_estimator_refuses_a_non_finite_sample(case1):
         estimator.update(R, zero, np.zeros(7), H_e, H_em, np.zeros(3), bad, 1e-3)
     assert estimator.samples == 0 and np.array_equal(estimator.parameters, before)
     assert estimator._window is None and estimator._last_velocities is None
+
+
+def _periods(case, target, seconds, seed=3):
+    """What :func:`_run` feeds the estimator with exact data, one period at a time: the
+    arguments of ``update``."""
+    robot = case.sim.robot
+    plant = FreeFloatingPlant(robot, target)
+    plant.set_state(case.plant.state())
+    phases = np.random.default_rng(seed).uniform(0, 2 * np.pi, 7)
+    held = np.zeros(7)
+    for k in range(int(round(seconds / plant.dt))):
+        inv = inverted_chain(robot, plant.state())
+        reading = plant.internal_wrench(held, frame="ee")
+        p = inv.ee_placement[:3, 3]
+        yield inv.R_world_ee, inv.x_e_dot, inv.phi_dot, inv.H_e, inv.H_em, p, reading, plant.dt
+        held = 3.0 * np.sin(2 * np.pi * 0.7 * k * plant.dt + phases)
+        plant.step(held)
+
+
+def test_a_background_fit_is_the_inline_one_taken_later(case1):
+    """``background``: the same samples give the same estimate as inline, taken by the
+    first update after the worker ends; waiting for it at each window's close gives the
+    inline estimator's sequence of estimates to the bit."""
+    prior = case1.controller_config.estimated_target.inertia_in_ee()
+    inline = GraspedInertiaEstimator(prior, window=0.1)
+    background = GraspedInertiaEstimator(prior, window=0.1, background=True)
+    assert background.background and not inline.background
+    changed = 0
+    for sample in _periods(case1, case1.sim.target, 1.5):
+        updated = inline.update(*sample)
+        assert not background.update(*sample)  # a fit is never taken in the step that starts it
+        if updated:
+            assert background.wait()
+            changed += 1
+            np.testing.assert_array_equal(background.parameters, inline.parameters)
+            np.testing.assert_array_equal(background.covariance, inline.covariance)
+    assert changed == inline.updates == background.updates > 5
+    background.close()
+
+
+def test_a_background_fit_never_holds_the_step_and_a_reset_drops_it(case1):
+    """While the worker is busy the updates go on, the estimate stays what it was; a fit of
+    the data before a reset is dropped when it ends."""
+    prior = case1.controller_config.estimated_target.inertia_in_ee()
+    estimator = GraspedInertiaEstimator(prior, window=0.1, min_windows=4, background=True)
+    release, started = threading.Event(), threading.Event()
+    solve = estimator._solve
+
+    def held_solve(problem):
+        started.set()
+        assert release.wait(60.0)
+        return solve(problem)
+
+    estimator._solve = held_solve
+    periods = _periods(case1, case1.sim.target, 1.0)
+    for sample in itertools.islice(periods, 400):  # 4 windows: a fit starts, then 0.1 s more
+        estimator.update(*sample)
+    assert started.wait(60.0) and estimator.updates == 0
+    twin = copy.deepcopy(estimator)  # the controller's warm-up copies it: no worker, no fit
+    assert twin.background and not twin.wait() and twin.updates == 0
+    np.testing.assert_allclose(estimator.parameters, prior.toDynamicParameters(), atol=1e-12)
+    release.set()
+    assert estimator.wait() and estimator.updates == 1
+    release.clear()
+    for sample in itertools.islice(periods, 100):  # a window more: a fit starts, held
+        estimator.update(*sample)
+    estimator.reset()
+    release.set()
+    assert not estimator.wait() and estimator.updates == 0 and not estimator.identified
+    np.testing.assert_allclose(estimator.parameters, prior.toDynamicParameters(), atol=1e-12)
+    estimator.close()
+
+
+@pytest.mark.parametrize("sync, background", [("exact", False), ("latest", True)])
+def test_the_fit_runs_in_the_background_for_a_real_stack(sync, background):
+    """``estimator.solve: auto``: inline in lock-step (every run the same), in a worker with
+    ``sync: latest`` (hardware, where a step must not wait tens of ms for a fit)."""
+    _, config = configs_from_files(scenario_files("recommended", "case1"), {"sync": sync})
+    estimator = config.make_controller().estimator
+    assert estimator.background is background
+    estimator.close()
+    # the in-process loop is lock-step whatever the file says: inline, every run the same
+    assert not cached_scenario(
+        scenario_files("recommended", "case1"), {"sync": sync}
+    ).controller.estimator.background

@@ -17,6 +17,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
+from geometry_msgs.msg import InertiaStamped
 from helpers import assert_rel_close, cached_scenario
 from ros_harness import READER_QOS as QOS
 from ros_harness import (
@@ -51,7 +52,7 @@ from space_robot_impedance.ros.qos import subscription
 from space_robot_impedance.ros.runner import UNCLEAN, run_all, run_one
 from space_robot_impedance.study.runs.bag_analysis import SERIES, read_run, task_errors
 from space_robot_impedance.tools.run_scenarios import build_parser, request_from_args
-from space_robot_impedance.topics import TELEMETRY_TOPICS
+from space_robot_impedance.topics import ESTIMATED_INERTIA, TELEMETRY_TOPICS
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 
@@ -498,7 +499,8 @@ def test_pause_reset_reset_resume_with_the_real_controller_neither_freezes_nor_l
 def test_free_running_at_1_khz_applies_the_real_controllers_commands(node, sync, tmp_path):
     """The simulator free-running at real time; the controller with exact stamps, or with
     sync: latest on the simulator's clock (a timer every control period of simulation time,
-    the newest inputs within their ages). The overrides are a parameter file layered last:
+    the newest inputs within their ages), whose identification fits in a worker thread and
+    still publishes its updates. The overrides are a parameter file layered last:
     with Jazzy's rcl a ``-p`` does not override what a ``--params-file`` sets."""
     layer = tmp_path / "free_running.yaml"
     layer.write_text(
@@ -515,6 +517,10 @@ def test_free_running_at_1_khz_applies_the_real_controllers_commands(node, sync,
         lambda m: commanded.__setitem__(0, commanded[0] + any(m.effort)),
         QOS,
     )
+    estimates: list[float] = []  # the estimated mass: at the contact, then each update
+    node.create_subscription(
+        InertiaStamped, ESTIMATED_INERTIA.name, lambda m: estimates.append(m.inertia.m), QOS
+    )
     with sim_and_controller(
         node, "--params-file", str(layer), controller_args=("--params-file", str(layer))
     ) as (sim, ctl):
@@ -522,6 +528,9 @@ def test_free_running_at_1_khz_applies_the_real_controllers_commands(node, sync,
         # of simulation on a loaded machine (8 s once in CI, with a 10 s run)
         assert spin_until(node, lambda: commanded[0] >= 1500, 240.0), sim.output() + ctl.output()
         assert "free_running" in sim.output()
+        if sync == "latest":  # the fits in a worker thread: their estimates still come
+            assert spin_until(node, lambda: len(estimates) >= 2, 120.0), ctl.output()[-2000:]
+            assert estimates[-1] != estimates[0]
     _drain(node, seen)
     efforts = np.array([seen[t][7:] for t in sorted(seen)])
     applied = np.any(efforts != 0.0, axis=1)

@@ -49,6 +49,9 @@ Nothing here uses the true target.
 
 from __future__ import annotations
 
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+
 import numpy as np
 import pinocchio as pin
 
@@ -194,6 +197,27 @@ VARIANCE_FLOOR = 1e-12  # of a block's starting variance
 INERTIA_BASIS = np.stack([momentum_regressor(e) for e in np.eye(6)], axis=1).transpose(2, 0, 1)
 
 
+@dataclass
+class _Problem:
+    """What one fit reads: the stacked rows, the velocities' noise, and where it starts."""
+
+    data: dict[str, np.ndarray]
+    Sigma: np.ndarray
+    variance: np.ndarray  # the blocks' extra variances; the fit re-estimates them in place
+    theta: np.ndarray
+    h0: np.ndarray | None
+    identified: bool
+
+
+@dataclass
+class _Posterior:
+    theta: np.ndarray
+    h0: np.ndarray
+    theta_covariance: np.ndarray
+    parameters: np.ndarray
+    variance: np.ndarray
+
+
 class GraspedInertiaEstimator:
     """Identification of the grasped body from momentum conservation and the wrist impulse.
 
@@ -212,6 +236,11 @@ class GraspedInertiaEstimator:
             wrist sensor).
         min_windows: windows before the data enter the estimate.
         frozen: the estimate stays the prior (a control for studies).
+        background: each window's posterior is solved in a worker thread: ``update`` never
+            waits for a fit (a real-time loop, which a fit would hold for tens of
+            milliseconds), and the new estimate is taken by the first ``update`` after the
+            worker is done. False: solved at the window's close, inside that ``update``
+            (lock-step: every run the same).
     """
 
     def __init__(
@@ -224,6 +253,7 @@ class GraspedInertiaEstimator:
         wrist_impulse: bool = True,
         min_windows: int = 6,
         frozen: bool = False,
+        background: bool = False,
     ) -> None:
         checks = {
             "prior_std": prior_std,
@@ -242,9 +272,13 @@ class GraspedInertiaEstimator:
         self.prior_std, self.window = float(prior_std), float(window)
         self.start_variance = np.array([*momentum_std, *impulse_std], dtype=float) ** 2
         self.wrist_impulse, self.min_windows, self.frozen = wrist_impulse, min_windows, frozen
+        self._background = background
+        self._worker: ThreadPoolExecutor | None = None  # made at the first background fit
+        self._pending: Future | None = None
         self.reset()
 
     def reset(self) -> None:
+        self._pending = None  # a fit of the data before the reset is dropped when it ends
         self.theta = self.theta_prior.copy()
         self.theta_covariance = self.prior_std**2 * np.eye(10)
         self.parameters = self._dynamic_parameters(self.theta)
@@ -292,6 +326,7 @@ class GraspedInertiaEstimator:
             all_finite(x) for x in (x_e_dot, phi_dot, H_e, H_em, ee_position, reading, R_world_ee)
         ):
             raise ValueError("inertia estimator: non-finite sample refused")
+        taken = self._take_finished()
         velocities = np.concatenate((x_e_dot, phi_dot))
         if self._window is None:
             self._window = _Window(len(velocities))
@@ -322,9 +357,15 @@ class GraspedInertiaEstimator:
         w.count += 1
         self.samples += 1
         if w.count * period < self.window - 1e-12:
-            return False
+            return taken
         self._close_window()
-        return self._solve()
+        if not self._background:
+            return self._apply(self._solve(self._problem()))
+        if self._pending is None and self.windows >= self.min_windows:
+            if self._worker is None:
+                self._worker = ThreadPoolExecutor(1, "inertia_fit")
+            self._pending = self._worker.submit(self._solve, self._problem())
+        return taken
 
     def _close_window(self) -> None:
         """The window's momentum row and, with the one before, its impulse row."""
@@ -395,19 +436,24 @@ class GraspedInertiaEstimator:
         return S0, (KP + KP.transpose(0, 1, 3, 2)) * scale[:, None]
 
     def _evaluate(
-        self, data: dict, Sigma: np.ndarray, theta: np.ndarray, h0: np.ndarray, jacobian: bool
+        self,
+        problem: _Problem,
+        theta: np.ndarray,
+        h0: np.ndarray,
+        jacobian: bool,
     ) -> tuple[np.ndarray, np.ndarray | None, list[tuple[np.ndarray, np.ndarray]]]:
         """(e, de/d(h0, theta), [(residuals, explained covariance) of each kind]): every row's
         residual whitened by the Cholesky factor L of its noise covariance at this pi, and
         the prior's; e @ e is twice the negative log-posterior, up to a constant. With L
         depending on pi, de = L^-1 (dr - dL e) and dL = L Phi(L^-1 dS L^-T) (Phi: the lower
         triangle, half the diagonal)."""
+        data, Sigma, variance = problem.data, problem.Sigma, problem.variance
         lc = pin.LogCholeskyParameters(theta)
         pi = np.asarray(lc.toDynamicParameters(), dtype=float)
         dpi_dtheta = lc.calculateJacobian() if jacobian else None
         parts, jacobians, blocks = [], [], []
         kinds = ["momentum"] + (["impulse"] if len(data["impulse y"]) else [])
-        for kind, v in zip(kinds, (self.variance[:2], self.variance[2:]), strict=False):
+        for kind, v in zip(kinds, (variance[:2], variance[2:]), strict=False):
             S0, dS = self._noise(data, Sigma, kind, pi, jacobian)
             L_inv = np.linalg.inv(np.linalg.cholesky(S0 + np.diag(np.repeat(v, 3))))
             if kind == "momentum":
@@ -437,49 +483,61 @@ class GraspedInertiaEstimator:
         prior[:, 6:] = np.eye(10) / self.prior_std
         return np.concatenate(parts), np.vstack([*jacobians, prior]), blocks
 
+    def _problem(self) -> _Problem:
+        """A copy of what a fit needs (a worker reads it while the rows grow)."""
+        return _Problem(
+            self._stacked(),
+            self.velocity_noise(),
+            self.variance.copy(),
+            self.theta.copy(),
+            None if self.h0 is None else self.h0.copy(),
+            self.identified,
+        )
+
     def _fit(
-        self, data: dict, Sigma: np.ndarray
+        self, problem: _Problem
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[tuple[np.ndarray, np.ndarray]]]:
         """(theta, h0, covariance of (h0, theta), the blocks of :meth:`_evaluate` there): the
         maximum a posteriori body, by Levenberg-Marquardt from the last estimate."""
-        theta = self.theta.copy()
-        h0 = np.zeros(6) if self.h0 is None else self.h0.copy()
-        e, J, blocks = self._evaluate(data, Sigma, theta, h0, True)
-        if self.h0 is None:  # linear in h0: one Gauss-Newton step in it alone is exact
+        theta = problem.theta.copy()
+        h0 = np.zeros(6) if problem.h0 is None else problem.h0.copy()
+        e, J, blocks = self._evaluate(problem, theta, h0, True)
+        if problem.h0 is None:  # linear in h0: one Gauss-Newton step in it alone is exact
             h0 = h0 - np.linalg.lstsq(J[:, :6], e, rcond=None)[0]
-            e, J, blocks = self._evaluate(data, Sigma, theta, h0, True)
+            e, J, blocks = self._evaluate(problem, theta, h0, True)
         damping = 1e-3
         for _ in range(ITERATIONS):
             H, g, cost = J.T @ J, J.T @ e, e @ e
             while damping < 1e12:
                 step = np.linalg.solve(H + damping * np.diag(np.diag(H) + 1e-12), g)
-                trial = self._trial(data, Sigma, theta - step[6:], h0 - step[:6])
+                trial = self._trial(problem, theta - step[6:], h0 - step[:6])
                 if trial @ trial <= cost:
                     break
                 damping *= 10.0
             else:
                 break
             theta, h0, damping = theta - step[6:], h0 - step[:6], max(damping / 10.0, 1e-9)
-            e, J, blocks = self._evaluate(data, Sigma, theta, h0, True)
+            e, J, blocks = self._evaluate(problem, theta, h0, True)
             if cost - e @ e <= 1e-9 * cost or np.abs(step[6:]).max() < 1e-7:
                 break
         return theta, h0, np.linalg.inv(J.T @ J), blocks
 
-    def _trial(self, data: dict, Sigma: np.ndarray, theta: np.ndarray, h0: np.ndarray):
+    def _trial(self, problem: _Problem, theta: np.ndarray, h0: np.ndarray):
         """e at a trial step; infinite where the step leaves every body behind (a
         covariance that is no longer one, a non-finite body)."""
         try:
-            e = self._evaluate(data, Sigma, theta, h0, False)[0]
+            e = self._evaluate(problem, theta, h0, False)[0]
         except np.linalg.LinAlgError:
             return np.full(1, np.inf)
         return e if np.isfinite(e).all() else np.full(1, np.inf)
 
-    def _reweight(self, blocks: list[tuple[np.ndarray, np.ndarray]]) -> None:
-        """Each block's extra variance v: what its residuals show beyond the velocities'
-        noise (model errors, the wrist's noise and saturation, the navigation's pose errors).
-        v is the one at which the residuals, whitened by their half's covariance S0 + v I,
-        have unit variance (bisection in log v: the statistic falls as v grows); the
-        diagonal of the residuals would miss an excess along a direction S0 calls quiet."""
+    def _reweight(self, blocks: list[tuple[np.ndarray, np.ndarray]], variance: np.ndarray) -> None:
+        """Each block's extra variance v (in ``variance``): what its residuals show beyond
+        the velocities' noise (model errors, the wrist's noise and saturation, the
+        navigation's pose errors). v is the one at which the residuals, whitened by their
+        half's covariance S0 + v I, have unit variance (bisection in log v: the statistic
+        falls as v grows); the diagonal of the residuals would miss an excess along a
+        direction S0 calls quiet."""
         floor = VARIANCE_FLOOR * self.start_variance
         for b, (r, S0) in zip((0, 2), blocks, strict=False):
             for half in range(2):
@@ -492,36 +550,75 @@ class GraspedInertiaEstimator:
 
                 low, high = np.log(floor[b + half]), np.log(max(np.mean(r_h**2), floor[b + half]))
                 if excess(np.exp(low)) <= 0.0:
-                    self.variance[b + half] = floor[b + half]
+                    variance[b + half] = floor[b + half]
                     continue
                 for _ in range(40):
                     middle = 0.5 * (low + high)
                     low, high = (middle, high) if excess(np.exp(middle)) > 0.0 else (low, middle)
-                self.variance[b + half] = np.exp(high)
+                variance[b + half] = np.exp(high)
 
-    def _solve(self) -> bool:
-        """The posterior of the prior and every window so far, with the blocks' extra
-        variances re-estimated from its residuals in turn (twice; three times at first)."""
-        if self.windows < self.min_windows:
-            return False
-        data, Sigma = self._stacked(), self.velocity_noise()
+    def _solve(self, problem: _Problem) -> _Posterior | None:
+        """The posterior of the prior and every window of ``problem``, with the blocks'
+        extra variances re-estimated from its residuals in turn (twice; three times at
+        first); None while there are too few windows or they do not determine it yet. Reads
+        nothing of this estimator's state but its settings: a worker may run it."""
+        if len(problem.data["momentum z"]) < self.min_windows:
+            return None
         try:
-            for _ in range(2 if self.identified else 3):
-                self._reweight(self._fit(data, Sigma)[3])
-            theta, h0, covariance, _ = self._fit(data, Sigma)
+            for _ in range(2 if problem.identified else 3):
+                self._reweight(self._fit(problem)[3], problem.variance)
+            theta, h0, covariance, _ = self._fit(problem)
         except np.linalg.LinAlgError:  # the rows do not determine the unknowns yet
-            return False
+            return None
         theta_covariance = 0.5 * (covariance[6:, 6:] + covariance[6:, 6:].T)
         parameters = self._dynamic_parameters(theta)
         if not (np.isfinite(parameters).all() and np.isfinite(theta_covariance).all()):
+            return None
+        return _Posterior(theta, h0, theta_covariance, parameters, problem.variance)
+
+    def _apply(self, posterior: _Posterior | None) -> bool:
+        """Take a solved posterior as the estimate; whether there was one."""
+        if posterior is None:
             return False
-        self.theta, self.h0, self.theta_covariance = theta, h0, theta_covariance
-        self.parameters = parameters
-        J = pin.LogCholeskyParameters(theta).calculateJacobian()
-        self.covariance = J @ theta_covariance @ J.T
+        self.theta, self.h0 = posterior.theta, posterior.h0
+        self.theta_covariance, self.variance = posterior.theta_covariance, posterior.variance
+        self.parameters = posterior.parameters
+        J = pin.LogCholeskyParameters(posterior.theta).calculateJacobian()
+        self.covariance = J @ posterior.theta_covariance @ J.T
         self.updates += 1
         self.identified = True
         return True
+
+    def _take_finished(self) -> bool:
+        """A background fit that has ended is taken (its error, if any, raised here)."""
+        pending = self._pending
+        if pending is None or not pending.done():
+            return False
+        self._pending = None
+        return self._apply(pending.result())
+
+    @property
+    def background(self) -> bool:
+        """Fits run in a worker thread (``background=True``)."""
+        return self._background
+
+    def __getstate__(self) -> dict:
+        """A copy (``copy.deepcopy``, pickle) has no worker and no fit under way: it makes
+        its own worker when it needs one."""
+        return {**self.__dict__, "_worker": None, "_pending": None}
+
+    def wait(self) -> bool:
+        """Until a background fit under way has ended, then take it (lock-step tests and the
+        end of a run); whether the estimate changed."""
+        if self._pending is not None:
+            self._pending.exception()  # waits
+        return self._take_finished()
+
+    def close(self) -> None:
+        """Stop the worker (a fit under way is dropped); inline estimators have none."""
+        self._pending = None
+        if self._worker is not None:
+            self._worker.shutdown(wait=False, cancel_futures=True)
 
     @property
     def parameters(self) -> np.ndarray:

@@ -175,6 +175,16 @@ CONTROLLER_PARAMETERS = (
             "the estimate stays estimated_target, never updated (a control for studies)",
         ),
         ParamSpec(
+            "estimator.solve",
+            "auto",
+            "where each window's fit runs: 'inline' in the control step that closes the window "
+            "(lock-step: the same run every time; that step takes tens of ms), 'background' in "
+            "a worker thread, the new estimate taken by the first step after it ends (a "
+            "real-time loop never waits for it); 'auto': background with sync 'latest', inline "
+            "with 'exact'",
+            (one_of("auto", "inline", "background"),),
+        ),
+        ParamSpec(
             "planner.duration",
             20.0,
             "time over which the ee twist in the task frame decays to zero [s]; 0 = auto: the "
@@ -357,8 +367,14 @@ class ControllerConfig:
             grasp=grasp_from_params(values),
         )
 
-    def make_controller(self) -> ImpedanceController:
+    def make_controller(self, background: bool | None = None) -> ImpedanceController:
+        """The controller of these parameters; ``background`` (None: ``estimator.solve``'s
+        choice) puts the estimator's fits in a worker thread."""
         v = self.values
+        if background is None:
+            background = v["estimator.solve"] == "background" or (
+                v["estimator.solve"] == "auto" and v["sync"] == "latest"
+            )
         bandwidth, delay = v["wrist_sensor.bandwidth"], v["wrist_sensor.delay_periods"]
         estimator = GraspedInertiaEstimator(
             self.estimated_target.inertia_in_ee(),
@@ -369,6 +385,7 @@ class ControllerConfig:
             wrist_impulse=v["estimator.wrist_impulse"],
             min_windows=v["estimator.min_windows"],
             frozen=v["estimator.frozen"],
+            background=background,
         )
         predictor = WrenchPredictor(bandwidth, delay, v["wrench_correction_bandwidth"])
         return ImpedanceController(self.robot, self.settings, estimator, predictor)

@@ -60,6 +60,8 @@ class ManagedImpedanceControllerNode(ImpedanceControllerBase, LifecycleNode):
         for entity in self._made:
             next(method for kind, method in destroy if isinstance(entity, kind))(entity)
         self._made = set()
+        if getattr(self, "controller", None) is not None:
+            self.controller.estimator.close()  # its worker, if it has one
         self.config = None
 
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:

@@ -332,7 +332,8 @@ class Scenario:
             sim=sim,
             controller_config=config,
             plant=sim.make_plant(),
-            controller=config.make_controller(),
+            # the loop is lock-step: each fit inline, so that every run is the same
+            controller=config.make_controller(background=False),
             plan=config.make_plan(plans),
         )
 
