@@ -12,10 +12,11 @@ state and the command are delivered within the process by Fast DDS, and the one 
 runs the controller's callback right after the simulator's publication), which is the
 latency separate processes pay twice per period.
 
-Every ``--params-file`` and ``-p`` applies as with the separate executables (a key of
-another node's table is warned about and ignored). The recorder takes its own section of
-the files (``bag_recorder:``) and ``output`` from ``--record``; its ``drain_time`` is 0
-(nothing of its is in transport: its publishers are in this process). The run ends when
+Every ``--params-file`` and ``-p`` applies to the simulator and the controller as with the
+separate executables (a key of the other node's table is warned about and ignored). The
+recorder takes only its own section of the files (``bag_recorder:``) and ``output`` from
+``--record``; its ``drain_time`` is 0 (nothing meant for it is in transport: its
+publishers are in this process). The run ends when
 the simulator is done (``exit_at_end``) or on SIGINT/SIGTERM; the recorder then takes what
 is queued for it and closes the bag. The exit status is the first non-zero one of the
 nodes (2 for a configuration error, as each executable).

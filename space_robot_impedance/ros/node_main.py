@@ -203,7 +203,6 @@ def run_nodes(
     if STOP_REQUESTS:  # SIGINT or SIGTERM while the executable was starting: it is not started
         return 0
     nodes: list[Node] = []
-    drainer = None
     try:
         if drains is None:
             # rclpy's handlers shut the context down (and call the executable's, if installed)
