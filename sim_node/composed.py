@@ -15,8 +15,8 @@ latency separate processes pay twice per period.
 Every ``--params-file`` and ``-p`` applies to the simulator and the controller as with the
 separate executables (a key of the other node's table is warned about and ignored). The
 recorder takes only its own section of the files (``bag_recorder:``) and ``output`` from
-``--record``; its ``drain_time`` is 0 (nothing meant for it is in transport: its
-publishers are in this process). The run ends when
+``--record``; its ``drain_time`` is 0 and it needs no UDP transport (nothing meant for it
+is in transport: its publishers are in this process). The run ends when
 the simulator is done (``exit_at_end``) or on SIGINT/SIGTERM; the recorder then takes what
 is queued for it and closes the bag. The exit status is the first non-zero one of the
 nodes (2 for a configuration error, as each executable).
@@ -66,6 +66,7 @@ def main(args: list[str] | None = None) -> None:
     if options.record:
         classes.insert(0, BagRecorderNode)
         kwargs[BagRecorderNode] = {
+            "beside_its_publishers": True,
             "use_global_arguments": False,
             "parameter_overrides": recorder_overrides(ros_args, options.record),
         }

@@ -306,7 +306,8 @@ def test_a_composed_run_records_what_separate_processes_record(node, tmp_path_fa
     to the bit, stamp for stamp, the answer to the last state too."""
     separate, _ = recorded(node, tmp_path_factory, "recommended/case2", True, "first")
     composed, _ = recorded(node, tmp_path_factory, "recommended/case2", True, composed=True)
-    assert os.path.exists(os.path.join(composed["folder"], "composed.log"))
+    log = Path(composed["folder"], "composed.log").read_text()
+    assert "bag closed" in log and "FASTDDS_BUILTIN_TRANSPORTS is not" not in log, log
     assert not os.path.exists(os.path.join(composed["folder"], "sim.log"))
     kinds = [set(read_run(result["bag"]).data) for result in (separate, composed)]
     assert kinds[0] == kinds[1] and {"joints", "command", "estimate"} <= kinds[0], kinds

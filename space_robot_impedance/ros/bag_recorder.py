@@ -84,12 +84,14 @@ def header_stamp_ns(data: bytes) -> int:
 
 
 class BagRecorderNode(Node):
-    """The recorder node. ``**kwargs`` go to ``rclpy.node.Node``."""
+    """The recorder node. ``beside_its_publishers``: composed in their process, where no
+    transport carries what it records (no advice on the transport); ``**kwargs`` go to
+    ``rclpy.node.Node``."""
 
     NODE_NAME = topics.RECORDER_NODE
     PARAMETERS = PARAMETERS
 
-    def __init__(self, **kwargs) -> None:
+    def __init__(self, beside_its_publishers: bool = False, **kwargs) -> None:
         super().__init__(self.NODE_NAME, **kwargs)
         values = declare_and_read(self, self.PARAMETERS)
         self.output = values["output"]
@@ -124,7 +126,8 @@ class BagRecorderNode(Node):
         self.create_timer(0.05, self._discover, clock=steady)
         self.create_timer(values["flush_period"], self._flush, clock=steady)
         ((variable, transport),) = RECORDER_TRANSPORT.items()
-        if os.environ.get(variable) != transport:  # said before "recording", which it qualifies
+        # said before "recording", which it qualifies
+        if os.environ.get(variable) != transport and not beside_its_publishers:
             self.get_logger().warning(
                 f"{variable} is not {transport}: over shared memory Fast DDS drops a reader "
                 "that stalls for over a second and this bag would lose the rest of the run; "

@@ -213,8 +213,7 @@ def run_one(
     try:
         if composed:
             own = ["--record", bag] if record else []
-            log = os.path.join(folder, "composed.log")
-            env = recorder_environment(env) if record else env
+            log = os.path.join(folder, "composed.log")  # its recorder needs no transport
             children.append(Child(COMPOSED, params, log, env, own))
         if record and not composed:
             children.append(
