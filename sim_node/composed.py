@@ -31,7 +31,6 @@ from rclpy.parameter import Parameter
 
 from sim_node.free_floating_sim import FreeFloatingSimNode
 from space_robot_impedance import topics
-from space_robot_impedance.params.recorder import RECORDER_PARAMETERS
 from space_robot_impedance.params.schema import load_parameter_files, parameter_files_in
 from space_robot_impedance.ros.bag_recorder import BagRecorderNode
 from space_robot_impedance.ros.impedance_controller import ImpedanceControllerNode
@@ -41,9 +40,8 @@ from space_robot_impedance.ros.node_main import run_nodes
 def recorder_overrides(argv: list[str], output: str) -> list[Parameter]:
     """The recorder's parameters: its own section of the files, ``output``, no drain time
     (its node takes no global arguments: the shared section is the other nodes')."""
-    own = load_parameter_files(parameter_files_in(argv), topics.RECORDER_NODE, shared=False)
-    names = {spec.name for spec in RECORDER_PARAMETERS}
-    values = {name: value for name, value in own.items() if name in names}
+    # the files were checked first (run_nodes): the section has the recorder's keys only
+    values = load_parameter_files(parameter_files_in(argv), topics.RECORDER_NODE, shared=False)
     values.update(output=output, drain_time=0.0)
     return [Parameter(name, value=value) for name, value in values.items()]
 

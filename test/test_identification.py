@@ -86,12 +86,11 @@ def _measured(state: RobotState, rng, velocity_noise_std: float) -> RobotState:
     )
 
 
-def _run(
-    case, target, estimator, seconds, noise_std=0.0, dead=False, seed=3, velocity_noise_std=0.0
-):
-    """Smooth torques on a plant with ``target``; the estimator fed what the controller has:
-    the chaser's inverted chain at the measured state and the reading under the torque
-    held over the period that ended at this state."""
+def _periods(case, target, seconds, noise_std=0.0, dead=False, seed=3, velocity_noise_std=0.0):
+    """Smooth torques on a plant with ``target``, one period at a time: the arguments of
+    the estimator's ``update``, what the controller has (the chaser's inverted chain at the
+    measured state, the reading under the torque held over the period that ended at this
+    state)."""
     robot = case.sim.robot
     plant = FreeFloatingPlant(robot, target)
     plant.set_state(case.plant.state())
@@ -103,12 +102,16 @@ def _run(
         reading = np.zeros(6) if dead else plant.internal_wrench(held, frame="ee")
         reading = reading + noise_std * rng.normal(size=6)
         p = inv.ee_placement[:3, 3]
-        estimator.update(
-            inv.R_world_ee, inv.x_e_dot, inv.phi_dot, inv.H_e, inv.H_em, p, reading, plant.dt
-        )
-        assert estimator.physical
+        yield inv.R_world_ee, inv.x_e_dot, inv.phi_dot, inv.H_e, inv.H_em, p, reading, plant.dt
         held = 3.0 * np.sin(2 * np.pi * 0.7 * k * plant.dt + phases)
         plant.step(held)
+
+
+def _run(case, target, estimator, seconds, **kwargs):
+    """:func:`_periods` into ``estimator``, which stays physical at every sample."""
+    for sample in _periods(case, target, seconds, **kwargs):
+        estimator.update(*sample)
+        assert estimator.physical
 
 
 @pytest.mark.parametrize(
@@ -185,23 +188,6 @@ def test_the_estimator_refuses_a_non_finite_sample(case1):
         estimator.update(R, zero, np.zeros(7), H_e, H_em, np.zeros(3), bad, 1e-3)
     assert estimator.samples == 0 and np.array_equal(estimator.parameters, before)
     assert estimator._window is None and estimator._last_velocities is None
-
-
-def _periods(case, target, seconds, seed=3):
-    """What :func:`_run` feeds the estimator with exact data, one period at a time: the
-    arguments of ``update``."""
-    robot = case.sim.robot
-    plant = FreeFloatingPlant(robot, target)
-    plant.set_state(case.plant.state())
-    phases = np.random.default_rng(seed).uniform(0, 2 * np.pi, 7)
-    held = np.zeros(7)
-    for k in range(int(round(seconds / plant.dt))):
-        inv = inverted_chain(robot, plant.state())
-        reading = plant.internal_wrench(held, frame="ee")
-        p = inv.ee_placement[:3, 3]
-        yield inv.R_world_ee, inv.x_e_dot, inv.phi_dot, inv.H_e, inv.H_em, p, reading, plant.dt
-        held = 3.0 * np.sin(2 * np.pi * 0.7 * k * plant.dt + phases)
-        plant.step(held)
 
 
 def test_a_background_fit_is_the_inline_one_taken_later(case1):
